@@ -1,0 +1,1 @@
+"""ROS 2 edge of demos_ros: nodes and message <-> array conversions."""
