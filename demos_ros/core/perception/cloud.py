@@ -1,0 +1,294 @@
+"""Scene cloud ingest (once per cloud) and exact k-nearest queries (per tick).
+
+``SceneCloud`` does everything that can be done once per incoming cloud:
+
+1. drops non-finite points;
+2. voxel down-sampling at ``PerceptionConfig.voxel_size`` (one input point is
+   kept per occupied voxel; voxels are aligned to the world origin, so the
+   same scene gives the same voxels in every message);
+3. sorts the points into a coarse 2-D (x, y) grid, so that the points of one
+   grid row segment are contiguous in memory.
+
+A query for the k points nearest to a root then reads only the grid cells
+around the root (a few contiguous slices), computes float32 squared
+distances and selects with ``argpartition``.  The result is exact: the block
+of cells is grown until it contains every point closer than the k-th
+candidate.
+
+Points are stored as three contiguous float32 arrays (structure of arrays).
+"""
+from __future__ import annotations
+
+import math
+from typing import NamedTuple
+
+import numpy as np
+
+from demos_ros.core.perception.config import PerceptionConfig
+
+
+class CloudError(ValueError):
+    """The scene cloud given to perception is malformed."""
+
+
+# ---------------------------------------------------------------------------
+# pure functions
+
+
+def as_soa(points=None, x=None, y=None, z=None) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Return contiguous float32 (N,) x, y, z from an (N,3) array or three arrays."""
+    if points is not None:
+        if x is not None or y is not None or z is not None:
+            raise CloudError("give either points (N,3) or x, y, z arrays, not both")
+        pts = np.asarray(points)
+        if pts.ndim != 2 or pts.shape[1] != 3:
+            raise CloudError(f"points must have shape (N, 3), got {pts.shape}")
+        if not np.issubdtype(pts.dtype, np.number):
+            raise CloudError(f"points must be numeric, got dtype {pts.dtype}")
+        return tuple(np.ascontiguousarray(pts[:, i], dtype=np.float32) for i in range(3))
+    if x is None or y is None or z is None:
+        raise CloudError("give points (N,3) or all three of x, y, z")
+    out = tuple(np.ascontiguousarray(np.asarray(a).reshape(-1), dtype=np.float32) for a in (x, y, z))
+    if not (out[0].shape == out[1].shape == out[2].shape):
+        raise CloudError(
+            f"x, y, z must have the same length, got {out[0].shape[0]}, {out[1].shape[0]}, {out[2].shape[0]}"
+        )
+    return out
+
+
+def voxel_downsample_indices(
+    x: np.ndarray, y: np.ndarray, z: np.ndarray, voxel_size: float, dense_max_cells: int = 8_000_000
+) -> np.ndarray:
+    """Indices of one point per occupied voxel of edge ``voxel_size``.
+
+    Voxel (i, j, k) holds the points with floor(x / voxel_size) == i (same
+    for y, z).  Which input point represents a voxel is unspecified but
+    deterministic (a real input point, not a centroid: no smoothing across
+    surfaces).  Uses a dense occupancy grid over the bounding box when it has
+    at most ``dense_max_cells`` cells (one scatter, no sort), else a sort of
+    64-bit voxel keys.  Returns int64 (N',) indices, sorted by voxel.
+    """
+    (N,) = x.shape
+    if N == 0:
+        return np.zeros(0, np.int64)
+    inv = np.float32(1.0 / voxel_size)
+    keys = []
+    dims = []
+    for a in (y, x, z):  # order of the linear key: y-major, then x, then z
+        lo = math.floor(float(a.min()) * float(inv))
+        k = a * inv
+        k -= np.float32(lo)
+        ki = k.astype(np.int32)  # truncation == floor: k >= 0 (rounding may give -0.x -> 0)
+        keys.append(ki)
+        dims.append(int(ki.max()) + 1)
+    ny, nx, nz = dims
+    n_cells = ny * nx * nz
+    if n_cells <= dense_max_cells:
+        lin = keys[0] * np.int32(nx)
+        lin += keys[1]
+        lin *= np.int32(nz)
+        lin += keys[2]  # (N,) int32 linear voxel key
+        rep = np.full(n_cells, -1, np.int32)
+        rep[lin] = np.arange(N, dtype=np.int32)  # any one point per voxel wins
+        occupied = rep[rep >= 0]
+        return occupied.astype(np.int64)
+    lin64 = (keys[0].astype(np.int64) * nx + keys[1]) * nz + keys[2]
+    _, first = np.unique(lin64, return_index=True)
+    return first.astype(np.int64)
+
+
+class GridIndex(NamedTuple):
+    """2-D (x, y) grid over points sorted by cell (row-major: cy, then cx).
+
+    Points of cell (cy, cx) are ``start[cy*ncx + cx] : start[cy*ncx + cx + 1]``.
+    """
+
+    x0: float  # world x of the grid's lower edge
+    y0: float  # world y of the grid's lower edge
+    cell: float  # cell edge (m)
+    ncx: int
+    ncy: int
+    start: np.ndarray  # (ncx*ncy + 1,) int64 cumulative counts
+
+
+def choose_index_cell(n: int, area_xy: float, k: int) -> float:
+    """Grid cell edge (m) of about a third of the expected radius of k neighbours."""
+    density = n / max(area_xy, 1e-6)  # points per m^2 of (x, y) footprint
+    r_k = math.sqrt(k / (math.pi * density))
+    return float(min(max(r_k / 3.0, 0.02), 10.0))
+
+
+def build_grid_index(
+    x: np.ndarray, y: np.ndarray, cell: float, max_cells: int = 4_000_000
+) -> tuple[GridIndex, np.ndarray]:
+    """Build the grid; return (index, order) where ``x[order]`` is cell-sorted."""
+    (N,) = x.shape
+    x0, y0 = float(x.min()), float(y.min())
+    span_x, span_y = float(x.max()) - x0, float(y.max()) - y0
+    while (math.floor(span_x / cell) + 1) * (math.floor(span_y / cell) + 1) > max_cells:
+        cell *= 1.5
+    ncx = math.floor(span_x / cell) + 1
+    ncy = math.floor(span_y / cell) + 1
+    inv = np.float32(1.0 / cell)
+    cx = ((x - np.float32(x0)) * inv).astype(np.int32)
+    np.minimum(cx, ncx - 1, out=cx)
+    cy = ((y - np.float32(y0)) * inv).astype(np.int32)
+    np.minimum(cy, ncy - 1, out=cy)
+    cid = cy * np.int32(ncx)
+    cid += cx  # (N,) cell id, row-major
+    n_cells = ncx * ncy
+    # stable argsort of <= 16-bit keys is a radix sort in numpy: O(N)
+    key = cid.astype(np.uint16) if n_cells <= 65536 else cid
+    order = np.argsort(key, kind="stable")
+    counts = np.bincount(cid, minlength=n_cells)
+    start = np.zeros(n_cells + 1, np.int64)
+    np.cumsum(counts, out=start[1:])
+    return GridIndex(x0, y0, cell, ncx, ncy, start), order
+
+
+def grid_block_slices(index: GridIndex, rx: float, ry: float, R: int) -> tuple[list[tuple[int, int]], bool]:
+    """Contiguous point ranges of the cells within R cells (Chebyshev) of the root's cell.
+
+    Every point outside the block is farther than ``R * cell`` from (rx, ry)
+    in x or y.  Returns (ranges, covers_all) where covers_all says the block
+    holds the whole grid.
+    """
+    c = index.cell
+    cx0 = math.floor((rx - index.x0) / c)
+    cy0 = math.floor((ry - index.y0) / c)
+    xa, xb = max(cx0 - R, 0), min(cx0 + R, index.ncx - 1)
+    ya, yb = max(cy0 - R, 0), min(cy0 + R, index.ncy - 1)
+    covers_all = cx0 - R <= 0 and cx0 + R >= index.ncx - 1 and cy0 - R <= 0 and cy0 + R >= index.ncy - 1
+    if xa > xb or ya > yb:
+        return [], covers_all
+    start = index.start
+    ncx = index.ncx
+    if xa == 0 and xb == ncx - 1:  # full rows: one contiguous range
+        return [(int(start[ya * ncx]), int(start[yb * ncx + ncx]))], covers_all
+    ranges = []
+    for cy in range(ya, yb + 1):  # loop over grid rows (<= 2R+1), not points
+        s, e = int(start[cy * ncx + xa]), int(start[cy * ncx + xb + 1])
+        if e > s:
+            ranges.append((s, e))
+    return ranges, covers_all
+
+
+# ---------------------------------------------------------------------------
+# state: one ingested cloud
+
+
+class Neighbours(NamedTuple):
+    """k nearest points of one query, in no particular order."""
+
+    x: np.ndarray  # (k,) float32
+    y: np.ndarray  # (k,) float32
+    z: np.ndarray  # (k,) float32
+    d2: np.ndarray  # (k,) float32 squared distance to the root
+    radius: float  # distance of the k-th nearest point; inf when the cloud has < k points
+
+
+class SceneCloud:
+    """One scene cloud, down-sampled and indexed for per-tick k-nearest queries.
+
+    Build it once per incoming cloud (``SceneCloud.from_points(pts, cfg)``),
+    then query it every tick.  ``x, y, z`` are the kept points (float32,
+    contiguous, sorted by index cell); ``n_input`` is the number of points
+    given, ``n_finite`` those that were finite.
+    """
+
+    def __init__(self, x: np.ndarray, y: np.ndarray, z: np.ndarray, cfg: PerceptionConfig | None = None):
+        cfg = cfg if cfg is not None else PerceptionConfig()
+        x, y, z = as_soa(x=x, y=y, z=z)
+        (N,) = x.shape
+        self.cfg = cfg
+        self.n_input = N
+        if N:
+            # min/max propagate NaN and show inf: a free finiteness check
+            bounds = [(float(a.min()), float(a.max())) for a in (x, y, z)]
+            if not all(math.isfinite(v) for b in bounds for v in b):
+                keep = np.isfinite(x) & np.isfinite(y) & np.isfinite(z)
+                x, y, z = x[keep], y[keep], z[keep]
+        self.n_finite = x.shape[0]
+        if cfg.voxel_size > 0 and x.shape[0]:
+            idx = voxel_downsample_indices(x, y, z, cfg.voxel_size, cfg.voxel_dense_max_cells)
+            x, y, z = x[idx], y[idx], z[idx]
+        (n,) = x.shape
+        if n:
+            area = max(float(x.max()) - float(x.min()), 1e-3) * max(float(y.max()) - float(y.min()), 1e-3)
+            cell = cfg.index_cell_size or choose_index_cell(n, area, cfg.K2)
+            self.index, order = build_grid_index(x, y, cell)
+            x, y, z = x[order], y[order], z[order]
+            # initial block half-width (cells) expected to hold K2 points
+            density = n / area
+            r_k2 = math.sqrt(min(cfg.K2, n) / (math.pi * density))
+            self._R0 = max(1, math.ceil(r_k2 / self.index.cell))
+        else:
+            self.index = None
+            self._R0 = 1
+        self.x, self.y, self.z = x, y, z
+
+    @classmethod
+    def from_points(cls, points, cfg: PerceptionConfig | None = None) -> "SceneCloud":
+        """Ingest an (N,3) array (any float dtype)."""
+        x, y, z = as_soa(points=points)
+        return cls(x, y, z, cfg)
+
+    def __len__(self) -> int:
+        return self.x.shape[0]
+
+    @property
+    def points(self) -> np.ndarray:
+        """Kept points as a new (N,3) float32 array (for display and tests)."""
+        return np.stack([self.x, self.y, self.z], axis=1)
+
+    def knn(self, root, k: int) -> Neighbours:
+        """The k points nearest to ``root`` (3,) (all points when fewer than k).
+
+        Exact up to float32 rounding of squared distances; ties at the k-th
+        distance are broken arbitrarily.
+        """
+        rx, ry, rz = (float(v) for v in root)
+        n = len(self)
+        if n == 0 or k <= 0:
+            e = np.zeros(0, np.float32)
+            return Neighbours(e, e, e, e, math.inf)
+        k_eff = min(k, n)
+        cell = self.index.cell
+        R = self._R0
+        while True:
+            ranges, covers_all = grid_block_slices(self.index, rx, ry, R)
+            count = sum(e - s for s, e in ranges)
+            if count < k_eff and not covers_all:
+                R *= 2
+                continue
+            if covers_all:
+                cx, cy, cz = self.x, self.y, self.z
+            elif len(ranges) == 1:
+                s, e = ranges[0]
+                cx, cy, cz = self.x[s:e], self.y[s:e], self.z[s:e]
+            else:
+                cx = np.concatenate([self.x[s:e] for s, e in ranges])
+                cy = np.concatenate([self.y[s:e] for s, e in ranges])
+                cz = np.concatenate([self.z[s:e] for s, e in ranges])
+            d2 = cx - np.float32(rx)
+            d2 *= d2
+            t = cy - np.float32(ry)
+            t *= t
+            d2 += t
+            np.subtract(cz, np.float32(rz), out=t)
+            t *= t
+            d2 += t  # (n_cand,) float32 squared distances
+            if d2.shape[0] > k_eff:
+                sel = np.argpartition(d2, k_eff - 1)[:k_eff]
+                kth = float(d2[sel].max())
+            else:
+                sel = None
+                kth = float(d2.max())
+            if covers_all or kth <= (R * cell) ** 2:
+                break
+            # every point within sqrt(kth) of the root lies in the larger block
+            R = max(R + 1, math.ceil(math.sqrt(kth) / cell))
+        if sel is not None:
+            cx, cy, cz, d2 = cx[sel], cy[sel], cz[sel], d2[sel]
+        radius = math.sqrt(kth) if k_eff == k else math.inf
+        return Neighbours(cx, cy, cz, d2, radius)
