@@ -61,8 +61,8 @@ def voxel_downsample_indices(
 ) -> np.ndarray:
     """Indices of one point per occupied voxel of edge ``voxel_size``.
 
-    Voxel (i, j, k) holds the points with floor(x / voxel_size) == i (same
-    for y, z).  Which input point represents a voxel is unspecified but
+    Voxel (i, j, k) holds the points with floor(x * (1 / voxel_size)) == i
+    (same for y, z; the product is taken in float32).  Which input point represents a voxel is unspecified but
     deterministic (a real input point, not a centroid: no smoothing across
     surfaces).  Uses a dense occupancy grid over the bounding box when it has
     at most ``dense_max_cells`` cells (one scatter, no sort), else a sort of
@@ -75,7 +75,7 @@ def voxel_downsample_indices(
     keys = []
     dims = []
     for a in (y, x, z):  # order of the linear key: y-major, then x, then z
-        lo = math.floor(float(a.min()) * float(inv))
+        lo = math.floor(float(a.min() * inv))  # float32 product, as for every point
         k = a * inv
         k -= np.float32(lo)
         ki = k.astype(np.int32)  # truncation == floor: k >= 0 (rounding may give -0.x -> 0)
