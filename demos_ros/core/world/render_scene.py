@@ -1,0 +1,113 @@
+"""Picture of a generated scene: top-down plan (footprints, free floor, seats,
+beds, doors, a planned path) and a perspective view of its scan.
+
+    python -m demos_ros.core.world.render_scene --seed 0 --kind room --out /tmp/room.png
+"""
+from __future__ import annotations
+
+import argparse
+import logging
+from pathlib import Path
+
+import numpy as np
+
+from demos_ros.core.world.config import WorldConfig
+from demos_ros.core.world.layout import generate_scene
+from demos_ros.core.world.planner import Planner
+from demos_ros.core.world.scan import sample_scan
+from demos_ros.core.world.semantics import build_semantics
+
+log = logging.getLogger(__name__)
+
+_COLORS = {"wall": "0.3", "facade": "0.35", "table": "tab:brown", "chair": "tab:orange", "sofa": "tab:red",
+           "bed": "tab:purple", "shelf": "tab:olive", "column": "0.5", "platform": "tab:cyan", "step": "tab:blue",
+           "pole": "k", "car": "tab:blue", "bench": "tab:orange", "kerb": "0.6"}
+
+
+def render(scene, cfg: WorldConfig, out: Path, occlusion: bool = True, seed: int = 0) -> Path:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    from matplotlib.patches import Polygon
+
+    sem = build_semantics(scene, cfg.grid, cfg.planner.snap_radius)
+    g = sem.grid
+    fig = plt.figure(figsize=(14, 6.5))
+    ax = fig.add_subplot(1, 2, 1)
+    x0, y0 = g.origin
+    H, W = g.shape
+    extent = (x0, x0 + W * g.resolution, y0, y0 + H * g.resolution)
+    img = np.where(sem.free, 1.0, np.where(g.walkable, 0.75, 0.45))
+    ax.imshow(img, origin="lower", extent=extent, cmap="gray", vmin=0, vmax=1)
+    for obj in scene.objects:
+        if obj.kind in ("floor", "landing", "road", "sidewalk", "ceiling"):
+            continue
+        for p in obj.parts:
+            if p.shape == "cylinder":
+                ax.add_patch(plt.Circle(p.center[:2], p.size[0] / 2, color=_COLORS.get(obj.kind, "g"), alpha=0.8))
+                continue
+            c, s = np.cos(p.yaw), np.sin(p.yaw)
+            hx, hy = p.size[0] / 2, p.size[1] / 2
+            loc = np.array([[hx, hy], [-hx, hy], [-hx, -hy], [hx, -hy]])
+            ax.add_patch(Polygon(np.asarray(p.center[:2]) + loc @ np.array([[c, s], [-s, c]]),
+                                 closed=True, color=_COLORS.get(obj.kind, "g"), alpha=0.7))
+    for st in sem.seats:
+        ax.plot(*st.position[:2], "o", color="gold", ms=5)
+        ax.arrow(st.position[0], st.position[1], 0.3 * np.cos(st.yaw), 0.3 * np.sin(st.yaw), color="gold", width=0.02)
+        ax.plot(*st.approach, "x", color="green" if st.reachable else "red")
+    for b in sem.beds:
+        for a, ok in zip(b.approach, b.reachable):
+            ax.plot(*a, "x", color="green" if ok else "red")
+    for d in scene.doors:
+        ax.plot(*d.center, "s", color="lime", ms=7)
+    ax.plot(*scene.sensor[:2], "*", color="magenta", ms=12)
+    planner = Planner(g, cfg.grid.body_radius, cfg.planner)
+    targets = [s.approach for s in sem.seats if s.reachable]
+    start = (np.asarray(scene.doors[0].center) + 0.8 * np.array([np.cos(scene.doors[0].yaw), np.sin(scene.doors[0].yaw)])
+             if scene.doors else np.array([g.origin[0] + 1.0, 0.0]))
+    if targets:
+        path = planner.try_plan(start, targets[-1])
+        if path is not None:
+            ax.plot(path.points[:, 0], path.points[:, 1], "-", color="tab:green", lw=2)
+    ax.set_title(f"{scene.scene_id}: free floor (white), walkable (light), seats, doors, sensor *")
+    ax.set_aspect("equal")
+    ax.set_xlim(extent[0], extent[1])
+    ax.set_ylim(extent[2], extent[3])
+
+    cloud = sample_scan(scene, cfg.scan, seed=seed, occlusion=occlusion).points
+    if len(cloud) > 60000:
+        cloud = cloud[np.random.default_rng(0).choice(len(cloud), 60000, replace=False)]
+    ax3 = fig.add_subplot(1, 2, 2, projection="3d")
+    keep = cloud[:, 2] < min(scene.height, 3.0) - 0.05
+    c = cloud[keep]
+    ax3.scatter(c[:, 0], c[:, 1], c[:, 2], c=c[:, 2], s=0.3, cmap="viridis")
+    ax3.set_title(f"scan ({'occluded from sensor' if occlusion else 'all surfaces'}), {len(cloud)} pts")
+    ax3.view_init(elev=35, azim=-60)
+    span = np.ptp(c, axis=0)
+    ax3.set_box_aspect((span[0], span[1], max(span[2], 0.5)))
+    fig.tight_layout()
+    out = Path(out)
+    out.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(out, dpi=90)
+    plt.close(fig)
+    return out
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--seed", type=int, default=0)
+    ap.add_argument("--kind", default="room", choices=["room", "hall", "street"])
+    ap.add_argument("--out", type=Path, required=True)
+    ap.add_argument("--no-occlusion", action="store_true", help="scan all surfaces, not only visible ones")
+    a = ap.parse_args(argv)
+    logging.basicConfig(level=logging.INFO)
+    cfg = WorldConfig.from_config()
+    scene = generate_scene(a.seed, a.kind, cfg)
+    path = render(scene, cfg, a.out, occlusion=not a.no_occlusion, seed=a.seed)
+    log.info("wrote %s", path)
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
