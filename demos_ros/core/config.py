@@ -38,7 +38,7 @@ def default_config_dir() -> Path:
     if source_tree.is_dir():
         return source_tree
     # Installed layout: <prefix>/lib/python3.X/site-packages/demos_ros/core
-    prefix = here.parents[5] if len(here.parents) > 5 else here
+    prefix = here.parents[4]
     return prefix / "share" / "demos_ros" / "config"
 
 

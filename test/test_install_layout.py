@@ -1,0 +1,61 @@
+"""`make setup` installs demos_ros where ROS tools look for it (ament index, share/, lib/)."""
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pytest
+import rclpy
+from rclpy.node import Node
+from ament_index_python.packages import get_package_prefix, get_package_share_directory
+
+REPO = Path(__file__).resolve().parents[1]
+PREFIX = Path(sys.prefix)
+
+
+def test_ament_index_finds_package_in_the_venv():
+    assert Path(get_package_prefix("demos_ros")) == PREFIX
+    share = Path(get_package_share_directory("demos_ros"))
+    assert (PREFIX / "share/ament_index/resource_index/packages/demos_ros").is_file()
+    assert (share / "package.xml").read_text() == (REPO / "package.xml").read_text()
+    for sub in ("launch", "config", "msg"):
+        assert (share / sub).is_dir(), sub
+    shipped = {p.name for p in (REPO / "config").glob("*.yaml")}
+    assert shipped and shipped <= {p.name for p in (share / "config").glob("*.yaml")}
+
+
+def test_interfaces_are_registered():
+    index = PREFIX / "share/ament_index/resource_index/rosidl_interfaces/demos_ros"
+    assert set(index.read_text().split()) >= {"msg/BodyFrame.msg", "msg/Motion.msg", "msg/BodyFrame.idl"}
+
+
+@pytest.mark.parametrize("executable, node_name", [("perception_node", "perception_node")])
+def test_node_executable_starts_the_node_without_an_activated_venv(executable, node_name):
+    """What `ros2 run demos_ros <executable>` and launch_ros start: lib/demos_ros/<executable>."""
+    shim = PREFIX / "lib" / "demos_ros" / executable
+    assert shim.is_file() and os.access(shim, os.X_OK)
+    env = {k: v for k, v in os.environ.items() if k != "VIRTUAL_ENV"}
+    env["PATH"] = "/usr/bin:/bin"  # the shim must find the venv's python by itself
+    proc = subprocess.Popen([str(shim), "--ros-args", "-r", f"__node:={node_name}_probe"], env=env, cwd="/",
+                            start_new_session=True, stdout=subprocess.PIPE, stderr=subprocess.STDOUT)
+    try:
+        with rclpy.init():
+            observer = Node("install_layout_observer")
+            deadline = time.monotonic() + 30.0
+            seen = False
+            while not seen and time.monotonic() < deadline and proc.poll() is None:
+                rclpy.spin_once(observer, timeout_sec=0.2)
+                seen = f"{node_name}_probe" in observer.get_node_names()
+            observer.destroy_node()
+    finally:
+        if proc.poll() is None:
+            os.killpg(proc.pid, signal.SIGINT)
+        try:
+            out, _ = proc.communicate(timeout=15)
+        except subprocess.TimeoutExpired:
+            os.killpg(proc.pid, signal.SIGKILL)
+            out, _ = proc.communicate()
+    assert seen, f"{executable} never joined the ROS graph; output:\n{out.decode()[-2000:]}"
+    assert proc.returncode == 0, f"exit code {proc.returncode} after SIGINT:\n{out.decode()[-2000:]}"
