@@ -105,13 +105,14 @@ def test_lightning_checkpoint_loads_and_decodes_like_vposer(tmp_path, caplog):
     assert not model.training
     z = torch.randn(16, 32, generator=torch.Generator().manual_seed(1))
     with torch.no_grad():
-        out = model.decode(z)
+        R = model.decode_matrot(z)
+        aa = model.decode(z)
         R_ref = _reference_decode(state, z)
-    np.testing.assert_allclose(out["pose_body_matrot"].numpy(), R_ref.numpy(), atol=1e-6)
-    aa_ref = Rotation.from_matrix(R_ref.reshape(-1, 3, 3).double().numpy()).as_rotvec()
-    got = Rotation.from_rotvec(out["pose_body"].reshape(-1, 3).double().numpy()).as_matrix()
-    np.testing.assert_allclose(got, Rotation.from_rotvec(aa_ref).as_matrix(), atol=1e-5)
-    assert out["pose_body"].shape == (16, 21, 3)
+    np.testing.assert_allclose(R.numpy(), R_ref.numpy(), atol=1e-6)
+    # axis-angle output: the same rotations (scipy as the independent converter)
+    got = Rotation.from_rotvec(aa.reshape(-1, 3).double().numpy()).as_matrix()
+    np.testing.assert_allclose(got, R_ref.reshape(-1, 3, 3).double().numpy(), atol=1e-5)
+    assert aa.shape == (16, 21, 3)
     # encoder: eval-mode BatchNorm with the stored running statistics
     pose = torch.randn(8, 21, 3, generator=torch.Generator().manual_seed(2)) * 0.3
     with torch.no_grad():
@@ -134,7 +135,7 @@ def test_plain_state_dict_and_experiment_directory(tmp_path):
     m2 = vp.VPoser.from_checkpoint(expdir)
     z = torch.zeros(1, 32)
     with torch.no_grad():
-        assert torch.allclose(m2.decode(z)["pose_body_matrot"], model.decode(z)["pose_body_matrot"])
+        assert torch.allclose(m2.decode_matrot(z), model.decode_matrot(z))
 
 
 def test_mismatched_checkpoint_names_missing_and_unexpected_keys(tmp_path):
@@ -165,9 +166,10 @@ def test_pickled_objects_need_trust(tmp_path):
 
 def test_decode_and_sample_shapes_and_errors():
     model = vp.VPoser().eval()
-    out = model.sample(5, generator=torch.Generator().manual_seed(0))
-    assert out["pose_body"].shape == (5, 21, 3) and out["pose_body_matrot"].shape == (5, 21, 3, 3)
-    R = out["pose_body_matrot"]
+    aa = model.sample(5, generator=torch.Generator().manual_seed(0))
+    assert aa.shape == (5, 21, 3)
+    R = model.decode_matrot(torch.randn(5, 32))
+    assert R.shape == (5, 21, 3, 3)
     eye = torch.eye(3).expand_as(R)
     assert torch.allclose(R @ R.transpose(-1, -2), eye, atol=1e-5)
     with pytest.raises(ValueError, match="theta_p"):
@@ -202,8 +204,8 @@ def test_train_prior_reduces_loss_and_reconstruction_error():
     R_gt = torch.from_numpy(Rotation.from_rotvec(poses.reshape(-1, 3).astype(np.float64))
                             .as_matrix().astype(np.float32)).view(-1, 21, 3, 3)
     with torch.no_grad():
-        err_trained = vp.geodesic_angle(model.decode(model.encode(P).loc)["pose_body_matrot"], R_gt).mean()
-        err_untrained = vp.geodesic_angle(untrained.decode(untrained.encode(P).loc)["pose_body_matrot"], R_gt).mean()
+        err_trained = vp.geodesic_angle(model.decode_matrot(model.encode(P).loc), R_gt).mean()
+        err_untrained = vp.geodesic_angle(untrained.decode_matrot(untrained.encode(P).loc), R_gt).mean()
     print(f"mean geodesic reconstruction error: untrained {err_untrained:.3f} rad, trained {err_trained:.3f} rad")
     assert err_trained < 0.5 * err_untrained
     # a trained model round-trips through its own checkpoint format
@@ -226,3 +228,18 @@ def test_split_hand_pca():
     np.testing.assert_array_equal(right, theta_h[:, 12:])
     with pytest.raises(ValueError, match="24"):
         vp.split_hand_pca(np.zeros(12))
+
+
+def test_vposer_is_a_pose_prior_for_the_body_model():
+    """theta_p (B, 32) through the body model equals its decoded axis-angle pose."""
+    model_mod = pytest.importorskip("demos_ros.core.body.model")
+    body = model_mod.BodyModel.from_config()
+    prior = vp.VPoser.from_state_dict(_random_v2_state(seed=7))
+    theta_p = 0.5 * torch.randn(2, 32, generator=torch.Generator().manual_seed(3))
+    t = torch.tensor([[0.0, 0.0, 1.0], [1.0, 2.0, 1.0]])
+    r = torch.zeros(2, 3)
+    with torch.no_grad():
+        via_latent = body.forward(model_mod.BodyParams(t=t, r=r, body_pose=theta_p), prior=prior)
+        via_aa = body.forward(model_mod.BodyParams(t=t, r=r, body_pose=prior.decode(theta_p)))
+    assert via_latent.vertices.shape == (2, body.num_vertices, 3)
+    torch.testing.assert_close(via_latent.vertices, via_aa.vertices)

@@ -168,27 +168,35 @@ class VPoser(nn.Module):
             )
         return self.encoder_net(pose_body)
 
-    def decode(self, theta_p: torch.Tensor) -> dict[str, torch.Tensor]:
-        """theta_p (B, 32) -> {'pose_body': (B, 21, 3) axis-angle, 'pose_body_matrot': (B, 21, 3, 3)}."""
+    def decode_matrot(self, theta_p: torch.Tensor) -> torch.Tensor:
+        """theta_p (B, 32) -> (B, 21, 3, 3) body joint rotation matrices."""
         if theta_p.ndim != 2 or theta_p.shape[1] != self.latent_dim:
             raise ValueError(
                 f"VPoser.decode: expected theta_p of shape (B, {self.latent_dim}), "
                 f"got {tuple(theta_p.shape)}"
             )
-        R = self.decoder_net(theta_p)  # (B, 21, 3, 3)
-        return {"pose_body": rotations.matrix_to_axis_angle(R), "pose_body_matrot": R}
+        return self.decoder_net(theta_p)  # (B, 21, 3, 3)
+
+    def decode(self, theta_p: torch.Tensor) -> torch.Tensor:
+        """theta_p (B, 32) -> pose_body (B, 21, 3) axis-angle.
+
+        This is the pose-prior interface of the body model
+        (``demos_ros.core.body.model.PosePrior``); :meth:`decode_matrot`
+        gives the rotation matrices.
+        """
+        return rotations.matrix_to_axis_angle(self.decode_matrot(theta_p))
 
     def forward(self, pose_body: torch.Tensor) -> dict[str, Any]:
         """Encode, sample theta_p with the reparameterisation trick, decode."""
         q_z = self.encode(pose_body)
         theta_p = q_z.rsample()  # (B, 32)
-        out: dict[str, Any] = dict(self.decode(theta_p))
-        out.update(q_z=q_z, theta_p=theta_p)
-        return out
+        R = self.decode_matrot(theta_p)  # (B, 21, 3, 3)
+        return {"pose_body": rotations.matrix_to_axis_angle(R), "pose_body_matrot": R,
+                "q_z": q_z, "theta_p": theta_p}
 
     @torch.no_grad()
-    def sample(self, num: int, generator: torch.Generator | None = None) -> dict[str, torch.Tensor]:
-        """Decode ``num`` draws of theta_p ~ N(0, I)."""
+    def sample(self, num: int, generator: torch.Generator | None = None) -> torch.Tensor:
+        """Decode ``num`` draws of theta_p ~ N(0, I) -> (num, 21, 3) axis-angle."""
         p = next(self.parameters())
         z = torch.randn(num, self.latent_dim, generator=generator, dtype=p.dtype, device=p.device)
         return self.decode(z)
