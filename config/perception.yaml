@@ -16,6 +16,6 @@ perception:
   bev_clearance: 0.9          # m above the camera plane: higher points ignored, lower ones D = 0
   bep_empty_depth: 2.0        # m, D of empty BEV bins (elevation C0 - 2.0)
   # density and index (once per cloud)
-  voxel_size: 0.07            # m voxel down-sampling; 0 disables
+  voxel_size: 0.1             # m voxel down-sampling; 0 disables (see config.py for why 0.1)
   voxel_dense_max_cells: 8000000
   index_cell_size: null       # m, k-nearest grid cell; null = automatic

@@ -56,45 +56,67 @@ def as_soa(points=None, x=None, y=None, z=None) -> tuple[np.ndarray, np.ndarray,
     return out
 
 
+_ARANGE = np.arange(0, dtype=np.int32)
+
+
+def _arange32(n: int) -> np.ndarray:
+    """Read-only 0..n-1 int32 (cached: ingest runs for every cloud message)."""
+    global _ARANGE
+    if _ARANGE.shape[0] < n:
+        _ARANGE = np.arange(max(n, 2 * _ARANGE.shape[0]), dtype=np.int32)
+        _ARANGE.flags.writeable = False
+    return _ARANGE[:n]
+
+
 def voxel_downsample_indices(
-    x: np.ndarray, y: np.ndarray, z: np.ndarray, voxel_size: float, dense_max_cells: int = 8_000_000
+    x: np.ndarray,
+    y: np.ndarray,
+    z: np.ndarray,
+    voxel_size: float,
+    dense_max_cells: int = 8_000_000,
+    bounds: tuple[tuple[float, float], ...] | None = None,
 ) -> np.ndarray:
     """Indices of one point per occupied voxel of edge ``voxel_size``.
 
     Voxel (i, j, k) holds the points with floor(x * (1 / voxel_size)) == i
-    (same for y, z; the product is taken in float32).  Which input point represents a voxel is unspecified but
-    deterministic (a real input point, not a centroid: no smoothing across
-    surfaces).  Uses a dense occupancy grid over the bounding box when it has
-    at most ``dense_max_cells`` cells (one scatter, no sort), else a sort of
-    64-bit voxel keys.  Returns int64 (N',) indices, sorted by voxel.
+    (same for y, z; the product is taken in float32), so voxels are aligned
+    to the world origin.  Which input point represents a voxel is
+    unspecified but deterministic: a real input point, not a centroid (no
+    smoothing across surfaces; at a surface border, e.g. a box edge, the kept
+    point may lie up to one voxel below the top).  Uses a dense occupancy
+    grid over the bounding box when it has at most ``dense_max_cells`` cells
+    (one scatter, no sort), else a sort of 64-bit voxel keys.  ``bounds``
+    ((xmin, xmax), (ymin, ymax), (zmin, zmax)) saves a pass when known.
+    Returns (N',) int32 indices, ordered by voxel.
     """
     (N,) = x.shape
     if N == 0:
-        return np.zeros(0, np.int64)
+        return np.zeros(0, np.int32)
+    if bounds is None:
+        bounds = tuple((float(a.min()), float(a.max())) for a in (x, y, z))
     inv = np.float32(1.0 / voxel_size)
     keys = []
     dims = []
-    for a in (y, x, z):  # order of the linear key: y-major, then x, then z
-        lo = math.floor(float(a.min() * inv))  # float32 product, as for every point
+    for a, (amin, amax) in ((y, bounds[1]), (x, bounds[0]), (z, bounds[2])):  # key order: y, x, z
+        lo = np.float32(math.floor(float(np.float32(amin) * inv)))  # float32 product, as for every point
         k = a * inv
-        k -= np.float32(lo)
-        ki = k.astype(np.int32)  # truncation == floor: k >= 0 (rounding may give -0.x -> 0)
-        keys.append(ki)
-        dims.append(int(ki.max()) + 1)
+        k -= lo
+        keys.append(k.astype(np.int32))  # truncation == floor: k >= 0 (rounding may give -0.x -> 0)
+        dims.append(int((np.float32(amax) * inv) - lo) + 1)  # same float32 ops: key of the max point
     ny, nx, nz = dims
     n_cells = ny * nx * nz
     if n_cells <= dense_max_cells:
-        lin = keys[0] * np.int32(nx)
+        lin = keys[0]
+        lin *= np.int32(nx)
         lin += keys[1]
         lin *= np.int32(nz)
         lin += keys[2]  # (N,) int32 linear voxel key
         rep = np.full(n_cells, -1, np.int32)
-        rep[lin] = np.arange(N, dtype=np.int32)  # any one point per voxel wins
-        occupied = rep[rep >= 0]
-        return occupied.astype(np.int64)
+        rep[lin] = _arange32(N)  # any one point per voxel wins
+        return rep[rep >= 0]
     lin64 = (keys[0].astype(np.int64) * nx + keys[1]) * nz + keys[2]
     _, first = np.unique(lin64, return_index=True)
-    return first.astype(np.int64)
+    return first.astype(np.int32)
 
 
 class GridIndex(NamedTuple):
@@ -202,15 +224,17 @@ class SceneCloud:
         (N,) = x.shape
         self.cfg = cfg
         self.n_input = N
+        bounds = None
         if N:
             # min/max propagate NaN and show inf: a free finiteness check
-            bounds = [(float(a.min()), float(a.max())) for a in (x, y, z)]
+            bounds = tuple((float(a.min()), float(a.max())) for a in (x, y, z))
             if not all(math.isfinite(v) for b in bounds for v in b):
                 keep = np.isfinite(x) & np.isfinite(y) & np.isfinite(z)
                 x, y, z = x[keep], y[keep], z[keep]
+                bounds = None
         self.n_finite = x.shape[0]
         if cfg.voxel_size > 0 and x.shape[0]:
-            idx = voxel_downsample_indices(x, y, z, cfg.voxel_size, cfg.voxel_dense_max_cells)
+            idx = voxel_downsample_indices(x, y, z, cfg.voxel_size, cfg.voxel_dense_max_cells, bounds)
             x, y, z = x[idx], y[idx], z[idx]
         (n,) = x.shape
         if n:

@@ -28,8 +28,8 @@ class PerceptionConfig:
     L2: int = 18
     #: Angular depth (m) written to SAP bins that received no point (the paper's
     #: z-buffer default is +inf; a network needs a finite value, the mask says
-    #: which bins are empty).  5 m lies beyond the K1 radius of any scan at
-    #: the default voxel size (about 1.3-2 m, see bench/perception.py).
+    #: which bins are empty).  5 m lies beyond the K1 radius of room scans at
+    #: the default voxel size (about 1.8 m, see bench/perception.py).
     sap_empty_depth: float = 5.0
 
     # --- BEV Elevation Perception (BEP) -------------------------------------
@@ -64,13 +64,15 @@ class PerceptionConfig:
     # --- Density and index (once per cloud) ---------------------------------
     #: Voxel edge (m) of the down-sampling applied once to every incoming
     #: cloud (one input point kept per occupied voxel); 0 disables it.  The
-    #: paper's K1/K2 assume its scenes' density: 20 000 points must reach
-    #: the S/2 = 4.1 m border of the BEV square and 2 500 points should span
-    #: the body's surroundings (~1.5-2 m).  With 0.07 m voxels a surface
-    #: holds ~200 points/m^2 and the synthetic rooms of bench/perception.py
-    #: give r(K2) ~ 4-5 m and r(K1) ~ 1.5 m; a raw 1 M-point scan (voxel 0)
-    #: gives r(K2) well under 1 m (measured in the benchmark).
-    voxel_size: float = 0.07
+    #: paper's K1/K2 assume its scenes' density: the K2 = 20 000 nearest
+    #: points should reach the S/2 = 4.1 m border of the BEV square.  A raw
+    #: 1 M-point room scan gives r(K2) = 1.3 m (5 % of the square seen); in
+    #: the benchmark rooms (8 x 6 x 2.6 m with ceiling and furniture, from
+    #: 100 k to 1 M points) 0.1 m voxels give r(K2) = 4.0 m and
+    #: r(K1) = 1.8 m, 0.07 m only r(K2) = 2.9 m (bench/perception.py,
+    #: voxel sweep).  The kept point of a voxel may sit up to one voxel below
+    #: a surface's top at its border (box edges), never inside a top face.
+    voxel_size: float = 0.1
     #: Above this many dense voxel cells, down-sampling uses a sort instead of
     #: a dense grid (keeps memory bounded for very large scenes).
     voxel_dense_max_cells: int = 8_000_000
