@@ -9,7 +9,8 @@ A body is ``M(t, r, beta, theta_p, theta_h)`` (paper section 3.1):
 * ``betas (B, 10)``: shape;
 * body pose: ``(B, 21, 3)`` axis-angle of joints 1..21, or the ``(B, 32)``
   latent ``theta_p`` decoded by a pose prior (any object with
-  ``decode(z (B, 32)) -> (B, 21, 3)``, e.g. ``demos_ros.core.body.prior.VPoser``);
+  ``decode(z (B, 32))`` returning ``(B, 21, 3)`` axis-angle or a mapping
+  whose ``'pose_body'`` is, e.g. ``demos_ros.core.body.prior.VPoser``);
 * hand pose: ``(B, 2, P)`` PCA coefficients (left, right; ``P = 12`` so
   ``theta_h`` has 24 numbers) or ``(B, 2, 15, 3)`` axis-angle.
 
@@ -58,7 +59,7 @@ import logging
 import os
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any, Optional, Protocol, Union
+from typing import Any, Mapping, Optional, Protocol, Union
 
 import numpy as np
 import torch
@@ -88,7 +89,8 @@ class BodyModelError(ValueError):
 class PosePrior(Protocol):
     """What the body layer needs from a pose prior (e.g. VPoser)."""
 
-    def decode(self, z: torch.Tensor) -> torch.Tensor:  # (B, 32) -> (B, 21, 3)
+    def decode(self, z: torch.Tensor):
+        """(B, 32) latent -> (B, 21, 3) axis-angle, or a mapping with 'pose_body'."""
         ...
 
 
@@ -266,6 +268,12 @@ class BodyModel:
             self._layers[batch_size] = layer
         return layer
 
+    def rest_template(self) -> tuple[np.ndarray, np.ndarray]:
+        """Mean-shape rest ``(vertices (V, 3), joints (55, 3))`` in SMPL-X's frame (y up)."""
+        layer = self.layer(1)
+        v = layer.v_template.detach().cpu().numpy().astype(np.float64)
+        return v, layer.J_regressor.detach().cpu().numpy().astype(np.float64) @ v
+
     # ---------------------------------------------------------------- helpers
     def hand_pca_to_axis_angle(self, pca: torch.Tensor) -> torch.Tensor:
         """(B, 2, P) PCA coefficients -> (B, 2, 15, 3) axis-angle (flat hand mean)."""
@@ -301,7 +309,10 @@ class BodyModel:
                 raise BodyModelError(
                     "body_pose is a (B, 32) latent but no pose prior was given; pass "
                     "prior=VPoser(...) to BodyModel or forward(), or give (B, 21, 3) axis-angle")
-            bp = prior.decode(bp).to(dtype)
+            decoded = prior.decode(bp)
+            if isinstance(decoded, Mapping):  # VPoser returns {'pose_body': ..., ...}
+                decoded = decoded["pose_body"]
+            bp = decoded.to(dtype)
             _check(bp, "prior.decode(body_pose)", B, ((J.NUM_BODY_JOINTS, 3),))
         return bp.reshape(B, J.NUM_BODY_JOINTS * 3)                      # (B, 63)
 

@@ -60,7 +60,7 @@ log = logging.getLogger(__name__)
 
 #: Bump whenever the generated geometry changes; cached files carrying
 #: another version are regenerated.
-STANDIN_VERSION = 1
+STANDIN_VERSION = 2
 NUM_VERTICES = 10475          # SMPL-X's vertex count
 NUM_SHAPE_DIRS = 10           # betas
 NUM_EXPRESSION_DIRS = 10      # expression (zero in the stand-in)
@@ -470,17 +470,18 @@ def _skinning_weights(verts: np.ndarray, part_of: np.ndarray, parts: list[_Part]
             w_par = 1.0 - _smoothstep((d + p.blend) / (2 * p.blend))
             W[sel, J.PARENTS[p.bone]] += w_par
             w_other += w_par
-        if p.blend > 0:
-            for c in J.children(p.bone):
-                q = primary.get(c)
-                if q is None:
-                    continue
+        if p.blend > 0 or J.PARENTS[p.bone] < 0:   # rigid parts (nose, ears, eyes, jaw) stay rigid
+            kids = [primary[c] for c in J.children(p.bone) if c in primary]
+            for q in kids:
                 u = q.blend_dir()
-                rel = v - joints[c]
+                rel = v - joints[q.bone]
                 d = rel @ u
-                r_perp = np.linalg.norm(rel - d[:, None] * u, axis=1)
-                rho = max(q.w_a)
-                w_c = _smoothstep((d + q.blend) / (2 * q.blend)) * np.exp(-(r_perp / rho) ** 2)
+                w_c = _smoothstep((d + q.blend) / (2 * q.blend))
+                if len(kids) > 1:
+                    # several children (pelvis, chest, wrist): only near each child's axis
+                    r_perp = np.linalg.norm(rel - d[:, None] * u, axis=1)
+                    w_c = w_c * np.exp(-(r_perp / (1.5 * max(q.w_a))) ** 2)
+                c = q.bone
                 W[sel, c] += w_c
                 w_other += w_c
         W[sel, p.bone] += np.clip(1.0 - w_other, 0.0, None)
