@@ -272,3 +272,14 @@ def test_bev_edges_padding_and_camera_plane():
     # heading-aligned: at yaw pi/2 body forward is world +y
     p = perceive(SceneCloud.from_points(np.array([[0.0, 1.0, 0.0]]), cfg), root, math.pi / 2)
     assert list(zip(*np.nonzero(p.bep_mask))) == [(5, 4)]
+
+
+def test_sap_edges_after_heading_rotation():
+    """Headings at multiples of 10 deg put world-axis points exactly on longitude edges."""
+    cfg = PerceptionConfig(voxel_size=0.0)
+    axes = {0: (1, 0, 0), 90: (0, 1, 0), 180: (-1, 0, 0), -90: (0, -1, 0)}
+    for k in range(-36, 37, 1):
+        got = sap_bins_of(list(axes.values()), math.radians(10 * k), cfg)
+        # exact arithmetic: relative longitude (deg) = world - 10 k, an edge; bin above it
+        want = [(((w - 10 * k + 180) // 10) % cfg.L1, cfg.L2 // 2) for w in axes]
+        assert got == want, k
