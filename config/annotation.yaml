@@ -4,6 +4,7 @@ annotation:
   contact_distance: 0.05      # m, vertex-scene contact threshold (PROX/POSA-style 5 cm)
   contact_fraction: 0.1       # share of a part's vertices that must touch
   contact_speed: 0.2          # m/s, a part is still below this mean vertex speed
+  speed_estimate: central     # or min_one_sided: no 1-frame stance-start delay
   speed_smoothing_frames: 3   # odd, centred running median of part speed (0.1 s)
   min_anchor_frames: 3        # anchors shorter than this are dropped
   anchor_gap_frames: 2        # drop-outs inside an anchor up to this long are filled

@@ -418,3 +418,15 @@ def test_bad_inputs_raise_clear_errors():
         annotate(X, lambda p: np.zeros(3), body.parts)
     one = annotate(X[:1], scene, body.parts)  # a single frame is allowed (speed 0)
     assert one.states.shape == (1,)
+
+
+def test_one_sided_speed_removes_the_stance_start_delay():
+    """With strikes on whole frames, min_one_sided detects them on the strike frame."""
+    C = 30.0
+    X, parts, scene, states_gt, phase_gt = walk_sequence(C=C, n_steps=9, stride=1.0)
+    central = annotate(X, scene, parts, CFG, FPS)
+    one_sided = annotate(X, scene, parts, dataclasses.replace(CFG, speed_estimate="min_one_sided"), FPS)
+    _, err_c = _report("idle-walk-idle C=30, central", central, states_gt, phase_gt)
+    acc, err_o = _report("idle-walk-idle C=30, min_one_sided", one_sided, states_gt, phase_gt)
+    assert acc >= 0.95
+    assert err_o.mean() < 0.01 < err_c.mean()

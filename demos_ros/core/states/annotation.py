@@ -17,9 +17,10 @@ at frame t when
    vertex", so one stray vertex does not make contact and a rolling foot
    whose heel alone touches still does), and
 2. **still**: its speed -- the mean over its vertices of the central-
-   difference vertex speed at ``fps`` (one-sided at the ends), smoothed by a
-   centred running median of ``speed_smoothing_frames`` -- is below
-   ``contact_speed``.
+   difference vertex speed at ``fps`` (one-sided at the ends; or, with
+   ``speed_estimate: min_one_sided``, the smaller of the backward and forward
+   speeds), smoothed by a centred running median of
+   ``speed_smoothing_frames`` -- is below ``contact_speed``.
 
 The per-part anchor flags are then cleaned in time: drop-outs of at most
 ``anchor_gap_frames`` inside an anchor are filled, and anchors shorter than
@@ -68,7 +69,7 @@ locomotion; at the first frame of a run omega is the run's initial rate.
 from __future__ import annotations
 
 import dataclasses
-from typing import Callable, Mapping, Sequence
+from typing import Callable, Literal, Mapping, Sequence
 
 import numpy as np
 
@@ -101,6 +102,11 @@ class AnnotationConfig:
     # frame at 30 FPS) tolerates the frame-to-frame jitter of per-frame
     # fitted data such as PROX while rejecting sliding.
     contact_speed: float = 0.2
+    # How the part speed is estimated: "central" differences, or
+    # "min_one_sided" (min of backward and forward speed), which removes the
+    # ~1 frame by which central differences delay the detected stance start
+    # of a foot that lands with speed (see part_speed).
+    speed_estimate: Literal["central", "min_one_sided"] = "central"
     # frames, odd. Centred running median of the part speed (3 = 0.1 s): it
     # suppresses single-frame jitter without delaying stance onsets.
     speed_smoothing_frames: int = 3
@@ -123,6 +129,10 @@ class AnnotationConfig:
             raise ValueError(f"annotation.contact_distance must be > 0 m, got {self.contact_distance}")
         if not 0 < self.contact_fraction <= 1:
             raise ValueError(f"annotation.contact_fraction must be in (0, 1], got {self.contact_fraction}")
+        if self.speed_estimate not in ("central", "min_one_sided"):
+            raise ValueError(
+                f"annotation.speed_estimate must be 'central' or 'min_one_sided', got {self.speed_estimate!r}"
+            )
         if not self.contact_speed > 0:
             raise ValueError(f"annotation.contact_speed must be > 0 m/s, got {self.contact_speed}")
         if self.speed_smoothing_frames < 1 or self.speed_smoothing_frames % 2 == 0:
@@ -301,6 +311,28 @@ def locomotion_phase(
     return p32, omega.astype(np.float32)
 
 
+def part_speed(Xp: np.ndarray, offsets: np.ndarray, counts: np.ndarray, fps: float,
+               estimate: str = "central") -> np.ndarray:
+    """Mean vertex speed of each part, (T, Vp, 3) part vertices -> (T, P) m/s.
+
+    ``"central"``: central differences ``(x[t+1] - x[t-1]) / 2`` (one-sided at
+    the ends).  ``"min_one_sided"``: the smaller of the part's mean backward
+    and mean forward speed, so a part is still on every frame it does not
+    leave or arrive at -- the frame a foot lands on already counts as still.
+    """
+    T, Vp, _ = Xp.shape
+    if T < 2:
+        return np.zeros((T, len(counts)))
+    if estimate == "central":
+        vspeed = np.linalg.norm(np.gradient(Xp, axis=0), axis=-1) * fps  # (T, Vp)
+        return np.add.reduceat(vspeed, offsets, axis=1) / counts  # (T, P)
+    step = np.linalg.norm(np.diff(Xp, axis=0), axis=-1) * fps  # (T-1, Vp) between frames
+    step = np.add.reduceat(step, offsets, axis=1) / counts  # (T-1, P)
+    backward = np.concatenate([step[:1], step], axis=0)  # (T, P): frame t-1 -> t
+    forward = np.concatenate([step, step[-1:]], axis=0)  # (T, P): frame t -> t+1
+    return np.minimum(backward, forward)
+
+
 # --------------------------------------------------------------------------
 # main entry point
 # --------------------------------------------------------------------------
@@ -369,12 +401,7 @@ def annotate(
     near = (d.reshape(T, Vp) < cfg.contact_distance).astype(np.float64)  # (T, Vp)
     frac = np.add.reduceat(near, offsets, axis=1) / counts  # (T, P)
 
-    if T > 1:
-        vel = np.gradient(Xp, axis=0) * fps  # (T, Vp, 3) central differences, m/s
-        vspeed = np.linalg.norm(vel, axis=-1)  # (T, Vp)
-    else:
-        vspeed = np.zeros((T, Vp))
-    speed = np.add.reduceat(vspeed, offsets, axis=1) / counts  # (T, P) mean vertex speed
+    speed = part_speed(Xp, offsets, counts, fps, cfg.speed_estimate)  # (T, P) m/s
     speed = _moving_median(speed, cfg.speed_smoothing_frames)
 
     raw = (frac >= cfg.contact_fraction) & (speed < cfg.contact_speed)  # (T, P)
