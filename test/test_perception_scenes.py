@@ -283,3 +283,28 @@ def test_sap_edges_after_heading_rotation():
         # exact arithmetic: relative longitude (deg) = world - 10 k, an edge; bin above it
         want = [(((w - 10 * k + 180) // 10) % cfg.L1, cfg.L2 // 2) for w in axes]
         assert got == want, k
+
+
+@pytest.mark.parametrize("heading_aligned", [True, False])
+def test_bin_centre_helpers_match_the_maps(heading_aligned):
+    """The helpers the RViz node draws with put every seen bin where its point is."""
+    cfg = PerceptionConfig(voxel_size=0.0, heading_aligned_bev=heading_aligned)
+    rng = np.random.default_rng(7)
+    root = np.array([0.4, -1.2, 0.9])
+    for _ in range(20):
+        q = root + rng.uniform([-4, -4, -1.5], [4, 4, 0.5])
+        yaw = float(rng.uniform(-4, 4))
+        p = perceive(SceneCloud.from_points(q[None], cfg), root, yaw)
+        (a,), (b,) = np.nonzero(p.bep_mask) if p.bep_mask.any() else ((None,), (None,))
+        if a is not None:
+            centre = bin_centres(root, yaw, cfg.S, cfg.M, heading_aligned)[a, b]
+            e = q[:2] - centre
+            psi = yaw if heading_aligned else 0.0
+            e_body = (math.cos(psi) * e[0] + math.sin(psi) * e[1], -math.sin(psi) * e[0] + math.cos(psi) * e[1])
+            assert np.abs(e_body).max() <= cfg.cell / 2 + 1e-9  # inside the (rotated) square cell
+        (i,), (j,) = np.nonzero(p.sap_mask)
+        d = bin_centre_directions(yaw, cfg.L1, cfg.L2)[i, j]
+        u = (q - root) / np.linalg.norm(q - root)
+        lon_err = math.atan2(d[0] * u[1] - d[1] * u[0], d[0] * u[0] + d[1] * u[1])  # azimuth difference
+        assert abs(lon_err) <= math.radians(5) + 1e-9
+        assert abs(math.asin(d[2]) - math.asin(u[2])) <= math.radians(5) + 1e-9
