@@ -16,8 +16,8 @@ import numpy as np
 
 from demos_ros.core.world.config import ScanConfig
 from demos_ros.core.world.geometry import primitive_aabb, primitive_sdf
-from demos_ros.core.world.mesh import SceneMesh, face_areas_normals, scene_mesh
-from demos_ros.core.world.scene import Scene
+from demos_ros.core.world.mesh import SceneMesh, face_areas_normals, primitive_mesh, scene_mesh
+from demos_ros.core.world.scene import Primitive, Scene
 
 #: Points this far off a face are tested for lying inside another solid.
 HIDDEN_FACE_PROBE = 0.002
@@ -43,11 +43,12 @@ def sample_surface(mesh: SceneMesh, density: float, rng: np.random.Generator):
     return pts, normals[face], face
 
 
-def hidden_mask(scene: Scene, points: np.ndarray, normals: np.ndarray, face_prim: np.ndarray) -> np.ndarray:
+def hidden_mask(prims: list[Primitive], points: np.ndarray, normals: np.ndarray,
+                face_prim: np.ndarray) -> np.ndarray:
     """(N,) True where a surface point's outside neighbourhood is inside another primitive."""
     probe = points + HIDDEN_FACE_PROBE * normals
     hidden = np.zeros(len(points), dtype=bool)
-    for k, prim in enumerate(scene.primitives()):
+    for k, prim in enumerate(prims):
         lo, hi = primitive_aabb(prim)
         cand = np.flatnonzero(np.all((probe >= lo) & (probe <= hi), axis=1) & (face_prim != k))
         if cand.size:
@@ -77,7 +78,7 @@ def sample_scan(scene: Scene, cfg: ScanConfig = ScanConfig(), seed: int = 0, sen
     rng = np.random.default_rng(seed)
     mesh = scene_mesh(scene) if mesh is None else mesh
     pts, nrm, face = sample_surface(mesh, cfg.density, rng)
-    keep = ~hidden_mask(scene, pts, nrm, mesh.face_primitive[face])
+    keep = ~hidden_mask(scene.primitives(), pts, nrm, mesh.face_primitive[face])
     keep &= pts[:, 2] >= -0.01                          # nothing is scanned below the ground
     pts, face = pts[keep], face[keep]
     if cfg.occlusion if occlusion is None else occlusion:
@@ -91,3 +92,19 @@ def sample_scan(scene: Scene, cfg: ScanConfig = ScanConfig(), seed: int = 0, sen
 def scan_points(scene: Scene, cfg: ScanConfig = ScanConfig(), seed: int = 0, **kwargs) -> np.ndarray:
     """Like :func:`sample_scan` but only the points (N, 3) float32."""
     return sample_scan(scene, cfg, seed, **kwargs).points
+
+
+def sample_primitives(prims: list[Primitive], density: float, rng: np.random.Generator) -> np.ndarray:
+    """Exposed-surface samples (N, 3) float32 of a set of primitives (hidden faces dropped)."""
+    verts, faces, fprim = [], [], []
+    off = 0
+    for k, p in enumerate(prims):
+        v, f = primitive_mesh(p)
+        verts.append(v)
+        faces.append(f + off)
+        fprim.append(np.full(len(f), k))
+        off += len(v)
+    mesh = SceneMesh(np.vstack(verts), np.vstack(faces), np.concatenate(fprim), np.concatenate(fprim))
+    pts, nrm, face = sample_surface(mesh, density, rng)
+    keep = ~hidden_mask(prims, pts, nrm, mesh.face_primitive[face])
+    return np.ascontiguousarray(pts[keep], dtype=np.float32)
