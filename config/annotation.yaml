@@ -9,4 +9,5 @@ annotation:
   min_anchor_frames: 3        # anchors shorter than this are dropped
   anchor_gap_frames: 2        # drop-outs inside an anchor up to this long are filled
   locomotion_gap_frames: 8    # IDLE/INVALID runs this short inside walking -> LOCOMOTION
+  lying_max_back_rise: 0.25   # m; back anchored is LYING only if its centroid rises less above the gluteus (null: paper's literal rule)
   default_step_time: 0.55     # s per step where a walk has < 2 gait events (~110 steps/min)

@@ -321,6 +321,11 @@ def test_precedence_rules():
     }
     A = np.array(list(rows), bool)
     np.testing.assert_array_equal(classify_states(A), np.array(list(rows.values()), np.int8))
+    # an upright trunk with its back anchored: leaning, not lying
+    lean = np.array([(0, 0, 1, 1), (1, 1, 1, 1), (1, 1, 0, 1), (0, 0, 0, 1), (0, 0, 1, 1)], bool)
+    upright = np.array([True, True, True, True, False])
+    np.testing.assert_array_equal(classify_states(lean, upright),
+                                  np.array([S.SITTING, S.SITTING, S.IDLE, S.INVALID, S.LYING], np.int8))
 
 
 def test_temporal_cleaning():

@@ -203,3 +203,25 @@ def test_lying_on_a_bed_height_box(body, parts):
     acc, _ = _report("lying on a 0.55 m bed", ann, np.full(40, S.LYING))
     assert acc == 1.0
     assert ann.part("back").all()
+
+
+def test_leaning_on_a_backrest_is_sitting_not_lying(body, parts):
+    pose = np.zeros((1, 21, 3))
+    pose[0, [L_HIP, R_HIP], 0] = -np.pi / 2
+    pose[0, [L_KNEE, R_KNEE], 0] = np.pi / 2
+    Lv = _forward(body, pose)[0]
+    feet = np.concatenate([parts["left_foot"], parts["right_foot"]])
+    Lv[:, 2] -= Lv[feet, 2].min()
+    glute, back = Lv[parts["gluteus"]], Lv[parts["back"]]
+    seat_h = glute[:, 2].min() - 0.003
+    seat = _box_cloud((glute[:, 0].min() - 0.05, -0.3, 0.0), (Lv[feet, 0].min() - 0.05, 0.3, seat_h))
+    rear = back[:, 0].min() - 0.003                     # a backrest touching the back
+    rest = _box_cloud((rear - 0.1, -0.3, seat_h), (rear, 0.3, seat_h + 0.6))
+    scene = point_cloud_distance(np.concatenate([_floor(), seat, rest]))
+    X = _jitter(Lv[None], 30)
+    ann = annotate(X, scene, parts, CFG, FPS)
+    assert ann.part("back").all() and ann.part("gluteus").all()   # both touch and are still
+    acc, _ = _report("leaning on a backrest", ann, np.full(30, S.SITTING))
+    assert acc == 1.0
+    literal = annotate(X, scene, parts, dataclasses.replace(CFG, lying_max_back_rise=None), FPS)
+    assert np.all(literal.states == S.LYING)                        # the paper's literal rule

@@ -35,8 +35,12 @@ Rules are applied in this order (a later rule overrides an earlier one):
 * gluteus anchored -> SITTING, whatever the feet do (seated people keep
   their feet on the floor);
 * back anchored -> LYING, whatever else is anchored (a lying body usually
-  also rests its gluteus).  As in the paper's rule, a seated body leaning on
-  a backrest hard enough to anchor its back counts as lying;
+  also rests its gluteus) -- provided the trunk is not upright: with
+  ``lying_max_back_rise`` set (default 0.25 m) a back whose centroid is
+  more than that above the gluteus' centroid is a seated body leaning on a
+  backrest (or a standing one leaning on a wall) and the rules above apply.
+  ``lying_max_back_rise: null`` gives the paper's literal rule (any
+  anchored back is lying);
 * nothing anchored -> INVALID (excluded from training).
 
 Then short interruptions of walking are absorbed: a run of IDLE or INVALID
@@ -69,7 +73,7 @@ locomotion; at the first frame of a run omega is the run's initial rate.
 from __future__ import annotations
 
 import dataclasses
-from typing import Callable, Literal, Mapping, Sequence
+from typing import Callable, Literal, Mapping, Optional, Sequence
 
 import numpy as np
 
@@ -119,6 +123,12 @@ class AnnotationConfig:
     # locomotion: double support lasts ~10 % of a 1.0-1.6 s gait cycle,
     # i.e. up to ~5 frames at 30 FPS; 8 frames (0.27 s) leaves a margin.
     locomotion_gap_frames: int = 8
+    # m, or null. An anchored back means LYING only if the back's centroid
+    # rises less than this above the gluteus' centroid (trunk tilted more
+    # than ~50 deg from vertical: upright trunk ~0.4 m, supine ~0).  Without
+    # it (null, the paper's literal rule) a seated body leaning on a backrest
+    # or a standing one leaning on a wall is annotated as lying.
+    lying_max_back_rise: Optional[float] = 0.25
     # s. Duration of one step (half a stride) used for the phase rate where
     # a locomotion run has fewer than two gait events: 0.55 s is a cadence of
     # ~110 steps/min, mid-range of the typical 100-120.
@@ -142,6 +152,10 @@ class AnnotationConfig:
         for name in ("min_anchor_frames", "anchor_gap_frames", "locomotion_gap_frames"):
             if getattr(self, name) < 0:
                 raise ValueError(f"annotation.{name} must be >= 0, got {getattr(self, name)}")
+        if self.lying_max_back_rise is not None and not self.lying_max_back_rise > 0:
+            raise ValueError(
+                f"annotation.lying_max_back_rise must be > 0 m or null, got {self.lying_max_back_rise}"
+            )
         if not self.default_step_time > 0:
             raise ValueError(f"annotation.default_step_time must be > 0 s, got {self.default_step_time}")
 
@@ -207,9 +221,16 @@ def clean_anchor(flags: np.ndarray, gap_frames: int, min_frames: int) -> np.ndar
     return np.repeat(values, lengths)
 
 
-def classify_states(anchored: np.ndarray) -> np.ndarray:
-    """(T, 4) anchor flags in ANCHOR_PARTS order -> (T,) int8 states (precedence in the module doc)."""
+def classify_states(anchored: np.ndarray, back_upright: np.ndarray | None = None) -> np.ndarray:
+    """(T, 4) anchor flags in ANCHOR_PARTS order -> (T,) int8 states (precedence in the module doc).
+
+    ``back_upright`` (T,) bool, optional: frames whose trunk is upright; an
+    anchored back makes those frames LYING only when it is not upright (a
+    seated or standing body leaning on a backrest or a wall).
+    """
     lf, rf, gl, bk = anchored[:, _LF], anchored[:, _RF], anchored[:, _GL], anchored[:, _BK]
+    if back_upright is not None:
+        bk = bk & ~back_upright
     s = np.full(len(anchored), AnchorState.INVALID, np.int8)
     s[lf ^ rf] = AnchorState.LOCOMOTION
     s[lf & rf] = AnchorState.IDLE
@@ -408,7 +429,12 @@ def annotate(
     anchored = np.stack(
         [clean_anchor(raw[:, k], cfg.anchor_gap_frames, cfg.min_anchor_frames) for k in range(P)], axis=1
     )  # (T, P)
-    states = fill_locomotion_gaps(classify_states(anchored), cfg.locomotion_gap_frames)
+    back_upright = None
+    if cfg.lying_max_back_rise is not None:
+        # trunk direction proxy: height of the back's centroid over the gluteus' centroid
+        z_mean = np.add.reduceat(Xp[..., 2], offsets, axis=1) / counts  # (T, P)
+        back_upright = (z_mean[:, _BK] - z_mean[:, _GL]) > cfg.lying_max_back_rise  # (T,)
+    states = fill_locomotion_gaps(classify_states(anchored, back_upright), cfg.locomotion_gap_frames)
     phase, omega = locomotion_phase(
         states, anchored[:, _LF], anchored[:, _RF], fps, cfg.default_step_time
     )
