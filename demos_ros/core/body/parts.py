@@ -9,6 +9,9 @@ the vertex ids of those parts:
                                'right_heel', 'right_toe', 'gluteus', 'back',
                                'left_hand', 'right_hand'} -> sorted int64 ids
 
+``PART_VERTEX_IDS`` (module attribute, computed on first access) is the
+table of the model configured in ``config/body_model.yaml``.
+
 Which table applies to which model
 ----------------------------------
 * **Real SMPL-X files** (10 475 vertices, SMPL-X topology): the coarse body
@@ -233,3 +236,16 @@ def part_vertex_ids(model) -> dict[str, np.ndarray]:
     parts = _parts_for_file(str(model.model_file), np.asarray(v, np.float64).tobytes(),
                             np.asarray(j, np.float64).tobytes(), bool(model.is_standin))
     return {k: a.copy() for k, a in parts.items()}
+
+
+def __getattr__(name: str):
+    """``PART_VERTEX_IDS``: the anchor table of the model configured in
+    ``config/body_model.yaml`` (built on first access; prefer
+    :func:`part_vertex_ids` with the model you actually use)."""
+    if name == "PART_VERTEX_IDS":
+        from .model import BodyModel  # deferred: torch and smplx are heavy imports
+
+        table = part_vertex_ids(BodyModel.from_config())
+        globals()["PART_VERTEX_IDS"] = table
+        return table
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
