@@ -435,3 +435,21 @@ def test_one_sided_speed_removes_the_stance_start_delay():
     acc, err_o = _report("idle-walk-idle C=30, min_one_sided", one_sided, states_gt, phase_gt)
     assert acc >= 0.95
     assert err_o.mean() < 0.01 < err_c.mean()
+
+
+def test_point_cloud_distance_max_distance_and_errors():
+    from demos_ros.core.states.scene_distance import SceneDistanceError
+
+    floor = _floor_cloud(step=0.05)
+    full = point_cloud_distance(floor)
+    capped = point_cloud_distance(floor, max_distance=0.05)
+    q = np.random.default_rng(6).uniform([-1, -1, -0.2], [6, 1, 0.5], size=(300, 3))
+    d, dc = full(q), capped(q)
+    near = d < 0.05
+    np.testing.assert_allclose(dc[near], d[near])
+    assert np.all(np.isinf(dc[~near]))
+    np.testing.assert_allclose(d, np.sqrt(np.min(((q[:, None] - floor[None]) ** 2).sum(-1), 1)), atol=1e-12)
+    with pytest.raises(SceneDistanceError):
+        point_cloud_distance(np.full((4, 3), np.nan))
+    with pytest.raises(SceneDistanceError):
+        point_cloud_distance(np.zeros((4, 2)))

@@ -20,11 +20,16 @@ class SceneDistanceError(ValueError):
     """A scene given to a distance helper is empty or malformed."""
 
 
-def point_cloud_distance(points: np.ndarray, workers: int = 1) -> SceneDistance:
+def point_cloud_distance(
+    points: np.ndarray, workers: int = 1, max_distance: float | None = None
+) -> SceneDistance:
     """Distance to the nearest scene point, via a cKDTree built once here.
 
     ``points`` (N, 3) world coordinates.  The returned function maps (M, 3)
-    query points to (M,) float64 unsigned distances.  A scanned cloud
+    query points to (M,) float64 unsigned distances.  With ``max_distance``
+    (e.g. the annotation's ``contact_distance``) distances beyond it come
+    back as +inf, which lets the tree stop early: several times faster for
+    bodies mostly away from the scene.  A scanned cloud
     samples surfaces, so the distance of a vertex lying on a surface is at
     most about half the sample spacing: keep that spacing well below the
     contact threshold (5 cm by default; a 1-2 cm scan is fine).
@@ -32,6 +37,8 @@ def point_cloud_distance(points: np.ndarray, workers: int = 1) -> SceneDistance:
     P = np.asarray(points, dtype=np.float64)
     if P.ndim != 2 or P.shape[1] != 3:
         raise SceneDistanceError(f"point_cloud_distance: points must be (N, 3), got {P.shape}")
+    if max_distance is not None and not max_distance > 0:
+        raise SceneDistanceError(f"point_cloud_distance: max_distance must be > 0, got {max_distance}")
     P = P[np.isfinite(P).all(axis=1)]
     if len(P) == 0:
         raise SceneDistanceError("point_cloud_distance: the scene has no finite point")
@@ -39,7 +46,10 @@ def point_cloud_distance(points: np.ndarray, workers: int = 1) -> SceneDistance:
 
     def distance(q: np.ndarray) -> np.ndarray:
         Q = np.asarray(q, dtype=np.float64).reshape(-1, 3)  # (M, 3)
-        d, _ = tree.query(Q, k=1, workers=workers)
+        if max_distance is None:
+            d, _ = tree.query(Q, k=1, workers=workers)
+        else:
+            d, _ = tree.query(Q, k=1, workers=workers, distance_upper_bound=max_distance)
         return d
 
     return distance
