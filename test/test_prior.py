@@ -208,8 +208,17 @@ def test_train_prior_reduces_loss_and_reconstruction_error():
         err_untrained = vp.geodesic_angle(untrained.decode_matrot(untrained.encode(P).loc), R_gt).mean()
     print(f"mean geodesic reconstruction error: untrained {err_untrained:.3f} rad, trained {err_trained:.3f} rad")
     assert err_trained < 0.5 * err_untrained
-    # a trained model round-trips through its own checkpoint format
-    assert set(model.state_dict()) == set(V2_SHAPES)
+
+
+def test_trained_prior_round_trips_through_save(tmp_path):
+    poses = _synthetic_poses(128, np.random.default_rng(1))
+    model, _ = vp.train_prior(poses, vp.PriorTrainConfig(epochs=1, batch_size=64, num_neurons=64))
+    path = model.save(tmp_path / "prior" / "own_prior.pt")
+    loaded = vp.VPoser.from_checkpoint(path)
+    assert loaded.num_neurons == 64 and loaded.latent_dim == 32
+    z = torch.randn(4, 32)
+    with torch.no_grad():
+        torch.testing.assert_close(loaded.decode(z), model.decode(z))
 
 
 def test_train_prior_rejects_bad_input():

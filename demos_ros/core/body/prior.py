@@ -201,7 +201,14 @@ class VPoser(nn.Module):
         z = torch.randn(num, self.latent_dim, generator=generator, dtype=p.dtype, device=p.device)
         return self.decode(z)
 
-    # -- loading -----------------------------------------------------------
+    # -- saving / loading --------------------------------------------------
+    def save(self, path: os.PathLike | str) -> Path:
+        """Write the weights as a plain state dict (VPoser v2 names); reload with :meth:`from_checkpoint`."""
+        path = Path(path)
+        path.parent.mkdir(parents=True, exist_ok=True)
+        torch.save(self.state_dict(), path)
+        return path
+
     @classmethod
     def from_state_dict(cls, state: Mapping[str, torch.Tensor], **kwargs: Any) -> "VPoser":
         """Build from a state dict with VPoser v2 names; see :meth:`from_checkpoint`."""

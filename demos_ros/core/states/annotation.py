@@ -69,6 +69,12 @@ event at all the run starts at 0.25 if the left foot is the anchored one
 A stance start at the very first frame of the sequence is not an event (the
 stance began before the recording).  Phase and omega are 0 outside
 locomotion; at the first frame of a run omega is the run's initial rate.
+
+Timing: an event is the first frame a foot is *detected* anchored.  With
+central differences that is about one frame after a foot that lands with
+speed touches down (the difference still sees the last swing frame), so the
+phase lags the physical strike by a near-constant 0.5-2 frames; omega is
+unaffected.  ``speed_estimate: min_one_sided`` removes the extra frame.
 """
 from __future__ import annotations
 
