@@ -293,3 +293,15 @@ def test_default_config_generates_the_standin_in_the_cache(tmp_path, monkeypatch
     m = BodyModel.from_config(BodyModelConfig(gender="female"))
     assert m.model_file == tmp_path / "body_models" / "smplx" / "SMPLX_FEMALE.npz"
     assert m.is_standin
+
+
+def test_gradients_reach_every_parameter(bm, h0):
+    t = torch.tensor([[0.0, 0.0, h0]], requires_grad=True)
+    r = torch.tensor([[1.0, 0.0, 0.0, 0.0, 1.0, 0.0]], requires_grad=True)
+    betas = torch.zeros(1, 10, requires_grad=True)
+    pose = torch.full((1, 21, 3), 0.1, requires_grad=True)
+    hands = torch.full((1, 2, 12), 0.1, requires_grad=True)
+    out = bm(BodyParams(t=t, r=r, betas=betas, body_pose=pose, hand_pose=hands))
+    (out.vertices[..., 0].sum() + out.joints[..., 2].sum()).backward()
+    for name, x in (("t", t), ("r", r), ("betas", betas), ("body_pose", pose), ("hand_pose", hands)):
+        assert x.grad is not None and torch.isfinite(x.grad).all() and x.grad.abs().sum() > 0, name
