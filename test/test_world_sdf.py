@@ -127,3 +127,24 @@ def test_gradient_matches_finite_differences_and_border_clamp():
     assert np.allclose(g[away], fd[away], atol=2e-3)
     outside = grid.grid_max + np.array([[1.0, 0.0, 0.0]])
     assert np.allclose(grid.distance(outside), grid.distance(grid.grid_max[None]))
+
+
+def test_exported_scene_folder_reads_back(tmp_path):
+    from demos_ros.core.world.config import ScanConfig, WorldConfig
+    from demos_ros.core.world.export import export_scene, load_exported
+
+    cfg = WorldConfig(sdf=SDFConfig(dim=32), scan=ScanConfig(density=50.0))
+    scene = generate_room(6)
+    out = export_scene(scene, tmp_path, cfg)
+    back = load_exported(tmp_path, scene.scene_id)
+    assert back.scene == scene
+    assert np.array_equal(back.sdf.values, out.sdf.values) and np.array_equal(back.cloud, out.cloud)
+    assert (tmp_path / "sdf" / f"{scene.scene_id}_sdf.npy").is_file()
+    # the mesh file is a valid PLY that open3d reads with all triangles
+    import open3d as o3d
+
+    m = o3d.io.read_triangle_mesh(str(out.paths["mesh"]))
+    assert len(m.triangles) == sum(12 if p.shape == "box" else 80 for p in scene.primitives())
+    # the scan lies on the surface: SDF near zero at cloud points (noise 5 mm, grid interpolation)
+    d = back.sdf.distance(back.cloud[back.cloud[:, 2] < back.sdf.grid_max[2]])
+    assert np.median(np.abs(d)) < 0.03

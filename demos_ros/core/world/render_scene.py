@@ -1,7 +1,9 @@
 """Picture of a generated scene: top-down plan (footprints, free floor, seats,
-beds, doors, a planned path) and a perspective view of its scan.
+beds, doors, a planned path) and a perspective view of its scan; or, with
+``--scenario``, three top-down snapshots of a scenario's cloud stream.
 
     python -m demos_ros.core.world.render_scene --seed 0 --kind room --out /tmp/room.png
+    python -m demos_ros.core.world.render_scene --scenario forklift_across --out /tmp/fork.png
 """
 from __future__ import annotations
 
@@ -79,7 +81,7 @@ def render(scene, cfg: WorldConfig, out: Path, occlusion: bool = True, seed: int
     if len(cloud) > 60000:
         cloud = cloud[np.random.default_rng(0).choice(len(cloud), 60000, replace=False)]
     ax3 = fig.add_subplot(1, 2, 2, projection="3d")
-    keep = cloud[:, 2] < min(scene.height, 3.0) - 0.05
+    keep = cloud[:, 2] < min(scene.height - 0.2, 2.4)          # ceiling cut away for the view
     c = cloud[keep]
     ax3.scatter(c[:, 0], c[:, 1], c[:, 2], c=c[:, 2], s=0.3, cmap="viridis")
     ax3.set_title(f"scan ({'occluded from sensor' if occlusion else 'all surfaces'}), {len(cloud)} pts")
@@ -94,15 +96,64 @@ def render(scene, cfg: WorldConfig, out: Path, occlusion: bool = True, seed: int
     return out
 
 
+def render_scenario(name: str, seed: int, cfg: WorldConfig, out: Path, person: str = "capsule") -> Path:
+    """Top-down picture of a scenario: body path, obstacle tracks, cloud snapshots at three times."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    from demos_ros.core.world.scenarios import build_scenario
+
+    kwargs = {"person": person} if name in ("person_crossing", "two_people_towards", "doorway_blocked") else {}
+    sc = build_scenario(name, seed, cfg, **kwargs)
+    static = sample_scan(sc.scene, cfg.scan, seed=seed).points
+    ds = sc.dynamic(static, cfg.dynamic.rate)
+    path = sc.reference_path
+    t_mid = 0.5 * path.length / sc.body_speed
+    times = [max(t_mid - 1.5, 0.0), t_mid, t_mid + 1.5]
+    fig, axs = plt.subplots(1, 3, figsize=(18, 6))
+    for ax, t in zip(axs, times):
+        cloud = ds.cloud_at(t)
+        st = cloud[: len(static)]
+        low = st[(st[:, 2] > 0.05) & (st[:, 2] < 2.0)]
+        ax.scatter(low[:, 0], low[:, 1], s=0.2, c="0.6")
+        dynp = cloud[len(static):]
+        if len(dynp):
+            ax.scatter(dynp[:, 0], dynp[:, 1], s=0.6, c="tab:red")
+        ax.plot(path.points[:, 0], path.points[:, 1], "-", color="tab:green", lw=1.5)
+        s_body = min(t * sc.body_speed, path.length)
+        k = int(np.argmin(np.abs(np.r_[0, np.cumsum(np.linalg.norm(np.diff(path.points, axis=0), axis=1))] - s_body)))
+        ax.plot(*path.points[k], "o", color="tab:green", ms=9)
+        for o in sc.obstacles:
+            w = o.trajectory.waypoints
+            ax.plot(w[:, 0], w[:, 1], "--", color="tab:red", lw=0.8)
+        g = sc.goal_at(t)
+        ax.plot(g[0], g[1], "*", color="gold", ms=14)
+        ax.set_aspect("equal")
+        ax.set_title(f"{name} seed {seed}: t = {t:.1f} s ({len(cloud)} pts)")
+    fig.tight_layout()
+    out = Path(out)
+    out.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(out, dpi=80)
+    plt.close(fig)
+    return out
+
+
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--seed", type=int, default=0)
     ap.add_argument("--kind", default="room", choices=["room", "hall", "street"])
     ap.add_argument("--out", type=Path, required=True)
     ap.add_argument("--no-occlusion", action="store_true", help="scan all surfaces, not only visible ones")
+    ap.add_argument("--scenario", default=None, help="draw a scenario preset instead (e.g. person_crossing)")
+    ap.add_argument("--person", default="capsule", choices=["capsule", "body"], help="people in scenarios")
     a = ap.parse_args(argv)
     logging.basicConfig(level=logging.INFO)
     cfg = WorldConfig.from_config()
+    if a.scenario:
+        log.info("wrote %s", render_scenario(a.scenario, a.seed, cfg, a.out, a.person))
+        return 0
     scene = generate_scene(a.seed, a.kind, cfg)
     path = render(scene, cfg, a.out, occlusion=not a.no_occlusion, seed=a.seed)
     log.info("wrote %s", path)
