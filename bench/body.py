@@ -210,7 +210,9 @@ def main() -> None:
               f"{r['body_layer']['p95_ms']:.2f} | {r['per_body_ms']:.2f} | "
               f"{r['raw_smplx']['p50_ms']:.2f} | x{r['overhead_ratio']:.2f} |")
     print()
-    print("profile, batch-60 forward (self CPU time per forward):")
+    print("profile, batch-60 forward (self CPU time per forward; in smplx.lbs aten::bmm is the "
+          "skinning W @ A and the per-vertex 4x4 apply, aten::mm the pose-corrective posedirs "
+          "product, zero-valued but still computed for the stand-in):")
     for row in out["profile_batch60"]:
         print(f"  {row['op']:<28} {row['self_ms_per_forward']:8.2f} ms  {100 * row['share']:5.1f} %")
     a = out["annotation_60_frames"]
