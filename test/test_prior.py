@@ -252,3 +252,13 @@ def test_vposer_is_a_pose_prior_for_the_body_model():
         via_aa = body.forward(model_mod.BodyParams(t=t, r=r, body_pose=prior.decode(theta_p)))
     assert via_latent.vertices.shape == (2, body.num_vertices, 3)
     torch.testing.assert_close(via_latent.vertices, via_aa.vertices)
+
+
+def test_train_prior_is_deterministic_and_leaves_global_rng_alone():
+    poses = _synthetic_poses(128, np.random.default_rng(2))
+    cfg = vp.PriorTrainConfig(epochs=2, batch_size=64, num_neurons=64, seed=5)
+    state = torch.random.get_rng_state()
+    _, h1 = vp.train_prior(poses, cfg)
+    assert torch.equal(torch.random.get_rng_state(), state)
+    _, h2 = vp.train_prior(poses, cfg)
+    assert h1 == h2

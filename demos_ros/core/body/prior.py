@@ -437,8 +437,16 @@ def train_prior(
         raise ValueError(f"train_prior: need at least 2 poses (BatchNorm), got {N}")
     if not torch.isfinite(P).all():
         raise ValueError("train_prior: poses contain NaN or inf")
+    # seeded, without disturbing the caller's global torch RNG (CPU)
+    with torch.random.fork_rng(devices=[]):
+        torch.manual_seed(cfg.seed)  # init of a new model, dropout and rsample() noise
+        model, history = _train_loop(P, cfg, model)
+    return TrainedPrior(model, history)
+
+
+def _train_loop(P: torch.Tensor, cfg: PriorTrainConfig, model: VPoser | None):
+    N = P.shape[0]
     gen = torch.Generator().manual_seed(cfg.seed)
-    torch.manual_seed(cfg.seed)  # init of a new model and rsample() noise
     if model is None:
         model = VPoser(num_neurons=cfg.num_neurons, latent_dim=cfg.latent_dim, dropout=cfg.dropout)
     p0 = next(model.parameters())
@@ -470,4 +478,4 @@ def train_prior(
         history.append(entry)
         log.debug("prior epoch %d: %s", epoch, entry)
     model.eval()
-    return TrainedPrior(model, history)
+    return model, history
