@@ -146,7 +146,12 @@ def bench_annotation(model: BodyModel, T: int, repeats: int) -> dict:
         V = model.forward(stepping_params(model, T)).vertices.numpy().astype(np.float64)
     gx, gy = np.meshgrid(np.arange(-1.0, 4.0, 0.02), np.arange(-1.5, 1.5, 0.02), indexing="ij")
     floor = np.stack([gx.ravel(), gy.ravel(), np.zeros(gx.size)], axis=1)
-    dist = point_cloud_distance(floor)
+    parts = part_vertex_ids(model)
+    cfg = AnnotationConfig.from_config()
+    try:  # the tree may stop searching at the contact threshold
+        dist = point_cloud_distance(floor, max_distance=2 * cfg.contact_distance)
+    except TypeError:
+        dist = point_cloud_distance(floor)
     spent = []
 
     def timed_dist(q):
@@ -155,8 +160,6 @@ def bench_annotation(model: BodyModel, T: int, repeats: int) -> dict:
         spent.append(time.perf_counter() - t0)
         return d
 
-    parts = part_vertex_ids(model)
-    cfg = AnnotationConfig.from_config() if hasattr(AnnotationConfig, "from_config") else AnnotationConfig()
     res = _timeit(lambda: annotate(V, timed_dist, parts, cfg, 30.0), repeats)
     ann = annotate(V, dist, parts, cfg, 30.0)
     dist_ms = float(np.median(spent)) * 1e3
