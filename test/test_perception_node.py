@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import math
 import os
+import random
 import signal
 import subprocess
 import sys
@@ -40,6 +41,9 @@ REPO = Path(__file__).resolve().parents[1]
 ELEV_LO, ELEV_HI = -1.2, 0.8  # node defaults (config/ros/perception_node.yaml)
 BOX = (1.0, 1.6, -0.3, 0.3, 0.5)  # x0, x1, y0, y1, height of a box on the floor
 STARTUP_S = 30.0  # generous: the machine is shared
+# Everything runs in a namespace of its own, so that other ROS processes on the same
+# domain id cannot feed this test (the node's topic names are relative).
+NS = f"/perception_test_{os.getpid()}_{random.randrange(1 << 30)}"
 
 
 # ---------------------------------------------------------------- scene and helpers
@@ -74,7 +78,8 @@ def start_node(log_path: Path, *ros_args: str) -> subprocess.Popen:
     log = open(log_path, "w")
     try:
         return subprocess.Popen(
-            [sys.executable, "-m", "demos_ros.ros.perception_node", "--ros-args", *ros_args],
+            [sys.executable, "-m", "demos_ros.ros.perception_node", "--ros-args", "-r", f"__ns:={NS}",
+             *ros_args],
             cwd=REPO, env=dict(os.environ), stdout=log, stderr=subprocess.STDOUT,
             start_new_session=True)
     finally:
@@ -112,7 +117,7 @@ def client():
     """A node on a context of its own, with an executor bound to that context."""
     context = rclpy.Context()
     rclpy.init(context=context)
-    node = rclpy.create_node("perception_test_client", context=context)
+    node = rclpy.create_node("perception_test_client", namespace=NS, context=context)
     executor = SingleThreadedExecutor(context=context)
     executor.add_node(node)
     node.executor_for_test = executor
@@ -280,7 +285,7 @@ def test_waits_for_input_validates_parameters_and_stops_on_sigterm(client, tmp_p
                       "--params-file", str(REPO / "config" / "ros" / "perception_node.yaml"),
                       "-p", "rate_hz:=50.0")
     try:
-        params = AsyncParameterClient(client, "perception_probe")
+        params = AsyncParameterClient(client, f"{NS}/perception_probe")
         assert params.wait_for_services(timeout_sec=STARTUP_S), log_path.read_text()
 
         def set_params(*items):
@@ -307,7 +312,7 @@ def test_waits_for_input_validates_parameters_and_stops_on_sigterm(client, tmp_p
     finally:
         rc = stop_node(proc, signal.SIGTERM)
     log = log_path.read_text()
-    assert "waiting for a PointCloud2 on '/cloud' and a PoseStamped on '/body_pose'" in log, log
+    assert f"waiting for a PointCloud2 on '{NS}/cloud' and a PoseStamped on '{NS}/body_pose'" in log, log
     assert rc == 0, f"exit code {rc} after SIGTERM; log:\n{log}"
 
 

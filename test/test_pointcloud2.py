@@ -305,8 +305,9 @@ def test_create_cloud_round_trip_through_rclpy_and_rosbags():
         np.testing.assert_array_equal(got.xyz(), xyz[keep].astype(np.float32))
         np.testing.assert_array_equal(unpack_rgb(got.fields["rgb"]), rgb[keep])
 
-    plain = create_cloud(header, xyz[keep])
+    plain = create_cloud("base_link", xyz[keep], stamp=header.stamp)
     assert plain.point_step == 12 and plain.is_dense
+    assert plain.header.frame_id == "base_link" and plain.header.stamp.sec == 12
     np.testing.assert_array_equal(read_points(via_rosbags(plain)).xyz(), xyz[keep].astype(np.float32))
 
 

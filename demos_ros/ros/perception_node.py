@@ -46,6 +46,7 @@ import rclpy
 from geometry_msgs.msg import PoseStamped
 from nav_msgs.msg import OccupancyGrid
 from rcl_interfaces.msg import FloatingPointRange, ParameterDescriptor, SetParametersResult
+from rclpy._rclpy_pybind11 import RCLError
 from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 from sensor_msgs.msg import PointCloud2
@@ -56,7 +57,6 @@ from demos_ros.core.perception.cloud import CloudError, SceneCloud
 from demos_ros.core.perception.config import PerceptionConfig
 from demos_ros.core.perception.pblsp import Perception, PoseError, perceive
 from demos_ros.core.perception.spherical import bin_centre_directions
-from demos_ros.core.rotations import quaternion_to_matrix, yaw_of_matrix
 from demos_ros.ros import qos
 from demos_ros.ros.pointcloud2 import PointCloudFormatError, create_cloud, read_points
 
@@ -114,9 +114,13 @@ def colour_ramp(value: np.ndarray, lo: float, hi: float) -> np.ndarray:
 
 
 def yaw_from_quaternion(x: float, y: float, z: float, w: float) -> float:
-    """Heading (rad) of the body x axis about world z for an orientation quaternion."""
-    R = quaternion_to_matrix(np.array([w, x, y, z], dtype=np.float64))  # (3, 3)
-    return float(yaw_of_matrix(R))
+    """Heading (rad) of the body x axis about world z for an orientation quaternion.
+
+    atan2(R[1, 0], R[0, 0]) of the rotation matrix of q (q need not be unit):
+    the angle of the x axis' projection on the floor, from world +x towards +y.
+    """
+    n2 = w * w + x * x + y * y + z * z
+    return math.atan2(2.0 * (x * y + w * z), n2 - 2.0 * (y * y + z * z))
 
 
 # ---------------------------------------------------------------- node
@@ -255,11 +259,25 @@ class PerceptionNode(Node):
         return grid
 
 
+def spin(node: Node) -> None:
+    """``rclpy.spin``, treating rclpy's known shutdown race as the shutdown it is.
+
+    A SIGINT/SIGTERM can shut the context down while the executor is building
+    its wait set; rclpy then raises RCLError "the given context is not valid"
+    instead of ExternalShutdownException (ros2/rclpy#1166).
+    """
+    try:
+        rclpy.spin(node)
+    except RCLError:
+        if node.context.ok():
+            raise
+
+
 def main(args=None) -> None:
     try:
         with rclpy.init(args=args):
             node = PerceptionNode()
-            rclpy.spin(node)
+            spin(node)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
 

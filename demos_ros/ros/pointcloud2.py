@@ -265,10 +265,11 @@ def unpack_rgb(packed: np.ndarray) -> np.ndarray:
 # ---------------------------------------------------------------- writing
 
 
-def create_cloud(header: Any, xyz: np.ndarray, rgb: np.ndarray | None = None):
+def create_cloud(header: Any, xyz: np.ndarray, rgb: np.ndarray | None = None, *, stamp: Any = None):
     """A ``sensor_msgs/PointCloud2`` with x, y, z FLOAT32 (+ rgb FLOAT32 packed).
 
-    header: a ``std_msgs/Header`` (frame_id and stamp).
+    header: a ``std_msgs/Header``, or a frame id (str) with ``stamp`` a
+    ``builtin_interfaces/Time`` (default: zero time).
     xyz: ``(N, 3)`` points (any float dtype; stored as float32).
     rgb: optional ``(N, 3)`` uint8 colours or ``(N,)`` float32 already packed
     with :func:`pack_rgb`.  Unorganized (height 1), little-endian, no padding:
@@ -276,6 +277,10 @@ def create_cloud(header: Any, xyz: np.ndarray, rgb: np.ndarray | None = None):
     every point is finite.
     """
     from sensor_msgs.msg import PointCloud2, PointField  # ROS import kept local: reading needs none
+    from std_msgs.msg import Header
+
+    if isinstance(header, str):
+        header = Header(frame_id=header) if stamp is None else Header(frame_id=header, stamp=stamp)
 
     xyz = np.asarray(xyz)
     if xyz.ndim != 2 or xyz.shape[1] != 3:
@@ -305,6 +310,6 @@ def create_cloud(header: Any, xyz: np.ndarray, rgb: np.ndarray | None = None):
     msg.row_step = msg.point_step * n
     msg.is_dense = bool(np.isfinite(xyz).all())
     data = array.array("B")
-    data.frombytes(rec.tobytes())
+    data.frombytes(rec.view(np.uint8))  # one copy into the message's buffer
     msg.data = data
     return msg
