@@ -101,3 +101,16 @@ def test_grid_marks_steps_and_obstacles():
     for t in scene.objects_of("table"):
         ij = grid.cell_of(np.array([t.position[:2]]))[0]
         assert not grid.walkable[ij[0], ij[1]]
+
+
+def test_platform_is_reached_over_its_step():
+    scene = generate_room(2)
+    plat = scene.objects_of("platform")[0]
+    step = scene.objects_of("step")[0]
+    planner = Planner.from_scene(scene)
+    d = scene.doors[0]
+    start = np.asarray(d.center) + 0.9 * np.array([np.cos(d.yaw), np.sin(d.yaw)])
+    path = planner.plan(start, plat.position[:2])
+    assert path.z.max() == pytest.approx(plat.parts[0].z_range[1])
+    assert np.any(np.isclose(path.z, step.parts[0].z_range[1])), "the path climbs the step"
+    assert np.abs(np.diff(path.z)).max() <= GridConfig().step_max + 1e-6

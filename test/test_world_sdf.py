@@ -148,3 +148,12 @@ def test_exported_scene_folder_reads_back(tmp_path):
     # the scan lies on the surface: SDF near zero at cloud points (noise 5 mm, grid interpolation)
     d = back.sdf.distance(back.cloud[back.cloud[:, 2] < back.sdf.grid_max[2]])
     assert np.median(np.abs(d)) < 0.03
+
+
+def test_grid_agrees_with_the_state_annotators_prox_reader():
+    """The annotator's independent PROX-layout reader sees the same distances."""
+    states = pytest.importorskip("demos_ros.core.states.scene_distance")
+    grid = build_sdf(_box_scene(BOX), SDFConfig(dim=40, margin=0.2, max_height=1.5))
+    reader = states.grid_sdf_distance(grid.values, grid.grid_min, grid.grid_max)
+    p = np.random.default_rng(5).uniform(grid.grid_min, grid.grid_max, size=(2000, 3))
+    assert np.allclose(reader(p), grid.distance(p), atol=1e-5)

@@ -75,3 +75,31 @@ def load_exported(root: str | Path, scene_id: str) -> ExportedScene:
     sdf = SDFGrid.from_files(paths["sdf_npy"], paths["sdf_json"])
     cloud = np.load(paths["cloud"]).astype(np.float32)
     return ExportedScene(scene, sdf, cloud, paths)
+
+
+def main(argv=None) -> int:
+    """``python -m demos_ros.core.world.export --kind room --seeds 0 9 --out DIR``"""
+    import argparse
+    import logging
+
+    from demos_ros.core.world.layout import generate_scene
+
+    ap = argparse.ArgumentParser(description="write generated scenes in the PROX-like folder layout")
+    ap.add_argument("--kind", default="room", choices=["room", "hall", "street"])
+    ap.add_argument("--seeds", type=int, nargs=2, default=(0, 0), metavar=("FIRST", "LAST"))
+    ap.add_argument("--out", type=Path, required=True)
+    ap.add_argument("--occlusion", action="store_true", help="scan only what the scene's sensor sees")
+    a = ap.parse_args(argv)
+    logging.basicConfig(level=logging.INFO, format="%(message)s")
+    log = logging.getLogger("demos_ros.world.export")
+    cfg = WorldConfig.from_config()
+    for seed in range(a.seeds[0], a.seeds[1] + 1):
+        ex = export_scene(generate_scene(seed, a.kind, cfg), a.out, cfg, scan_seed=seed,
+                          occlusion=True if a.occlusion else None)
+        log.info("%s: %d objects, %d scan points, SDF %d^3 -> %s", ex.scene.scene_id, len(ex.scene.objects),
+                 len(ex.cloud), ex.sdf.dim, a.out)
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

@@ -224,19 +224,28 @@ def main_component(free: np.ndarray) -> np.ndarray:
 
 
 def build_semantics(scene: Scene, cfg: GridConfig = GridConfig(), snap_radius: float = 0.4) -> SceneSemantics:
-    """Floor grid, free space and seat/bed labels; places are marked reachable
-    when their approach point (snapped within ``snap_radius``) lies in the
-    largest free component."""
+    """Floor grid, free space and seat/bed labels.  A place is reachable when
+    its approach point (snapped within ``snap_radius``) lies in the free
+    component of a door (just inside it), or of the largest free region in a
+    scene without doors."""
     grid = build_floor_grid(scene, cfg)
     free = grid.free_space(cfg.body_radius)
     labels = main_component(free)
-    counts = np.bincount(labels.ravel())
-    counts[0] = 0
-    biggest = int(np.argmax(counts)) if counts.size > 1 else 0
+    main: set[int] = set()
+    for d in scene.doors:
+        inner = np.asarray(d.center) - 0.6 * np.array([np.cos(d.yaw), np.sin(d.yaw)])
+        c = nearest_free_cell(free, grid, inner, snap_radius)
+        if c is not None:
+            main.add(int(labels[c[0], c[1]]))
+    if not main:
+        counts = np.bincount(labels.ravel())
+        counts[0] = 0
+        if counts.size > 1 and counts.max() > 0:
+            main.add(int(np.argmax(counts)))
 
     def ok(xy) -> bool:
         c = nearest_free_cell(free, grid, xy, snap_radius)
-        return c is not None and biggest > 0 and labels[c[0], c[1]] == biggest
+        return c is not None and int(labels[c[0], c[1]]) in main
 
     seats, beds = [], []
     for obj in scene.objects:
