@@ -1,0 +1,114 @@
+"""Command line of the dataset: generate, inspect and render.
+
+    python -m demos_ros.core.dataset generate --out DIR --scenes N --motions-per-scene M --seed S [--workers 2]
+    python -m demos_ros.core.dataset info DIR
+    python -m demos_ros.core.dataset render --scene-seed S --out DIR [--kind room] [--frames 90]
+    python -m demos_ros.core.dataset render --dataset DIR --sample I --out DIR
+
+``generate`` shows a progress bar per scene, writes ``DIR/manifest.json`` and
+prints samples per split and per state and the samples per second.
+``render`` writes PNG frames and an MP4 of a scene with a motion
+(see :mod:`demos_ros.core.render`).
+"""
+from __future__ import annotations
+
+import argparse
+import json
+import logging
+import sys
+from pathlib import Path
+
+log = logging.getLogger("demos_ros.dataset")
+
+
+def _generate(a: argparse.Namespace) -> int:
+    from demos_ros.core.dataset.config import DatasetConfig
+    from demos_ros.core.dataset.generate import GenerationSetupError, generate_dataset, summary_lines
+
+    overrides = {}
+    if a.perception:
+        overrides["precompute_perception"] = True
+    if a.motion_seconds is not None:
+        overrides["motion_seconds"] = a.motion_seconds
+    if a.kinds:
+        overrides["scene_kinds"] = tuple(a.kinds.split(","))
+    cfg = DatasetConfig.from_config(a.config, **overrides)
+    try:
+        manifest = generate_dataset(a.out, a.scenes, a.motions_per_scene, a.seed, a.workers, a.motions, cfg,
+                                    overwrite=a.overwrite, progress=not a.quiet)
+    except (GenerationSetupError, FileExistsError) as exc:
+        log.error("%s", exc)
+        return 2
+    for line in summary_lines(manifest):
+        print(line)
+    print(f"wrote {Path(a.out) / 'index.json'} and manifest.json")
+    return 0
+
+
+def _info(a: argparse.Namespace) -> int:
+    from demos_ros.core.dataset.format import DatasetFormatError
+    from demos_ros.core.dataset.generate import summary_lines
+    from demos_ros.core.dataset.reader import DatasetReader
+
+    try:
+        r = DatasetReader(a.dir)
+    except DatasetFormatError as exc:
+        log.error("%s", exc)
+        return 2
+    m = r.manifest
+    if m is not None:
+        for line in summary_lines(m):
+            print(line)
+    else:
+        print(json.dumps(r.index["counts"], indent=1))
+    print(f"horizon {r.horizon} frames, stride {r.stride}, {r.fps} FPS, latents {r.has_latent}, "
+          f"perception maps {r.has_perception}, {len(r.shards)} shards, {len(r.scenes)} scenes")
+    return 0
+
+
+def _render(a: argparse.Namespace) -> int:
+    from demos_ros.core.render.cli import run_render
+
+    return run_render(a)
+
+
+def build_parser() -> argparse.ArgumentParser:
+    ap = argparse.ArgumentParser(prog="python -m demos_ros.core.dataset", description=__doc__.splitlines()[0])
+    sub = ap.add_subparsers(dest="command", required=True)
+
+    g = sub.add_parser("generate", help="generate N scenes x M motions into a dataset directory")
+    g.add_argument("--out", type=Path, required=True, help="dataset directory to create")
+    g.add_argument("--scenes", type=int, required=True, help="number of scenes N")
+    g.add_argument("--motions-per-scene", type=int, required=True, help="motions M per scene")
+    g.add_argument("--seed", type=int, default=0)
+    g.add_argument("--workers", type=int, default=2, help="worker processes (1 torch thread each)")
+    g.add_argument("--motions", choices=("generator", "synthetic"), default="generator",
+                   help="generator: demos_ros.core.motion; synthetic: kinematic test walks")
+    g.add_argument("--perception", action="store_true", help="also store SAP/BEP maps per sample")
+    g.add_argument("--motion-seconds", type=float, default=None, help="length of one motion (s)")
+    g.add_argument("--kinds", default=None, help="comma-separated scene kinds, e.g. room,hall,street")
+    g.add_argument("--config", type=Path, nargs="*", default=None, help="YAML files (default: config/*.yaml)")
+    g.add_argument("--overwrite", action="store_true", help="replace a dataset already in --out")
+    g.add_argument("--quiet", action="store_true", help="no progress bar")
+    g.set_defaults(func=_generate)
+
+    i = sub.add_parser("info", help="print what a dataset holds")
+    i.add_argument("dir", type=Path)
+    i.set_defaults(func=_info)
+
+    from demos_ros.core.render.cli import add_render_arguments
+
+    r = sub.add_parser("render", help="render a scene with a motion to PNG frames and an MP4")
+    add_render_arguments(r)
+    r.set_defaults(func=_render)
+    return ap
+
+
+def main(argv=None) -> int:
+    logging.basicConfig(level=logging.INFO, format="%(levelname)s %(name)s: %(message)s")
+    a = build_parser().parse_args(argv)
+    return a.func(a)
+
+
+if __name__ == "__main__":
+    sys.exit(main())
