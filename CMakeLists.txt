@@ -38,6 +38,7 @@ install(DIRECTORY demos_ros/
 # under lib/demos_ros/ that run the node module.
 set(DEMOS_NODES
   "perception_node=demos_ros.ros.perception_node"
+  "scenario_node=demos_ros.ros.scenario_node"
 )
 foreach(_entry IN LISTS DEMOS_NODES)
   string(REPLACE "=" ";" _pair "${_entry}")

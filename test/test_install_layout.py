@@ -31,7 +31,7 @@ def test_interfaces_are_registered():
     assert set(index.read_text().split()) >= {"msg/BodyFrame.msg", "msg/Motion.msg", "msg/BodyFrame.idl"}
 
 
-@pytest.mark.parametrize("executable, node_name", [("perception_node", "perception_node")])
+@pytest.mark.parametrize("executable, node_name", [("perception_node", "perception_node"), ("scenario_node", "scenario_node")])
 def test_node_executable_starts_the_node_without_an_activated_venv(executable, node_name):
     """What `ros2 run demos_ros <executable>` and launch_ros start: lib/demos_ros/<executable>."""
     shim = PREFIX / "lib" / "demos_ros" / executable

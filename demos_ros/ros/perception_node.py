@@ -42,12 +42,9 @@ import math
 from typing import Optional
 
 import numpy as np
-import rclpy
 from geometry_msgs.msg import PoseStamped
 from nav_msgs.msg import OccupancyGrid
 from rcl_interfaces.msg import FloatingPointRange, ParameterDescriptor, SetParametersResult
-from rclpy._rclpy_pybind11 import RCLError
-from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 from sensor_msgs.msg import PointCloud2
 from std_msgs.msg import Header
@@ -59,6 +56,7 @@ from demos_ros.core.perception.pblsp import Perception, PoseError, perceive
 from demos_ros.core.perception.spherical import bin_centre_directions
 from demos_ros.ros import qos
 from demos_ros.ros.pointcloud2 import PointCloudFormatError, create_cloud, read_points
+from demos_ros.ros.spinning import run
 
 #: Seconds between two repetitions of the same warning.
 LOG_THROTTLE_S = 5.0
@@ -259,27 +257,8 @@ class PerceptionNode(Node):
         return grid
 
 
-def spin(node: Node) -> None:
-    """``rclpy.spin``, treating rclpy's known shutdown race as the shutdown it is.
-
-    A SIGINT/SIGTERM can shut the context down while the executor is building
-    its wait set; rclpy then raises RCLError "the given context is not valid"
-    instead of ExternalShutdownException (ros2/rclpy#1166).
-    """
-    try:
-        rclpy.spin(node)
-    except RCLError:
-        if node.context.ok():
-            raise
-
-
 def main(args=None) -> None:
-    try:
-        with rclpy.init(args=args):
-            node = PerceptionNode()
-            spin(node)
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
+    run(PerceptionNode, args)
 
 
 if __name__ == "__main__":

@@ -1,0 +1,32 @@
+"""Running a node until SIGINT/SIGTERM, shared by every demos_ros executable."""
+from __future__ import annotations
+
+from typing import Callable
+
+import rclpy
+from rclpy._rclpy_pybind11 import RCLError
+from rclpy.executors import ExternalShutdownException
+from rclpy.node import Node
+
+
+def spin(node: Node) -> None:
+    """``rclpy.spin``, treating rclpy's known shutdown race as the shutdown it is.
+
+    A SIGINT/SIGTERM can shut the context down while the executor is building
+    its wait set; rclpy then raises RCLError "the given context is not valid"
+    instead of ExternalShutdownException (ros2/rclpy#1166).
+    """
+    try:
+        rclpy.spin(node)
+    except RCLError:
+        if node.context.ok():
+            raise
+
+
+def run(make_node: Callable[[], Node], args=None) -> None:
+    """The body of every node's ``main()``: init, build, spin, exit cleanly on a signal."""
+    try:
+        with rclpy.init(args=args):
+            spin(make_node())
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass

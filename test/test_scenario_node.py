@@ -1,0 +1,104 @@
+"""The scenario node plays a dynamic scene as topics, and the perception node consumes it.
+
+Both nodes run as their own processes (as `ros2 run` starts them) in a
+namespace of their own; the test process subscribes like RViz would.
+"""
+from __future__ import annotations
+
+import math
+import os
+import random
+import signal
+import subprocess
+import sys
+import time
+
+import numpy as np
+import rclpy
+from geometry_msgs.msg import PoseStamped
+from nav_msgs.msg import OccupancyGrid
+from rclpy.node import Node
+from sensor_msgs.msg import PointCloud2
+
+from demos_ros.core.world.config import WorldConfig
+from demos_ros.core.world.scan import scan_points
+from demos_ros.core.world.scenarios import build_scenario
+from demos_ros.ros import qos
+from demos_ros.ros.pointcloud2 import read_points
+from demos_ros.ros.scenario_node import path_pose_at
+
+NS = f"/scenario_test_{os.getpid()}_{random.randrange(1 << 30)}"
+SCENARIO, SEED = "person_crossing", 0
+START_TIME = 3.0  # s: the crossing person starts walking at about 3 s
+
+
+def start(module: str, *ros_args: str) -> subprocess.Popen:
+    return subprocess.Popen(
+        [sys.executable, "-m", module, "--ros-args", "-r", f"__ns:={NS}", *ros_args],
+        env=dict(os.environ), start_new_session=True, stdout=subprocess.PIPE, stderr=subprocess.STDOUT)
+
+
+def stop(proc: subprocess.Popen) -> str:
+    if proc.poll() is None:
+        os.killpg(proc.pid, signal.SIGINT)
+    try:
+        out, _ = proc.communicate(timeout=15)
+    except subprocess.TimeoutExpired:
+        os.killpg(proc.pid, signal.SIGKILL)
+        out, _ = proc.communicate()
+    return out.decode(errors="replace")
+
+
+def test_path_pose_at_walks_the_polyline():
+    pts = np.array([[0.0, 0.0], [2.0, 0.0], [2.0, 2.0]])
+    yaw = np.array([0.0, math.pi / 4, math.pi / 2])
+    xy, psi = path_pose_at(pts, yaw, 1.0)
+    np.testing.assert_allclose(xy, [1.0, 0.0]) and np.testing.assert_allclose(psi, math.pi / 8)
+    np.testing.assert_allclose(path_pose_at(pts, yaw, 3.0)[0], [2.0, 1.0])
+    np.testing.assert_allclose(path_pose_at(pts, yaw, -5.0)[0], [0.0, 0.0])   # waits at the start
+    np.testing.assert_allclose(path_pose_at(pts, yaw, 99.0)[0], [2.0, 2.0])   # stops at the end
+
+
+def test_scenario_stream_feeds_the_perception_node():
+    scenario_proc = start("demos_ros.ros.scenario_node", "-p", f"scenario:={SCENARIO}", "-p", f"seed:={SEED}",
+                          "-p", "loop:=false", "-p", f"start_time:={START_TIME}")
+    perception_proc = start("demos_ros.ros.perception_node", "-r", "cloud:=cloud")
+    clouds, poses, goals, grids = [], [], [], []
+    try:
+        with rclpy.init():
+            node = Node("scenario_observer", namespace=NS)
+            node.create_subscription(PointCloud2, "cloud", clouds.append, qos.sensor_data(depth=50))
+            node.create_subscription(PoseStamped, "body_pose", poses.append, qos.reliable(depth=100))
+            node.create_subscription(PoseStamped, "goal_pose", goals.append, qos.latched())
+            node.create_subscription(OccupancyGrid, "perception/bev_elevation", grids.append, qos.reliable())
+            deadline = time.monotonic() + 60.0
+            while time.monotonic() < deadline and (len(poses) < 45 or len(grids) < 5 or not goals):
+                if scenario_proc.poll() is not None or perception_proc.poll() is not None:
+                    break
+                rclpy.spin_once(node, timeout_sec=0.1)
+            node.destroy_node()
+    finally:
+        out_s, out_p = stop(scenario_proc), stop(perception_proc)
+    assert len(poses) >= 45 and clouds and goals, f"poses {len(poses)} clouds {len(clouds)} goals {len(goals)}\n{out_s[-2000:]}"
+    assert len(grids) >= 5, f"no perception maps from the scenario stream:\n{out_p[-2000:]}"
+    assert scenario_proc.returncode == 0 and perception_proc.returncode == 0, out_s[-1500:] + out_p[-1500:]
+
+    scenario = build_scenario(SCENARIO, SEED, WorldConfig.from_config())
+    # the reference body advances by body_speed / rate per frame along the planned path
+    xy = np.array([[p.pose.position.x, p.pose.position.y] for p in poses])
+    steps = np.linalg.norm(np.diff(xy, axis=0), axis=1)
+    moving = steps[steps > 1e-6]
+    np.testing.assert_allclose(np.median(moving), scenario.body_speed / 30.0, rtol=0.05)
+    # the first pose received lies just after start_time along the path (not at its start)
+    path = scenario.reference_path
+    expected, _ = path_pose_at(path.points, path.yaw, scenario.body_speed * START_TIME)
+    assert np.linalg.norm(xy[0] - expected) < scenario.body_speed * 2.0  # discovery may take a while
+    g = goals[-1].pose.position
+    np.testing.assert_allclose([g.x, g.y], scenario.goal[:2], atol=1e-6)
+    # the cloud is the static scan plus the moving person: it changes between frames
+    static_n = len(scan_points(scenario.scene, WorldConfig.from_config().scan, SEED))
+    counts = [len(read_points(c)) for c in clouds]
+    assert min(counts) >= static_n
+    first, last = read_points(clouds[0]).xyz(), read_points(clouds[-1]).xyz()
+    assert not (first.shape == last.shape and np.array_equal(first, last))
+    assert all(c.header.frame_id == "map" for c in clouds)
