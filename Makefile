@@ -7,13 +7,16 @@ ROS_ENV := ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST \
            ROS_DOMAIN_ID=$${ROS_DOMAIN_ID:-$$(( RANDOM % 100 + 1 ))} \
            AMENT_PREFIX_PATH=$(VENV) OMP_NUM_THREADS=$${OMP_NUM_THREADS:-1}
 
-.PHONY: setup test bench colcon-test uninstall clean
+.PHONY: setup test demo bench colcon-test uninstall clean
 
 setup:           ## create .venv, install dependencies, build and install msg/ + package
 	./tools/setup.sh
 
 test: setup      ## the whole test suite (fails when no test ran)
 	$(ROS_ENV) $(PY) -m pytest test -ra
+
+demo: setup      ## a dynamic scenario streamed into the perception node, recorded to out/demo/ (MCAP)
+	$(ROS_ENV) $(PY) tools/demo.py $(DEMO_ARGS)
 
 bench: setup     ## every benchmark, JSON written under bench/results/
 	mkdir -p bench/results
