@@ -12,3 +12,4 @@ dataset:
   scene_kinds: [room]       # drawn in turn: room, hall, street
   motion_seconds: 10.0      # length of one generated motion
   precompute_perception: false   # true: store SAP/BEP maps per sample
+  prior_checkpoint: ""      # VPoser checkpoint: also store theta_p latents ("" = axis-angle pose only)

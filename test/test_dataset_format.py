@@ -197,3 +197,29 @@ def test_writer_refuses_to_overwrite(written):
     root, _, _ = written
     with pytest.raises(FileExistsError):
         DatasetWriter(root)
+
+
+def test_default_goal_is_the_arrival_at_the_next_rest():
+    from demos_ros.core.dataset.windows import rest_goal_frames
+
+    rec = straight_walk_record((0, 0), (3, 0), speed=1.0, idle_before=20, idle_after=40)
+    goals = rest_goal_frames(rec.t, rec.state, 30.0)
+    walk = np.flatnonzero(rec.state == 1)
+    arrive = goals[0]
+    # standing before the walk and walking both aim at the standing spot at the end
+    assert np.all(goals[: walk[-1]] == arrive)
+    assert walk[-1] - 2 <= arrive <= walk[-1] + 3
+    np.testing.assert_allclose(rec.t[arrive, :2], [3.0, 0.0], atol=0.05)
+    assert np.all(goals[arrive + 1:] == len(rec) - 1)        # no rest follows the final one
+    # the writer uses it when the record names no goal
+    assert np.array_equal(rec.goals(), goals)
+
+
+def test_phase_steps_match_the_phase_rate():
+    from demos_ros.core.dataset.windows import phase_steps
+
+    rec = straight_walk_record((0, 0), (3, 0), speed=1.0)
+    omega = phase_steps(rec.phase, rec.state)
+    loco = rec.state == 1
+    np.testing.assert_allclose(omega[loco], rec.omega[loco], atol=1e-6)   # wraps 0.99 -> 0.02 correctly
+    assert np.all(omega[~loco] == 0)

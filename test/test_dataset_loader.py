@@ -144,3 +144,29 @@ def test_cli_generate_with_two_workers(tmp_path):
     # a second run into the same directory is refused with a clear message
     p2 = subprocess.run(cmd, capture_output=True, text=True, timeout=180, env=env, cwd=REPO)
     assert p2.returncode == 2 and "already holds a dataset" in p2.stderr
+
+
+def test_prior_latents_and_stored_perception(tmp_path):
+    """With a pose prior every frame also stores theta_p (the encoder mean); with
+    precompute_perception the stored SAP/BEP maps equal the maps computed on the fly."""
+    from demos_ros.core.body.prior import VPoser
+
+    torch.manual_seed(0)
+    ckpt = VPoser().eval().save(tmp_path / "prior.pt")
+    cfg = DatasetConfig(motion_seconds=4.0, test_fraction=0.0, prior_checkpoint=str(ckpt),
+                        precompute_perception=True)
+    out = tmp_path / "ds"
+    m = generate_dataset(out, 1, 1, seed=2, workers=1, source="synthetic", cfg=cfg, progress=False)
+    assert m["has_latent"]
+    stored = DemosDataset(out, "train", perception="stored")
+    computed = DemosDataset(out, "train", perception="compute")
+    assert stored.reader.has_latent and stored.reader.has_perception
+    prior = VPoser.from_checkpoint(ckpt).eval()
+    for i in (0, len(stored) - 1):
+        a, b = stored[i], computed[i]
+        assert a["latent0"].shape == (32,) and a["latent"].shape == (K, 32)
+        with torch.no_grad():
+            mu = prior.encode(a["pose"]).mean
+        torch.testing.assert_close(a["latent"], mu, atol=1e-5, rtol=1e-5)
+        for key in ("sap", "bep", "sap_mask", "bep_mask"):
+            torch.testing.assert_close(a[key], b[key])

@@ -33,6 +33,10 @@ class DatasetConfig:
     scene_kinds: tuple[str, ...] = ("room",)   # kinds drawn in turn: room, hall, street
     motion_seconds: float = 10.0     # target length of one generated motion
     precompute_perception: bool = False   # also store SAP/BEP maps per sample (perceive_batch)
+    # VPoser checkpoint (file or experiment dir, demos_ros.core.body.prior.VPoser.from_checkpoint);
+    # when set, every frame also stores theta_p = the encoder mean of its 21x3 body pose.
+    # "" = no prior: only the 21x3 axis-angle pose is stored (index.json has_latent: false).
+    prior_checkpoint: str = ""
 
     def __post_init__(self) -> None:
         if self.horizon < 1:

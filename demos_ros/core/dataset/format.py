@@ -81,10 +81,12 @@ sample_bep                (S, 41, 41)  float32  BEP elevation (m)
 sample_bep_mask           (S, 41, 41)  bool     True where a point fell in the bin
 ========================  ===========  =======  ===========================================
 
-The goal of a sample is the body at the frame its motion generator named as
-the goal of the current frame (the end of the current approach: a standing
-spot, a seat, a bed), or, when the generator names none, the motion's last
-frame.  Perception maps follow ``demos_ros.core.perception`` (SAP bins
+The goal of a sample is the body at the frame the motion record names as the
+goal of the current frame or, by default, at the arrival at the next rest
+after it: the first frame of the next run of >= 10 frames in which the pelvis
+is slower than 0.1 m/s in an idle, sitting or lying state (a standing spot, a
+seat, a bed); the motion's last frame when no rest follows
+(``windows.rest_goal_frames``).  Perception maps follow ``demos_ros.core.perception`` (SAP bins
 [longitude from the heading, latitude], BEP bins [forward, left]) and are
 computed on the scene's stored cloud at the current pelvis and heading.
 """

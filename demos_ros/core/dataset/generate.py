@@ -94,7 +94,28 @@ def _init_worker(ds_cfg: DatasetConfig, world_cfg, perception_cfg, source: str) 
         pass
     _WORKER.clear()
     _WORKER.update(ds_cfg=ds_cfg, world_cfg=world_cfg, perception_cfg=perception_cfg,
-                   source=make_motion_source(source, world_cfg, ds_cfg))
+                   source=make_motion_source(source, world_cfg, ds_cfg), prior=load_prior(ds_cfg))
+
+
+def load_prior(ds_cfg: DatasetConfig):
+    """The VPoser of ``ds_cfg.prior_checkpoint`` (eval mode), or None without one."""
+    if not ds_cfg.prior_checkpoint:
+        return None
+    from demos_ros.core.body.prior import VPoser
+
+    return VPoser.from_checkpoint(ds_cfg.prior_checkpoint).eval()
+
+
+def encode_latents(prior, body_pose: np.ndarray, chunk: int = 1024) -> np.ndarray:
+    """(T, 21, 3) axis-angle -> (T, 32) float32 theta_p, the prior encoder's mean."""
+    import torch
+
+    out = []
+    with torch.no_grad():
+        for a in range(0, len(body_pose), chunk):
+            x = torch.as_tensor(np.asarray(body_pose[a:a + chunk], np.float32))
+            out.append(prior.encode(x).mean.numpy().astype(np.float32))   # (n, 32)
+    return np.concatenate(out) if out else np.zeros((0, 32), np.float32)
 
 
 def make_motion_source(name: str, world_cfg, ds_cfg: DatasetConfig) -> MotionSource:
@@ -150,6 +171,11 @@ def run_scene_job(job: SceneJob) -> SceneResult:
     rng = np.random.default_rng(np.random.SeedSequence([job.seed, job.index, 7]))
     records = source.motions(scene, job.motions, rng)
     tm["motion"] = time.perf_counter() - t0
+    if _WORKER.get("prior") is not None:
+        t0 = time.perf_counter()
+        records = [dataclasses.replace(r, body_latent=encode_latents(_WORKER["prior"], r.body_pose))
+                   for r in records]
+        tm["latent"] = time.perf_counter() - t0
     t0 = time.perf_counter()
     perception: list[Optional[dict]] = [None] * len(records)
     if job.precompute_perception:
@@ -230,7 +256,7 @@ def generate_dataset(out_dir: str | Path, num_scenes: int, motions_per_scene: in
     pshape = (perception_cfg.L1, perception_cfg.L2, perception_cfg.M) if cfg.precompute_perception else None
     init_args = (cfg, world_cfg, perception_cfg, source)
     _init_worker(*init_args)            # also checks the motion source exists before workers start
-    has_latent = bool(getattr(_WORKER["source"], "has_latent", False))
+    has_latent = _WORKER["prior"] is not None
     writer = DatasetWriter(out_dir, cfg, has_latent=has_latent, perception_shape=pshape, overwrite=overwrite)
     timings = Counter()
     scan_points = []

@@ -37,7 +37,7 @@ class MotionRecord:
     phase: np.ndarray          # (T,) locomotion phase in [0, 1)
     omega: np.ndarray          # (T,) phase step per frame
     kind: str = "mixed"        # one of MOTION_KINDS
-    goal_frame: Optional[np.ndarray] = None   # (T,) int: frame holding each frame's goal; None = last
+    goal_frame: Optional[np.ndarray] = None   # (T,) int: frame holding each frame's goal; None = next rest
     body_latent: Optional[np.ndarray] = None  # (T, 32) theta_p, when a pose prior encoded it
 
     def __post_init__(self) -> None:
@@ -69,7 +69,11 @@ class MotionRecord:
     def __len__(self) -> int:
         return self.t.shape[0]
 
-    def goals(self) -> np.ndarray:
-        """(T,) int64 goal frame of every frame (the last frame when none was given)."""
-        T = len(self)
-        return self.goal_frame if self.goal_frame is not None else np.full(T, T - 1, np.int64)
+    def goals(self, fps: float = 30.0) -> np.ndarray:
+        """(T,) int64 goal frame of every frame: ``goal_frame`` when given, else the
+        arrival at the next rest (:func:`demos_ros.core.dataset.windows.rest_goal_frames`)."""
+        if self.goal_frame is not None:
+            return self.goal_frame
+        from demos_ros.core.dataset.windows import rest_goal_frames
+
+        return rest_goal_frames(self.t, self.state, fps)

@@ -40,7 +40,7 @@ def idle_record(T: int, xy=(0.0, 0.0), yaw: float = 0.0, floor_z: float = 0.0,
 def path_record(points: np.ndarray, floor_z, speed: float = 1.2, fps: float = 30.0, idle_before: int = 15,
                 idle_after: int = 30, betas=None) -> MotionRecord:
     """Walk along a polyline ``points (P, 2)`` (floor heights ``floor_z`` (P,) or a scalar)
-    at ``speed`` m/s, standing idle before and after; the goal of every frame is the last one."""
+    at ``speed`` m/s, standing idle before and after (the default goal is the arrival)."""
     pts = np.asarray(points, np.float64)
     seg = np.linalg.norm(np.diff(pts, axis=0), axis=1)
     s = np.concatenate([[0.0], np.cumsum(seg)])                       # (P,) arc length

@@ -119,7 +119,7 @@ class DatasetWriter:
         buf.append(m, "motion_num_frames", len(rec))
         buf.append(m, "motion_betas", rec.betas)
         buf.append(m, "motion_kind", fmt.MOTION_KINDS.index(rec.kind))
-        goal = rec.goals()[starts]                                    # (S,) goal frame per sample
+        goal = rec.goals(self.cfg.fps)[starts]                                    # (S,) goal frame per sample
         buf.append(s, "sample_motion", np.full(S, buf.num_motions, np.int32))
         buf.append(s, "sample_frame", first + starts)
         buf.append(s, "sample_start", starts.astype(np.int32))
