@@ -1,7 +1,5 @@
 """A BodyFrame published by one process is received intact by another over DDS (loopback)."""
 import os
-import signal
-import subprocess
 import sys
 import time
 from pathlib import Path
@@ -13,6 +11,7 @@ from rclpy.qos import QoSProfile, ReliabilityPolicy
 
 from demos_ros.msg import BodyFrame
 from demos_ros.ros.body_msgs import msgs_to_frames
+import ros_processes
 from test_body_messages import assert_frames_equal, random_frames
 
 HERE = Path(__file__).resolve().parent
@@ -21,10 +20,7 @@ SEED, T = 11, 30  # as in ros_peers/body_frame_talker.py
 
 def test_body_frames_cross_processes_over_dds():
     assert os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] == "LOCALHOST"
-    talker = subprocess.Popen(
-        [sys.executable, str(HERE / "ros_peers" / "body_frame_talker.py")],
-        env=dict(os.environ), start_new_session=True, stdout=subprocess.PIPE, stderr=subprocess.STDOUT,
-    )
+    talker = ros_processes.start([sys.executable, str(HERE / "ros_peers" / "body_frame_talker.py")])
     received: dict[int, BodyFrame] = {}
     try:
         with rclpy.init():
@@ -36,15 +32,9 @@ def test_body_frames_cross_processes_over_dds():
                 rclpy.spin_once(node, timeout_sec=0.1)
             node.destroy_node()
     finally:
-        if talker.poll() is None:
-            os.killpg(talker.pid, signal.SIGINT)
-        try:
-            out, _ = talker.communicate(timeout=10)
-        except subprocess.TimeoutExpired:
-            os.killpg(talker.pid, signal.SIGKILL)
-            out, _ = talker.communicate()
-    assert len(received) == T, f"received {len(received)}/{T} frames; talker output:\n{out.decode()[-2000:]}"
-    assert talker.returncode == 0, out.decode()[-2000:]
+        code = talker.stop()
+    assert len(received) == T, f"received {len(received)}/{T} frames; talker output:\n{talker.log()}"
+    assert code == 0, talker.log()
     expected = random_frames(T, seed=SEED)
     msgs = [received[i] for i in sorted(received)]
     assert all(m.body_id == "talker" and m.header.frame_id == "map" for m in msgs)

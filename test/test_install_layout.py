@@ -1,7 +1,5 @@
 """`make setup` installs demos_ros where ROS tools look for it (ament index, share/, lib/)."""
 import os
-import signal
-import subprocess
 import sys
 import time
 from pathlib import Path
@@ -10,6 +8,8 @@ import pytest
 import rclpy
 from rclpy.node import Node
 from ament_index_python.packages import get_package_prefix, get_package_share_directory
+
+import ros_processes
 
 REPO = Path(__file__).resolve().parents[1]
 PREFIX = Path(sys.prefix)
@@ -38,8 +38,7 @@ def test_node_executable_starts_the_node_without_an_activated_venv(executable, n
     assert shim.is_file() and os.access(shim, os.X_OK)
     env = {k: v for k, v in os.environ.items() if k != "VIRTUAL_ENV"}
     env["PATH"] = "/usr/bin:/bin"  # the shim must find the venv's python by itself
-    proc = subprocess.Popen([str(shim), "--ros-args", "-r", f"__node:={node_name}_probe"], env=env, cwd="/",
-                            start_new_session=True, stdout=subprocess.PIPE, stderr=subprocess.STDOUT)
+    proc = ros_processes.start([str(shim), "--ros-args", "-r", f"__node:={node_name}_probe"], env=env, cwd="/")
     try:
         with rclpy.init():
             observer = Node("install_layout_observer")
@@ -50,12 +49,6 @@ def test_node_executable_starts_the_node_without_an_activated_venv(executable, n
                 seen = f"{node_name}_probe" in observer.get_node_names()
             observer.destroy_node()
     finally:
-        if proc.poll() is None:
-            os.killpg(proc.pid, signal.SIGINT)
-        try:
-            out, _ = proc.communicate(timeout=15)
-        except subprocess.TimeoutExpired:
-            os.killpg(proc.pid, signal.SIGKILL)
-            out, _ = proc.communicate()
-    assert seen, f"{executable} never joined the ROS graph; output:\n{out.decode()[-2000:]}"
-    assert proc.returncode == 0, f"exit code {proc.returncode} after SIGINT:\n{out.decode()[-2000:]}"
+        code = proc.stop()
+    assert seen, f"{executable} never joined the ROS graph; output:\n{proc.log()}"
+    assert code == 0, f"exit code {code} after SIGINT:\n{proc.log()}"

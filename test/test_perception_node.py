@@ -13,7 +13,6 @@ import math
 import os
 import random
 import signal
-import subprocess
 import sys
 import time
 from pathlib import Path
@@ -36,6 +35,8 @@ from demos_ros.core.perception.config import PerceptionConfig
 from demos_ros.core.perception.pblsp import perceive
 from demos_ros.ros.perception_node import colour_ramp, elevation_to_occupancy, yaw_from_quaternion
 from demos_ros.ros.pointcloud2 import create_cloud, read_points
+
+import ros_processes
 
 REPO = Path(__file__).resolve().parents[1]
 ELEV_LO, ELEV_HI = -1.2, 0.8  # node defaults (config/ros/perception_node.yaml)
@@ -74,28 +75,18 @@ def pose_message(root, yaw, frame="map") -> PoseStamped:
     return msg
 
 
-def start_node(log_path: Path, *ros_args: str) -> subprocess.Popen:
-    log = open(log_path, "w")
-    try:
-        return subprocess.Popen(
-            [sys.executable, "-m", "demos_ros.ros.perception_node", "--ros-args", "-r", f"__ns:={NS}",
-             *ros_args],
-            cwd=REPO, env=dict(os.environ), stdout=log, stderr=subprocess.STDOUT,
-            start_new_session=True)
-    finally:
-        log.close()
+def start_node(log_path: Path, *ros_args: str) -> ros_processes.NodeProcess:
+    return ros_processes.start(
+        [sys.executable, "-m", "demos_ros.ros.perception_node", "--ros-args", "-r", f"__ns:={NS}", *ros_args],
+        log_path, cwd=REPO)
 
 
-def stop_node(proc: subprocess.Popen, sig: int = signal.SIGINT, timeout: float = 15.0) -> int:
-    """Signal the node's process group; SIGKILL it if it does not exit in time."""
-    if proc.poll() is None:
-        os.killpg(proc.pid, sig)
-    try:
-        return proc.wait(timeout=timeout)
-    except subprocess.TimeoutExpired:
-        os.killpg(proc.pid, signal.SIGKILL)
-        proc.wait(timeout=5)
+def stop_node(proc: ros_processes.NodeProcess, sig: int = signal.SIGINT, timeout: float = 15.0) -> int:
+    """Signal the node's process group; fail when it does not exit in time."""
+    code = proc.stop(sig, timeout)
+    if code is None:
         pytest.fail(f"node did not exit within {timeout} s of signal {sig}")
+    return code
 
 
 def spin_until(node, condition, timeout: float, what: str, log_path: Path, tick=None) -> None:

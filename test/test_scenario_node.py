@@ -8,8 +8,6 @@ from __future__ import annotations
 import math
 import os
 import random
-import signal
-import subprocess
 import sys
 import time
 
@@ -27,26 +25,15 @@ from demos_ros.ros import qos
 from demos_ros.ros.pointcloud2 import read_points
 from demos_ros.ros.scenario_node import path_pose_at
 
+import ros_processes
+
 NS = f"/scenario_test_{os.getpid()}_{random.randrange(1 << 30)}"
 SCENARIO, SEED = "person_crossing", 0
 START_TIME = 3.0  # s: the crossing person starts walking at about 3 s
 
 
-def start(module: str, *ros_args: str) -> subprocess.Popen:
-    return subprocess.Popen(
-        [sys.executable, "-m", module, "--ros-args", "-r", f"__ns:={NS}", *ros_args],
-        env=dict(os.environ), start_new_session=True, stdout=subprocess.PIPE, stderr=subprocess.STDOUT)
-
-
-def stop(proc: subprocess.Popen) -> str:
-    if proc.poll() is None:
-        os.killpg(proc.pid, signal.SIGINT)
-    try:
-        out, _ = proc.communicate(timeout=15)
-    except subprocess.TimeoutExpired:
-        os.killpg(proc.pid, signal.SIGKILL)
-        out, _ = proc.communicate()
-    return out.decode(errors="replace")
+def start(module: str, *ros_args: str) -> ros_processes.NodeProcess:
+    return ros_processes.start([sys.executable, "-m", module, "--ros-args", "-r", f"__ns:={NS}", *ros_args])
 
 
 def test_path_pose_at_walks_the_polyline():
@@ -78,10 +65,11 @@ def test_scenario_stream_feeds_the_perception_node():
                 rclpy.spin_once(node, timeout_sec=0.1)
             node.destroy_node()
     finally:
-        out_s, out_p = stop(scenario_proc), stop(perception_proc)
-    assert len(poses) >= 45 and clouds and goals, f"poses {len(poses)} clouds {len(clouds)} goals {len(goals)}\n{out_s[-2000:]}"
-    assert len(grids) >= 5, f"no perception maps from the scenario stream:\n{out_p[-2000:]}"
-    assert scenario_proc.returncode == 0 and perception_proc.returncode == 0, out_s[-1500:] + out_p[-1500:]
+        codes = scenario_proc.stop(), perception_proc.stop()
+    assert len(poses) >= 45 and clouds and goals, \
+        f"poses {len(poses)} clouds {len(clouds)} goals {len(goals)}\n{scenario_proc.log()}"
+    assert len(grids) >= 5, f"no perception maps from the scenario stream:\n{perception_proc.log()}"
+    assert codes == (0, 0), scenario_proc.log(1500) + perception_proc.log(1500)
 
     scenario = build_scenario(SCENARIO, SEED, WorldConfig.from_config())
     # the reference body advances by body_speed / rate per frame along the planned path
