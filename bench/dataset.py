@@ -1,6 +1,6 @@
 """Benchmark of dataset generation and loading (unified samples, paper §4.1).
 
-    .venv/bin/python bench/dataset.py [--json PATH] [--scenes 16] [--motions-per-scene 8]
+    .venv/bin/python bench/dataset.py [--json PATH] [--scenes 40] [--motions-per-scene 8]
                                       [--source synthetic|generator] [--target]
 
 Measures, in one run:
@@ -98,7 +98,7 @@ def profile_one_scene(scenes: int, motions: int, source: str, seed: int) -> str:
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--json", type=Path, default=None)
-    ap.add_argument("--scenes", type=int, default=16)
+    ap.add_argument("--scenes", type=int, default=40)
     ap.add_argument("--motions-per-scene", type=int, default=8)
     ap.add_argument("--source", choices=("synthetic", "generator"), default="synthetic")
     ap.add_argument("--target", action="store_true", help="also generate >= 10 000 training samples (2 workers)")

@@ -223,3 +223,29 @@ def test_phase_steps_match_the_phase_rate():
     loco = rec.state == 1
     np.testing.assert_allclose(omega[loco], rec.omega[loco], atol=1e-6)   # wraps 0.99 -> 0.02 correctly
     assert np.all(omega[~loco] == 0)
+
+
+def test_generator_record_conversion():
+    """The motion generator's record (R matrices, hand_pose, states, segments) maps onto the stored fields."""
+    from types import SimpleNamespace
+
+    from demos_ros.core import rotations
+    from demos_ros.core.dataset.motion_source import from_generator_record, motion_kind
+
+    src = straight_walk_record((0, 0), (2, 1))
+    T = len(src)
+    R = rotations.rot6d_to_matrix(src.r6.astype(np.float64))
+    states = src.state.copy()
+    states[-20:] = 2                                           # ends seated
+    gen = SimpleNamespace(fps=30.0, betas=np.arange(10.0), t=src.t, R=R, body_pose=src.body_pose,
+                          hand_pose=np.full((T, 2, 12), 0.1), states=states, phase=src.phase,
+                          segments=[("walk", 0, T - 20), ("sit_down", T - 20, 20)])
+    rec = from_generator_record(gen)
+    np.testing.assert_allclose(rec.r6, src.r6, atol=1e-6)
+    np.testing.assert_array_equal(rec.hand_pca, gen.hand_pose.astype(np.float32))
+    np.testing.assert_array_equal(rec.state, states)
+    assert rec.kind == "sit" and rec.betas[3] == 3.0
+    loco = states == 1
+    np.testing.assert_allclose(rec.omega[loco], src.omega[loco], atol=1e-6)
+    assert motion_kind(np.zeros(5, np.int8)) == "idle"
+    assert motion_kind(np.array([0, 1, 3], np.int8)) == "lie"

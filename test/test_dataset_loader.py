@@ -119,6 +119,16 @@ def test_dataloader_workers(generated, workers):
         torch.testing.assert_close(batches[0][key][0], first[key])
 
 
+def test_cli_info(generated, capsys):
+    from demos_ros.core.dataset.cli import main
+
+    out, m = generated
+    assert main(["info", str(out)]) == 0
+    text = capsys.readouterr().out
+    assert f"{m['counts']['train']['samples']:8d}" in text and "horizon 60 frames, stride 5" in text
+    assert main(["info", str(out.parent)]) == 2            # not a dataset directory
+
+
 def test_cli_generate_with_two_workers(tmp_path):
     out = tmp_path / "cli_ds"
     env = {**os.environ, "PYTHONPATH": str(REPO), "OMP_NUM_THREADS": "1"}

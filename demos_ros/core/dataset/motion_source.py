@@ -1,21 +1,54 @@
 """Adapter from the project's motion generator (``demos_ros.core.motion``) to
-:class:`demos_ros.core.dataset.record.MotionRecord`."""
+:class:`demos_ros.core.dataset.record.MotionRecord`.
+
+The generator's record carries ``t``, ``R`` (T, 3, 3), ``betas``,
+``body_pose`` (T, 21, 3), ``hand_pose`` (T, 2, 12) PCA, ``states``,
+``phase`` and ``segments`` [(name, first frame, frame count)]; the dataset
+stores ``r6`` (the 6-D form of ``R``), ``omega`` (phase step per frame,
+:func:`demos_ros.core.dataset.windows.phase_steps`) and a motion kind named
+after the most involved activity in it (lie > sit > walk > idle).
+"""
 from __future__ import annotations
 
 import numpy as np
 
+from demos_ros.core import rotations
 from demos_ros.core.dataset.config import DatasetConfig
 from demos_ros.core.dataset.record import MotionRecord
+from demos_ros.core.dataset.windows import phase_steps
+
+
+def motion_kind(states: np.ndarray, segments=()) -> str:
+    """Kind of a motion: lie / sit / walk / idle, from its states (and segment names)."""
+    names = " ".join(str(s[0]) for s in segments).lower()
+    if (states == 3).any() or "lie" in names or "lying" in names:
+        return "lie"
+    if (states == 2).any() or "sit" in names:
+        return "sit"
+    if (states == 1).any() or "walk" in names:
+        return "walk"
+    return "idle"
+
+
+def from_generator_record(rec) -> MotionRecord:
+    """Convert one ``demos_ros.core.motion`` record into the dataset's record."""
+    states = np.asarray(rec.states, np.int8)
+    phase = np.asarray(rec.phase, np.float32)
+    R = np.asarray(rec.R, np.float64)
+    return MotionRecord(
+        t=rec.t, r6=rotations.matrix_to_rot6d(R), betas=np.asarray(rec.betas)[:10],
+        body_pose=rec.body_pose, hand_pca=rec.hand_pose, state=states, phase=phase,
+        omega=phase_steps(phase, states), kind=motion_kind(states, getattr(rec, "segments", ())))
 
 
 class GeneratorMotionSource:
     """Motions of one scene from ``demos_ros.core.motion``."""
 
     name = "generator"
-    has_latent = False
 
-    def __init__(self, generator, world_cfg, ds_cfg: DatasetConfig) -> None:
-        self.generator = generator
+    def __init__(self, make, world_cfg, ds_cfg: DatasetConfig) -> None:
+        #: callable (scene, count, rng) -> list of generator records
+        self.make = make
         self.world_cfg = world_cfg
         self.ds_cfg = ds_cfg
 
@@ -24,13 +57,24 @@ class GeneratorMotionSource:
         from demos_ros.core.dataset.generate import GenerationSetupError
 
         try:
-            import demos_ros.core.motion as motion  # noqa: F401
+            from demos_ros.core.motion.generator import MotionGenerator
         except ImportError as exc:
             raise GenerationSetupError(
-                "the motion generator (demos_ros.core.motion) is not available "
+                "the motion generator (demos_ros.core.motion.generator.MotionGenerator) is not available "
                 f"({exc}); use --motions synthetic to exercise the dataset pipeline with "
                 "kinematic test walks") from exc
-        raise GenerationSetupError("demos_ros.core.motion has no generator entry point this adapter knows")
+        gen = MotionGenerator.from_config(world_cfg=world_cfg)
+
+        def make(scene, count, rng):
+            return gen.motions(scene, count, rng)
+
+        return cls(make, world_cfg, ds_cfg)
 
     def motions(self, scene, count: int, rng: np.random.Generator) -> list[MotionRecord]:
-        raise NotImplementedError
+        out = []
+        for rec in self.make(scene, count, rng):
+            if abs(float(rec.fps) - self.ds_cfg.fps) > 1e-6:
+                raise ValueError(f"the motion generator made {rec.fps} FPS motions; the dataset is "
+                                 f"{self.ds_cfg.fps} FPS (config/dataset.yaml fps)")
+            out.append(from_generator_record(rec))
+        return out

@@ -44,7 +44,7 @@ def nearest_points(cloud, root: np.ndarray, P: int) -> tuple[np.ndarray, np.ndar
     """The ``P`` points of a :class:`SceneCloud` nearest to ``root`` (3,), nearest first,
     zero-padded: (points (P, 3) float32, mask (P,) bool)."""
     nb = cloud.knn(root, P)
-    order = np.argsort(nb.d2, kind="stable")                           # nearest first
+    order = np.argsort(nb.d2)                                          # nearest first
     n = len(order)
     pts = np.zeros((P, 3), np.float32)
     pts[:n, 0], pts[:n, 1], pts[:n, 2] = nb.x[order], nb.y[order], nb.z[order]

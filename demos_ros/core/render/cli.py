@@ -43,6 +43,8 @@ def add_render_arguments(ap: argparse.ArgumentParser) -> None:
     ap.add_argument("--height", type=int, default=540)
     ap.add_argument("--no-video", action="store_true", help="PNG frames only")
     ap.add_argument("--skeleton", action="store_true", help="draw the skeleton over the body mesh")
+    ap.add_argument("--png-colors", type=int, default=0,
+                    help="write palette PNGs with this many colours (e.g. 128: ~3x smaller files); 0 = RGB")
 
 
 def write_mp4(path: Path, frames: list[np.ndarray], fps: float) -> Optional[Path]:
@@ -59,6 +61,17 @@ def write_mp4(path: Path, frames: list[np.ndarray], fps: float) -> Optional[Path
     for f in frames:
         w.send(np.ascontiguousarray(f))
     w.close()
+    return path
+
+
+def write_png(path: Path, img: np.ndarray, colors: int = 0) -> Path:
+    """Write an RGB image (H, W, 3) uint8 as PNG; ``colors`` > 0 quantises it to a palette."""
+    from PIL import Image
+
+    im = Image.fromarray(img)
+    if colors > 0:
+        im = im.quantize(colors=min(256, colors), method=Image.Quantize.FASTOCTREE, dither=Image.Dither.NONE)
+    im.save(path, optimize=True)
     return path
 
 
@@ -142,12 +155,10 @@ def run_render(a: argparse.Namespace) -> int:
     except ImportError:  # pragma: no cover
         def tqdm(x, **_):
             return x
-    import imageio.v3 as iio
-
     for k, f in enumerate(tqdm(idx, desc="frames", unit="frame")):
         img = fr.draw(f, verts[k], joints[k], float(yaw[f]), int(motion["state"][f]), float(motion["phase"][f]),
                       extra=f"motion frame {first + f}")
-        iio.imwrite(out / f"frame_{k:04d}.png", img)
+        write_png(out / f"frame_{k:04d}.png", img, a.png_colors)
         images.append(img)
     fr.close()
     video = None if a.no_video else write_mp4(out / "motion.mp4", images, 30.0 / max(1, a.every))

@@ -166,6 +166,13 @@ class FrameRenderer:
         hi = pts[:, :2].max(0) if len(pts) else self.pelvis[:, :2].max(0)
         ax.set_xlim(lo[0], hi[0])
         ax.set_ylim(lo[1], hi[1])
+        import matplotlib as mpl
+
+        cax = self.fig.add_axes((0.75, 0.255, 0.22, 0.018))
+        norm = mpl.colors.Normalize(self.floor_z, self.floor_z + self.view.ceiling_cut)
+        cb = self.fig.colorbar(mpl.cm.ScalarMappable(norm=norm, cmap="viridis"), cax=cax, orientation="horizontal")
+        cb.set_label("scene point height (m)", fontsize=7, labelpad=1)
+        cb.ax.tick_params(labelsize=6)
 
     def draw(self, frame: int, vertices: np.ndarray, joints: np.ndarray, heading: float, state: int,
              phase: float, extra: str = "") -> np.ndarray:
@@ -199,7 +206,7 @@ class FrameRenderer:
         text = (f"{self.title}   frame {frame:4d}   t = {frame / 30.0:5.2f} s   state: {name}   "
                 f"phase {phase:.2f}{('   ' + extra) if extra else ''}")
         self._dynamic.append(self.fig.text(0.01, 0.96, text, fontsize=9, color="k"))
-        self._dynamic.append(self.fig.text(0.74, 0.25, _legend_text(), fontsize=7, va="top", family="monospace"))
+        self._dynamic.append(self.fig.text(0.74, 0.17, _legend_text(), fontsize=7, va="top", family="monospace"))
         self.fig.canvas.draw()
         img = np.asarray(self.fig.canvas.buffer_rgba())[..., :3].copy()   # (H, W, 3) uint8
         return img
@@ -209,8 +216,7 @@ class FrameRenderer:
 
 
 def _legend_text() -> str:
-    return ("scene points: colour = height\n"
-            "body: SMPL-X mesh (stand-in model)\n"
+    return ("body: SMPL-X mesh (stand-in model)\n"
             "red line: pelvis path on the floor\n"
             "inset dot colour = anchor state\n"
             "  blue idle, green locomotion,\n"
