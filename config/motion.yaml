@@ -1,0 +1,36 @@
+# Procedural scene-aware human motion (demos_ros.core.motion); every key is
+# documented in demos_ros/core/motion/config.py (MotionConfig).  Metres,
+# seconds, degrees where the name says _deg.
+motion:
+  fps: 30.0                    # frames per second (the paper's 30 FPS)
+  speed_range: [0.5, 1.6]      # m/s, walking speed sampled per walk
+  cadence_at_rest: 60.0        # steps/min, intercept of cadence = a + b * v
+  cadence_per_speed: 38.5      # steps/min per m/s (110 steps/min at 1.3 m/s)
+  step_width: 0.16             # m, lateral distance between the two ankles while walking
+  double_support: 0.10         # share of the gait cycle at each end of stance
+  accel_steps: 2               # steps to reach (and to leave) the steady speed
+  knee_swing_peak_deg: 61.0    # peak knee flexion in early swing
+  swing_peak_at: 0.35          # where in the swing the knee peaks (0..1)
+  toe_off_pitch_deg: 25.0      # heel-up angle of the foot at toe-off
+  heel_strike_pitch_deg: 8.0   # toe-up angle of the foot at heel strike
+  foot_clearance: 0.015        # m, minimal toe/heel clearance in swing
+  pelvis_bob: 0.022            # m, half the vertical pelvis excursion per step
+  pelvis_sway: 0.02            # m, lateral pelvis amplitude
+  pelvis_rotation_deg: 4.0     # axial pelvis rotation amplitude
+  pelvis_obliquity_deg: 3.0    # pelvic list amplitude
+  knee_stand_deg: 6.0          # knee flexion when standing (legs never lock)
+  arm_swing_deg: 20.0          # shoulder flexion amplitude at 1.3 m/s
+  elbow_flexion_deg: 25.0      # mean elbow flexion while walking
+  yaw_smoothing: 0.35          # s, gaussian time constant of the body yaw following the path
+  idle_duration: [1.0, 2.5]    # s, standing still between activities
+  sit_duration: [1.8, 2.2]     # s, stand-to-sit and sit-to-stand
+  sit_idle_duration: [2.0, 4.0]   # s, sitting still
+  trunk_flexion_deg: 38.0      # peak trunk flexion while sitting down / standing up
+  lie_duration: [3.5, 4.5]     # s, sit-to-lie and lie-to-sit
+  lie_idle_duration: [2.0, 4.0]   # s, lying still
+  betas_std: 1.0               # betas ~ N(0, std^2) clipped to +-betas_clip
+  betas_clip: 2.0
+  max_penetration: 0.015       # m, the generator lifts a body out of furniture deeper than this
+  contact_distance: 0.05       # m, a planned seat/bed contact counts within this (ground truth)
+  contact_speed: 0.2           # m/s, ... and below this speed
+  max_joint_step: 0.14         # m/frame, caps the walking speed (swing foot ~2.4x faster)

@@ -1,0 +1,137 @@
+"""Settings of the procedural motion generator (section ``motion``, ``config/motion.yaml``).
+
+Defaults follow typical adult figures (``MOTION_FACTS``: Perry & Burnfield,
+Winter; ergonomics tables).  Lengths in metres, times in seconds, angles in
+degrees where the field name ends in ``_deg``.  Ranges are ``(low, high)``
+tuples sampled uniformly per motion.
+"""
+from __future__ import annotations
+
+import os
+from dataclasses import dataclass
+from typing import Iterable
+
+from demos_ros.core.config import load_section
+
+
+def _range(name: str, rng: tuple[float, float], low: float = 0.0) -> None:
+    lo, hi = rng
+    if not (low <= lo <= hi):
+        raise ValueError(f"motion.{name}: expected {low} <= low <= high, got {rng}")
+
+
+@dataclass(frozen=True)
+class MotionConfig:
+    """All settings of :mod:`demos_ros.core.motion`."""
+
+    # frames per second (the paper's datasets are 30 FPS)
+    fps: float = 30.0
+    # m/s, walking speed sampled per walk (the issue's 0.5-1.6)
+    speed_range: tuple[float, float] = (0.5, 1.6)
+    # cadence (steps/min) = cadence_at_rest + cadence_per_speed * v: 110 steps/min
+    # at 1.3 m/s (normative 100-120), ~79 at 0.5 m/s, ~122 at 1.6 m/s
+    cadence_at_rest: float = 60.0
+    cadence_per_speed: float = 38.5
+    # m, lateral distance between the ankles while walking (step width ~0.1-0.2 m)
+    step_width: float = 0.16
+    # share of the gait cycle with both feet down at each end of stance (~10 %)
+    double_support: float = 0.10
+    # steps to reach the steady speed (and to stop): "2-3 steps"
+    accel_steps: int = 2
+    # deg, peak knee flexion in early swing (60-65 deg)
+    knee_swing_peak_deg: float = 61.0
+    # where in the swing (0 = toe-off, 1 = heel strike) the knee peaks (~70 % of
+    # the cycle = ~25-35 % of the swing)
+    swing_peak_at: float = 0.35
+    # deg, heel-up foot pitch at toe-off (the foot rolls over the toes)
+    toe_off_pitch_deg: float = 25.0
+    # deg, toe-up foot pitch at heel strike (the foot rolls over the heel)
+    heel_strike_pitch_deg: float = 8.0
+    # m, minimal toe/heel clearance during swing (1-2 cm)
+    foot_clearance: float = 0.015
+    # m, half the vertical pelvis excursion (4-5 cm peak to peak per step)
+    pelvis_bob: float = 0.022
+    # m, lateral pelvis sway amplitude (~4 cm peak to peak)
+    pelvis_sway: float = 0.02
+    # deg, axial pelvis rotation amplitude (+-4 deg)
+    pelvis_rotation_deg: float = 4.0
+    # deg, pelvic obliquity amplitude (+-4 deg)
+    pelvis_obliquity_deg: float = 3.0
+    # deg, knee flexion of a standing body (the IK never locks the knee)
+    knee_stand_deg: float = 6.0
+    # deg, shoulder flexion/extension amplitude at 1.3 m/s (15-25 deg)
+    arm_swing_deg: float = 20.0
+    # deg, mean elbow flexion while walking (20-40 deg)
+    elbow_flexion_deg: float = 25.0
+    # s, gaussian time constant with which the body yaw follows the path
+    yaw_smoothing: float = 0.35
+    # s, standing still between activities
+    idle_duration: tuple[float, float] = (1.0, 2.5)
+    # s, stand-to-sit and sit-to-stand (1.5-2.5 s)
+    sit_duration: tuple[float, float] = (1.8, 2.2)
+    # s, sitting still
+    sit_idle_duration: tuple[float, float] = (2.0, 4.0)
+    # deg, peak trunk flexion while sitting down / standing up (30-45 deg)
+    trunk_flexion_deg: float = 38.0
+    # s, sit-to-lie and lie-to-sit (3-5 s)
+    lie_duration: tuple[float, float] = (3.5, 4.5)
+    # s, lying still
+    lie_idle_duration: tuple[float, float] = (2.0, 4.0)
+    # body shapes: betas ~ N(0, betas_std^2), clipped to +-betas_clip
+    betas_std: float = 1.0
+    betas_clip: float = 2.0
+    # m, the generator lifts a body whose vertices reach deeper than this into
+    # furniture (the quality target is < 2 cm at p99)
+    max_penetration: float = 0.015
+    # m and m/s: a planned seat/bed/back contact is a ground-truth anchor once the
+    # part is this close to its support and slower than contact_speed (the
+    # annotation's own thresholds, applied to the generator's design variables)
+    contact_distance: float = 0.05
+    contact_speed: float = 0.2
+    # m, largest frame-to-frame joint displacement the motion may have.  A
+    # swinging foot moves at ~2.3-2.5x the walking speed, so this caps the
+    # walking speed (at 30 FPS and 0.15 m: ~1.5 m/s); faster sampled speeds
+    # are reduced to the cap
+    max_joint_step: float = 0.14
+
+    def __post_init__(self) -> None:
+        if not self.fps > 0:
+            raise ValueError(f"motion.fps must be > 0, got {self.fps}")
+        _range("speed_range", self.speed_range, 0.1)
+        for name in ("idle_duration", "sit_duration", "sit_idle_duration", "lie_duration",
+                     "lie_idle_duration"):
+            _range(name, getattr(self, name), 0.0)
+        if self.sit_duration[0] < 0.5 or self.lie_duration[0] < 1.0:
+            raise ValueError("motion.sit_duration must start >= 0.5 s and lie_duration >= 1.0 s")
+        if not 0.0 < self.double_support < 0.25:
+            raise ValueError(f"motion.double_support must be in (0, 0.25), got {self.double_support}")
+        if self.accel_steps < 1:
+            raise ValueError(f"motion.accel_steps must be >= 1, got {self.accel_steps}")
+        if not 0.1 <= self.swing_peak_at <= 0.6:
+            raise ValueError(f"motion.swing_peak_at must be in [0.1, 0.6], got {self.swing_peak_at}")
+        if not 20.0 <= self.knee_swing_peak_deg <= 80.0:
+            raise ValueError(f"motion.knee_swing_peak_deg must be in [20, 80], got {self.knee_swing_peak_deg}")
+        if self.cadence_at_rest <= 0 or self.cadence_per_speed < 0:
+            raise ValueError("motion.cadence_at_rest must be > 0 and cadence_per_speed >= 0")
+        if self.step_width < 0 or self.foot_clearance < 0 or self.max_penetration <= 0:
+            raise ValueError("motion.step_width, foot_clearance >= 0 and max_penetration > 0")
+        if self.betas_std < 0 or self.betas_clip <= 0:
+            raise ValueError("motion.betas_std >= 0 and betas_clip > 0")
+        if self.max_joint_step <= 0:
+            raise ValueError(f"motion.max_joint_step must be > 0, got {self.max_joint_step}")
+        if self.contact_distance <= 0 or self.contact_speed <= 0:
+            raise ValueError("motion.contact_distance and contact_speed must be > 0")
+
+    @classmethod
+    def from_config(cls, paths: Iterable[os.PathLike | str] | None = None) -> "MotionConfig":
+        """Load section ``motion`` (defaults where the yaml is silent)."""
+        return load_section(cls, "motion", paths)
+
+    # ---------------------------------------------------------------- derived
+    def cadence(self, speed):
+        """Steps per minute at ``speed`` m/s (array or float)."""
+        return self.cadence_at_rest + self.cadence_per_speed * speed
+
+    def step_length(self, speed):
+        """Metres per step (half a stride) at ``speed`` m/s."""
+        return speed * 60.0 / self.cadence(speed)

@@ -1,0 +1,284 @@
+"""Scene-aware motion programs: idle, walk, sit, lie, chained into one record.
+
+:class:`MotionGenerator` holds the body model and configuration and turns a
+scene and a seed into a :class:`~demos_ros.core.motion.record.MotionRecord`:
+
+1. sample a body shape (betas) and measure its :class:`Skeleton`;
+2. pick a program (``walk``: wander between free floor points; ``sit``:
+   walk to a reachable seat, turn, sit, sit still, stand up; ``lie``: walk
+   to a bed side, sit on the edge, lie down, lie still, get up; ``auto``:
+   one of those the scene allows) with idle phases between activities;
+3. build the tracks (each starts exactly where the previous one ended, so
+   the motion is continuous), solve the legs by IK, convert to SMPL-X;
+4. check every frame against the scene SDF with the body model and lift
+   the body where a seated or lying pose sinks deeper than
+   ``max_penetration`` into furniture.
+
+Everything is drawn from ``np.random.default_rng(seed)``: the same scene,
+seed and configuration give the same motion.
+"""
+from __future__ import annotations
+
+import logging
+from dataclasses import dataclass
+from typing import Callable, Optional
+
+import numpy as np
+from scipy.ndimage import gaussian_filter1d, maximum_filter1d
+
+from demos_ros.core.body.model import BodyModel
+from demos_ros.core.body.parts import part_vertex_ids
+from demos_ros.core.motion.config import MotionConfig
+from demos_ros.core.motion.lie import fit_lying, lie_down_track, lie_idle_track
+from demos_ros.core.motion.pose import solve_track, to_smplx_body_pose
+from demos_ros.core.motion.record import MotionRecord
+from demos_ros.core.motion.sit import fit_seated, reverse, sit_down_track, sit_idle_track
+from demos_ros.core.motion.skeleton import Skeleton
+from demos_ros.core.motion.stand import Stand, idle_track, stand_at, standing_frame
+from demos_ros.core.motion.track import Track
+from demos_ros.core.motion.walk import walk_track
+from demos_ros.core.states.anchor_state import AnchorState
+from demos_ros.core.world.config import WorldConfig
+from demos_ros.core.world.planner import NoPathError, Planner
+from demos_ros.core.world.scene import Scene
+from demos_ros.core.world.semantics import SceneSemantics, build_semantics, main_component
+
+log = logging.getLogger(__name__)
+
+PROGRAMS = ("auto", "walk", "sit", "lie")
+#: hand PCA coefficients of relaxed, slightly curled hands (component 0 = curl)
+RELAXED_HANDS = np.zeros((2, 12))
+RELAXED_HANDS[:, 0] = 1.0
+
+
+class MotionGenerationError(RuntimeError):
+    """No motion of the requested program fits this scene (e.g. no reachable seat)."""
+
+
+@dataclass
+class SceneContext:
+    """What the generator needs about one scene (build once, reuse for many motions)."""
+
+    scene: Scene
+    semantics: SceneSemantics
+    planner: Planner
+    distance: Callable[[np.ndarray], np.ndarray]   # signed scene distance (N, 3) -> (N,)
+
+    @classmethod
+    def build(cls, scene: Scene, world_cfg: WorldConfig = WorldConfig(), sdf=None) -> "SceneContext":
+        """Semantics, planner and SDF (``sdf``: an SDFGrid or callable; built when None)."""
+        if sdf is None:
+            from demos_ros.core.world.sdf import build_sdf
+            sdf = build_sdf(scene, world_cfg.sdf)
+        dist = sdf.distance if hasattr(sdf, "distance") else sdf
+        sem = build_semantics(scene, world_cfg.grid, world_cfg.planner.snap_radius)
+        planner = Planner(sem.grid, world_cfg.grid.body_radius, world_cfg.planner)
+        return cls(scene, sem, planner, dist)
+
+
+class MotionGenerator:
+    """Procedural human motion in scenes (see the module docstring)."""
+
+    def __init__(self, model: BodyModel, cfg: MotionConfig = MotionConfig()):
+        self.model = model
+        self.cfg = cfg
+        self.parts = part_vertex_ids(model)
+
+    @classmethod
+    def from_config(cls, paths=None) -> "MotionGenerator":
+        return cls(BodyModel.from_config(), MotionConfig.from_config(paths))
+
+    # ------------------------------------------------------------- sampling
+    def sample_betas(self, rng: np.random.Generator) -> np.ndarray:
+        c = self.cfg
+        return np.clip(rng.normal(0.0, c.betas_std, self.model.num_betas), -c.betas_clip, c.betas_clip)
+
+    def _free_points(self, ctx: SceneContext) -> np.ndarray:
+        free = ctx.planner.free
+        labels = main_component(free)
+        counts = np.bincount(labels.ravel())
+        counts[0] = 0
+        if counts.max() == 0:
+            raise MotionGenerationError(f"scene {ctx.scene.scene_id} has no free floor for a walker")
+        cells = np.argwhere(labels == int(np.argmax(counts)))
+        return ctx.semantics.grid.cell_center(cells)
+
+    # ------------------------------------------------------------- building
+    def _walk(self, sk, ctx, stand: Stand, goal_xy, rng, end_yaw=None, tail=None):
+        """Walk from ``stand`` to ``goal_xy`` (plus a straight ``tail`` point); (track, stand)."""
+        start = stand.pelvis_xy(sk)
+        path = ctx.planner.plan(start, goal_xy)
+        pts = np.vstack([start[None], path.points[1:]])
+        z = np.concatenate([[stand.floor], path.z[1:]])
+        if tail is not None:
+            pts = np.vstack([pts, np.asarray(tail, dtype=np.float64)[None]])
+            z = np.concatenate([z, z[-1:]])
+        z = np.nan_to_num(z, nan=stand.floor)
+        speed = rng.uniform(*self.cfg.speed_range)
+        return walk_track(sk, self.cfg, stand, pts, z, speed, end_yaw, int(rng.integers(2)))
+
+    def _program(self, sk, ctx: SceneContext, program: str, rng) -> tuple[list, list]:
+        cfg = self.cfg
+        free = self._free_points(ctx)
+        seats = [s for s in ctx.semantics.seats if s.reachable]
+        beds = [(b, k) for b in ctx.semantics.beds for k, ok in enumerate(b.reachable) if ok]
+        if program == "auto":
+            options = ["walk"] + ["sit"] * bool(seats) * 2 + ["lie"] * bool(beds) * 2
+            program = options[int(rng.integers(len(options)))]
+        if program == "sit" and not seats:
+            raise MotionGenerationError(f"scene {ctx.scene.scene_id} has no reachable seat")
+        if program == "lie" and not beds:
+            raise MotionGenerationError(f"scene {ctx.scene.scene_id} has no reachable bed side")
+        floor = 0.0
+        for _ in range(50):
+            p0 = free[int(rng.integers(len(free)))]
+            fz = ctx.semantics.grid.floor_height(p0[None])[0]
+            if np.isfinite(fz):
+                floor = float(fz)
+                break
+        stand = stand_at(sk, p0, float(rng.uniform(-np.pi, np.pi)), floor)
+        tracks: list[Track] = []
+        names: list[tuple[str, int]] = []
+
+        def add(name, tr):
+            tracks.append(tr)
+            names.append((name, len(tr)))
+
+        add("idle", idle_track(sk, cfg, stand, rng.uniform(*cfg.idle_duration), rng))
+        if program == "walk":
+            for _ in range(2):
+                for _try in range(20):
+                    g = free[int(rng.integers(len(free)))]
+                    if np.linalg.norm(g - stand.pelvis_xy(sk)) > 2.0:
+                        break
+                tr, stand = self._walk(sk, ctx, stand, g, rng)
+                add("walk", tr)
+                add("idle", idle_track(sk, cfg, stand, rng.uniform(*cfg.idle_duration), rng))
+            return tracks, names
+        if program == "sit":
+            seat = seats[int(rng.integers(len(seats)))]
+            obj = ctx.scene.object(seat.object_id)
+            near = self._near_primitives(ctx, np.asarray(seat.position[:2]), 1.6)
+            support = None
+            seated = fit_seated(self.model, sk, self.parts, seat.position[:2], seat.height, seat.yaw,
+                                self._floor_at(ctx, seat.approach), near, support)
+            del obj
+            tr, stand = self._walk(sk, ctx, stand, seat.approach, rng, end_yaw=seat.yaw,
+                                   tail=seated.stand.pelvis_xy(sk))
+            add("walk", tr)
+            down = sit_down_track(sk, cfg, seated, rng.uniform(*cfg.sit_duration))
+            add("sit_down", down)
+            add("sit_idle", sit_idle_track(sk, cfg, seated, rng.uniform(*cfg.sit_idle_duration), rng))
+            add("stand_up", reverse(down, standing_frame(sk, cfg, seated.stand)))
+            add("idle", idle_track(sk, cfg, seated.stand, rng.uniform(*cfg.idle_duration), rng))
+            return tracks, names
+        # lie
+        bed, side = beds[int(rng.integers(len(beds)))]
+        approach = np.asarray(bed.approach[side])
+        c = np.asarray(bed.center[:2])
+        out = approach - c
+        out /= np.linalg.norm(out)
+        yaw = float(np.arctan2(out[1], out[0]))                 # sit on the edge facing out
+        edge_xy = c + out * (0.5 * bed.size[1] - 0.12)
+        near = self._near_primitives(ctx, c, 0.5 * bed.size[0] + 1.0)
+        seated = fit_seated(self.model, sk, self.parts, edge_xy, bed.height, yaw,
+                            self._floor_at(ctx, approach), near)
+        lying = fit_lying(self.model, sk, self.parts, bed, seated, near)
+        tr, stand = self._walk(sk, ctx, stand, approach, rng, end_yaw=yaw, tail=seated.stand.pelvis_xy(sk))
+        add("walk", tr)
+        down = sit_down_track(sk, cfg, seated, rng.uniform(*cfg.sit_duration))
+        add("sit_down", down)
+        add("sit_idle", sit_idle_track(sk, cfg, seated, 0.5, rng))
+        lie = lie_down_track(self.model, sk, cfg, seated, lying, rng.uniform(*cfg.lie_duration))
+        add("lie_down", lie)
+        add("lie_idle", lie_idle_track(sk, cfg, lying, rng.uniform(*cfg.lie_idle_duration), rng))
+        up = reverse(lie, sit_idle_track(sk, cfg, seated, 1.0 / cfg.fps, rng))
+        add("get_up", up)
+        add("sit_idle", sit_idle_track(sk, cfg, seated, 0.5, rng))
+        add("stand_up", reverse(down, standing_frame(sk, cfg, seated.stand)))
+        add("idle", idle_track(sk, cfg, seated.stand, rng.uniform(*cfg.idle_duration), rng))
+        return tracks, names
+
+    @staticmethod
+    def _floor_at(ctx, xy) -> float:
+        z = ctx.semantics.grid.floor_height(np.asarray(xy, dtype=np.float64)[None])[0]
+        return float(z) if np.isfinite(z) else 0.0
+
+    @staticmethod
+    def _near_primitives(ctx, xy, radius: float) -> list:
+        out = []
+        for o in ctx.scene.objects:
+            if o.walkable:
+                continue
+            for p in o.parts:
+                if np.linalg.norm(np.asarray(p.center[:2]) - xy) < radius + 0.5 * max(p.size[:2]):
+                    out.append(p)
+        return out
+
+    # ------------------------------------------------------------ main API
+    def generate(self, ctx: SceneContext, seed: int, program: str = "auto",
+                 betas: Optional[np.ndarray] = None, fix_penetration: bool = True) -> MotionRecord:
+        """One motion in ``ctx``'s scene from ``seed`` (see the module docstring)."""
+        if program not in PROGRAMS:
+            raise ValueError(f"program must be one of {PROGRAMS}, got {program!r}")
+        rng = np.random.default_rng(seed)
+        b = self.sample_betas(rng) if betas is None else np.asarray(betas, dtype=np.float64)
+        sk = Skeleton.from_model(self.model, b, self.parts)
+        for attempt in range(5):
+            try:
+                tracks, names = self._program(sk, ctx, program, rng)
+                break
+            except NoPathError as exc:
+                log.debug("motion seed %d attempt %d: %s", seed, attempt, exc)
+        else:
+            raise MotionGenerationError(f"scene {ctx.scene.scene_id}, seed {seed}: no plannable program")
+        track = Track.concat(tracks)
+        rec = self._record(track, sk, ctx, seed, names)
+        if fix_penetration:
+            rec = self._fix_penetration(rec, track, sk, ctx, names)
+        return rec
+
+    def _record(self, track: Track, sk: Skeleton, ctx, seed: int, names) -> MotionRecord:
+        local, knee = solve_track(track, sk)
+        T = len(track)
+        segs, a = [], 0
+        for n, k in names:
+            segs.append((n, a, k))
+            a += k
+        return MotionRecord(fps=self.cfg.fps, betas=sk.betas.copy(), t=track.t.copy(), R=track.R.copy(),
+                            body_pose=to_smplx_body_pose(local).astype(np.float64),
+                            hand_pose=np.broadcast_to(RELAXED_HANDS, (T, 2, 12)).copy(),
+                            states=track.states.astype(np.int8), phase=track.phase.astype(np.float32),
+                            contact=track.contact.copy(), knee=knee, scene_id=ctx.scene.scene_id,
+                            seed=int(seed), segments=segs)
+
+    def penetration_depth(self, rec: MotionRecord, ctx: SceneContext, frames=None,
+                          stride: int = 2) -> np.ndarray:
+        """Per frame (len(frames),) deepest vertex depth inside the scene (every ``stride``-th vertex)."""
+        out = rec.forward(self.model, frames=frames)
+        V = out["vertices"][:, ::stride]
+        T, N, _ = V.shape
+        d = np.asarray(ctx.distance(V.reshape(-1, 3).astype(np.float64))).reshape(T, N)
+        return np.maximum(-d, 0.0).max(1)
+
+    def _fix_penetration(self, rec: MotionRecord, track: Track, sk, ctx, names) -> MotionRecord:
+        """Lift non-walking frames whose vertices sink deeper than max_penetration."""
+        cfg = self.cfg
+        movable = rec.states != AnchorState.LOCOMOTION
+        lift = np.zeros(len(rec))
+        for _ in range(3):
+            frames = np.flatnonzero(movable)
+            if len(frames) == 0:
+                break
+            depth = np.zeros(len(rec))
+            depth[frames] = self.penetration_depth(rec, ctx, frames)
+            # feet on the floor are fine: only count depth beyond the tolerance
+            excess = np.where(depth > cfg.max_penetration, depth - cfg.max_penetration * 0.5, 0.0)
+            if not excess.any():
+                break
+            add = gaussian_filter1d(maximum_filter1d(excess, 9), 2.0) * movable
+            lift += add
+            tr = Track(**{k: v.copy() for k, v in track.__dict__.items()})
+            tr.t[:, 2] += lift
+            rec = self._record(tr, sk, ctx, rec.seed, names)
+        return rec

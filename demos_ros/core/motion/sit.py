@@ -1,0 +1,184 @@
+"""Sitting down on a seat (chair, sofa, bench or a bed edge), sitting still, standing up.
+
+The seated pose is fitted to the seat once (:func:`fit_seated`): the body
+faces the seat's yaw, its feet stand on the floor in front of the seat, the
+legs are solved by IK, and the pelvis is placed along the seat's forward
+axis as far back as the furniture allows (no vertex inside it, the back
+more than ``back_clearance`` from a backrest so the back is not an anchor,
+the gluteus over the seat) and at the height where the lowest gluteus or
+thigh vertex over the seat rests on its top.  These measurements use one
+body-model pass and the scene's exact primitive distances.
+
+The stand-to-sit transition keeps the feet planted on the same footprints
+the walk ended on: the trunk flexes forward (peak ``trunk_flexion_deg``),
+the pelvis travels back first and then down, reaching the seat at the end;
+the arms move from hanging to resting on the thighs.  Sit-to-stand is the
+same track played backwards.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from demos_ros.core.body.model import BodyModel, BodyParams
+from demos_ros.core.motion.config import MotionConfig
+from demos_ros.core.motion.pose import solve_track, to_smplx_body_pose
+from demos_ros.core.motion.skeleton import L_ANKLE, Skeleton, rot_y, rot_z
+from demos_ros.core.motion.stand import ELBOW_REST, Stand, minjerk, standing_height, standing_track
+from demos_ros.core.motion.track import Track
+from demos_ros.core.motion.upper import upper_body
+from demos_ros.core.states.anchor_state import AnchorState
+from demos_ros.core.world.geometry import footprint_sdf, primitive_sdf
+
+#: m, the back must stay this far from a backrest (the annotator's contact threshold is 5 cm)
+BACK_CLEARANCE = 0.07
+#: m, gluteus/thigh resting depth into the seat top (soft contact)
+SEAT_SINK = 0.003
+SEATED_LEAN = np.deg2rad(6.0)        # forward trunk lean while seated
+SEATED_SHOULDER = np.deg2rad(28.0)   # hands on the thighs
+SEATED_ELBOW = np.deg2rad(65.0)
+
+
+@dataclass(frozen=True)
+class SeatedPose:
+    """A fitted seated pose: pelvis ``t (3,)`` / yaw, feet as a :class:`Stand`."""
+
+    t: np.ndarray
+    yaw: float
+    stand: Stand          # the footprints (also where the body stands before sitting)
+    height: float         # seat top height
+    gluteus_gap: float    # lowest gluteus vertex above the seat top in the fitted pose (m)
+
+
+def _seated_track(sk: Skeleton, t: np.ndarray, yaw: float, stand: Stand, T: int = 1,
+                  breath=0.0) -> Track:
+    R = np.broadcast_to(rot_z(yaw), (T, 3, 3)).copy()
+    local = upper_body(T, SEATED_SHOULDER, SEATED_SHOULDER, SEATED_ELBOW, SEATED_ELBOW,
+                       trunk_pitch=SEATED_LEAN + breath, arm_abduction=np.deg2rad(8.0))
+    contact = np.ones((T, 4), bool)
+    contact[:, 3] = False
+    return standing_track(np.broadcast_to(t, (T, 3)).copy(), R, stand, local,
+                          states=np.full(T, AnchorState.SITTING), contact=contact)
+
+
+def _vertices(model: BodyModel, sk: Skeleton, track: Track) -> np.ndarray:
+    local, _ = solve_track(track, sk)
+    T = len(track)
+    out = model.forward(BodyParams(t=track.t, r=track.R, betas=np.broadcast_to(sk.betas, (T, len(sk.betas))),
+                                   body_pose=to_smplx_body_pose(local)))
+    return out.vertices.numpy().astype(np.float64)
+
+
+def fit_seated(model: BodyModel, sk: Skeleton, parts: dict, seat_xy, seat_height: float, yaw: float,
+               floor: float, primitives: list, support=None) -> SeatedPose:
+    """Fit the seated pose on a seat (see the module docstring).
+
+    ``seat_xy`` a point on the seat top, ``yaw`` the direction the seated
+    body faces, ``primitives`` the scene primitives near the seat (exact
+    distances), ``support`` the primitive whose top is the seat (default:
+    the one whose top is closest to ``seat_height`` under ``seat_xy``).
+    """
+    fwd = np.array([np.cos(yaw), np.sin(yaw)])
+    left = np.array([-fwd[1], fwd[0]])
+    seat_xy = np.asarray(seat_xy, dtype=np.float64)
+    if support is None:
+        under = [p for p in primitives if footprint_sdf(seat_xy[None], p)[0] <= 0.0]
+        support = min(under or primitives, key=lambda p: abs(p.z_range[1] - seat_height))
+    thigh = float(sk.thigh.mean())
+    lat = abs(sk.rest[L_ANKLE, 1]) * 0.95
+    z0 = seat_height + sk.gluteus_drop
+    offsets = np.arange(-0.30, 0.36, 0.03)                   # pelvis positions along fwd
+    C = len(offsets)
+    # one batched pass: every candidate offset, feet in front of the knees
+    ts = np.stack([np.r_[seat_xy + o * fwd, z0] for o in offsets])                 # (C, 3)
+    stands = []
+    tracks = []
+    for c in range(C):
+        foot_xy = ts[c, :2] + (thigh + 0.07) * fwd
+        feet = np.stack([np.r_[foot_xy + s * lat * left, floor + sk.ankle_height] for s in (1.0, -1.0)])
+        st = Stand(feet, np.array([yaw, yaw]), float(yaw), float(floor))
+        stands.append(st)
+        tracks.append(_seated_track(sk, ts[c], yaw, st))
+    V = _vertices(model, sk, Track.concat(tracks))                                 # (C, V, 3)
+    # lift: the lowest vertex over the seat's footprint rests on its top
+    sub = V[:, ::3]                                                                 # (C, V/3, 3)
+    over = footprint_sdf(sub.reshape(-1, 2 + 1)[:, :2], support).reshape(C, -1) < -0.01
+    lowest = np.where(over, sub[..., 2], np.inf).min(1)
+    lift = np.where(np.isfinite(lowest), seat_height - SEAT_SINK - lowest, 0.0)   # (C,)
+    sub = sub + np.stack([np.zeros(C), np.zeros(C), lift], -1)[:, None]
+    flat = sub.reshape(-1, 3)
+    d = np.full(len(flat), np.inf)
+    for p in primitives:
+        np.minimum(d, primitive_sdf(flat, p), out=d)
+    d = d.reshape(C, -1)
+    pen = d.min(1)                                                                  # (C,)
+    back_ids = np.asarray(parts["back"])[::2]
+    Vb = V[:, back_ids] + np.stack([np.zeros(C), np.zeros(C), lift], -1)[:, None]
+    db = np.full(Vb.shape[0] * Vb.shape[1], np.inf)
+    for p in primitives:
+        np.minimum(db, primitive_sdf(Vb.reshape(-1, 3), p), out=db)
+    back_gap = db.reshape(C, -1).min(1)
+    g_ids = np.asarray(parts["gluteus"])
+    Vg = V[:, g_ids]
+    g_over = (footprint_sdf(Vg.reshape(-1, 3)[:, :2], support).reshape(C, -1) < -0.02).mean(1)
+    ok = (pen > -0.008) & (back_gap > BACK_CLEARANCE) & (g_over > 0.6)
+    if ok.any():
+        c = int(np.flatnonzero(ok)[0])
+        c = min(c + 1, C - 1) if ok[min(c + 1, C - 1)] else c    # one step of margin
+    else:
+        c = int(np.argmax(pen + np.minimum(back_gap - BACK_CLEARANCE, 0.0)))
+    t = ts[c] + np.array([0.0, 0.0, lift[c]])
+    g_gap = float((Vg[c, :, 2] + lift[c]).min() - seat_height)
+    return SeatedPose(t=t, yaw=float(yaw), stand=stands[c], height=float(seat_height), gluteus_gap=g_gap)
+
+
+def sit_down_track(sk: Skeleton, cfg: MotionConfig, seated: SeatedPose, duration: float) -> Track:
+    """Stand-to-sit over ``duration`` s from standing on ``seated.stand`` (F frames)."""
+    fps = cfg.fps
+    F = max(2, int(round(duration * fps)))
+    u = np.arange(F + 1) / F                                   # includes the standing start
+    st = seated.stand
+    p0 = np.r_[st.pelvis_xy(sk), st.floor + standing_height(sk, cfg)]
+    p1 = seated.t
+    h = minjerk(u / 0.8)                                       # pelvis goes back first ...
+    v = minjerk((u - 0.15) / 0.85)                             # ... and down, reaching the seat at the end
+    t = np.empty((F + 1, 3))
+    t[:, :2] = p0[:2] + (p1[:2] - p0[:2]) * h[:, None]
+    t[:, 2] = p0[2] + (p1[2] - p0[2]) * v
+    bump = np.sin(np.pi * np.clip(u / 0.95, 0.0, 1.0)) ** 2
+    trunk = np.deg2rad(cfg.trunk_flexion_deg) * bump + SEATED_LEAN * minjerk(u)
+    pelvis_tilt = 0.35 * np.deg2rad(cfg.trunk_flexion_deg) * bump
+    R = rot_z(np.full(F + 1, seated.yaw)) @ rot_y(pelvis_tilt)
+    a = minjerk(u)
+    local = upper_body(F + 1, SEATED_SHOULDER * a, SEATED_SHOULDER * a,
+                       ELBOW_REST + (SEATED_ELBOW - ELBOW_REST) * a, ELBOW_REST + (SEATED_ELBOW - ELBOW_REST) * a,
+                       trunk_pitch=trunk - 0.35 * np.deg2rad(cfg.trunk_flexion_deg) * bump,
+                       arm_abduction=np.deg2rad(8.0) * a)
+    # ground truth: sitting once the gluteus is within contact distance of the seat and slow
+    gap = seated.gluteus_gap + (t[:, 2] - p1[2])
+    speed = np.abs(np.gradient(t[:, 2])) * fps
+    sitting = (gap < cfg.contact_distance) & (speed < cfg.contact_speed)
+    sitting = np.maximum.accumulate(sitting)
+    states = np.where(sitting, AnchorState.SITTING, AnchorState.IDLE)
+    contact = np.ones((F + 1, 4), bool)
+    contact[:, 2] = sitting
+    contact[:, 3] = False
+    tr = standing_track(t, R, st, local, states=states, contact=contact)
+    return Track(**{k: v[1:] for k, v in tr.__dict__.items()})
+
+
+def reverse(track: Track, last) -> Track:
+    """``track`` played backwards, starting after its last frame and ending on ``last`` (a 1-frame track)."""
+    rev = Track(**{k: v[::-1][1:] for k, v in track.__dict__.items()})
+    return Track.concat([rev, last])
+
+
+def sit_idle_track(sk: Skeleton, cfg: MotionConfig, seated: SeatedPose, duration: float,
+                   rng: np.random.Generator) -> Track:
+    """Sitting still (breathing) for ``duration`` s."""
+    T = max(1, int(round(duration * cfg.fps)))
+    tt = (np.arange(T) + 1) / cfg.fps
+    env = np.sin(np.pi * tt / (duration + 1.0 / cfg.fps)) ** 2
+    breath = np.deg2rad(1.2) * env * np.sin(2 * np.pi * rng.uniform(0.2, 0.3) * tt + rng.uniform(0, 6.3))
+    return _seated_track(sk, seated.t, seated.yaw, seated.stand, T, breath)
