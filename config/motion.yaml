@@ -11,7 +11,7 @@ motion:
   accel_steps: 2               # steps to reach (and to leave) the steady speed
   knee_swing_peak_deg: 61.0    # peak knee flexion in early swing
   swing_peak_at: 0.35          # where in the swing the knee peaks (0..1)
-  toe_off_pitch_deg: 25.0      # heel-up angle of the foot at toe-off
+  toe_off_pitch_deg: 30.0      # heel-up angle of the foot at toe-off
   heel_strike_pitch_deg: 8.0   # toe-up angle of the foot at heel strike
   foot_clearance: 0.015        # m, minimal toe/heel clearance in swing
   pelvis_bob: 0.022            # m, half the vertical pelvis excursion per step

@@ -44,7 +44,7 @@ class MotionConfig:
     # the cycle = ~25-35 % of the swing)
     swing_peak_at: float = 0.35
     # deg, heel-up foot pitch at toe-off (the foot rolls over the toes)
-    toe_off_pitch_deg: float = 25.0
+    toe_off_pitch_deg: float = 30.0
     # deg, toe-up foot pitch at heel strike (the foot rolls over the heel)
     heel_strike_pitch_deg: float = 8.0
     # m, minimal toe/heel clearance during swing (1-2 cm)

@@ -50,6 +50,7 @@ SIDE = np.array([1.0, -1.0])    # lateral sign of the left / right foot
 PREP = 0.25                     # s, weight shift before the first step
 SETTLE = 0.3                    # s, after the closing step
 MIN_KNEE_STANCE = np.deg2rad(4.0)
+WALK_CROUCH = 0.025             # m, the pelvis walks this much below standing height (stance knee flexion)
 SWING_RAMP = 0.14               # share of the swing spent accelerating (and decelerating) the foot
 
 
@@ -230,7 +231,7 @@ def foot_trajectory(sk: Skeleton, cfg: MotionConfig, stances: list[tuple], times
     pos = np.array([s[2] for s in stances])
     yaw = np.array([s[3] for s in stances])
     hr = 0.12 * np.array([s[4] for s in stances])             # heel-rocker durations
-    tr = np.minimum(0.4 * np.array([s[5] for s in stances]), 0.45 * (lift - land))
+    tr = np.minimum(0.45 * np.array([s[5] for s in stances]), 0.45 * (lift - land))
     psi_to = np.deg2rad(cfg.toe_off_pitch_deg)
     psi_hs = np.deg2rad(cfg.heel_strike_pitch_deg)
     k = np.clip(np.searchsorted(land, times, side="right") - 1, 0, len(stances) - 1)
@@ -358,7 +359,7 @@ def walk_track(sk: Skeleton, cfg: MotionConfig, start: Stand, path_xy: np.ndarra
     t = np.empty((F, 3))
     t[:, 0] = p[:, 0] - sn * sway
     t[:, 1] = p[:, 1] + c * sway
-    z_nom = curve.floor(s_t) + standing_height(sk, cfg) + bob
+    z_nom = curve.floor(s_t) + standing_height(sk, cfg) - WALK_CROUCH * np.minimum(amp, 1.0) + bob
 
     # ---- pelvis height: lower where a leg cannot reach its foot
     d_max = np.array([distance_for_knee_angle(sk.rest[KNEES[f]] - sk.rest[HIPS[f]],

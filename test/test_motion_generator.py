@@ -1,0 +1,167 @@
+"""Procedural motion: quality bounds, annotator agreement, determinism, gait figures, sitting."""
+from __future__ import annotations
+
+import numpy as np
+import pytest
+import torch
+
+from demos_ros.core.motion.config import MotionConfig
+from demos_ros.core.motion.generator import MotionGenerator, SceneContext
+from demos_ros.core.motion.ik import leg_ik
+from demos_ros.core.motion.pose import solve_track, to_smplx_body_pose
+from demos_ros.core.motion.quality import measure
+from demos_ros.core.motion.record import MotionRecord
+from demos_ros.core.motion.skeleton import Skeleton, rot_z
+from demos_ros.core.motion.stand import idle_track, stand_at
+from demos_ros.core.motion.track import Track
+from demos_ros.core.motion.walk import walk_track
+from demos_ros.core.states.anchor_state import AnchorState
+from demos_ros.core.world.layout import generate_scene
+
+torch.set_num_threads(1)
+
+
+@pytest.fixture(scope="module")
+def gen():
+    return MotionGenerator.from_config()
+
+
+@pytest.fixture(scope="module")
+def ctx():
+    return SceneContext.build(generate_scene(0, "room"))
+
+
+@pytest.fixture(scope="module")
+def motions(gen, ctx):
+    out = {}
+    for program, seed in (("walk", 1), ("sit", 1)):
+        rec = gen.generate(ctx, seed, program)
+        fw = rec.forward(gen.model)
+        out[program] = (rec, fw, measure(rec, fw["joints"], fw["vertices"], ctx.distance, gen.parts))
+    return out
+
+
+@pytest.mark.parametrize("program", ["walk", "sit"])
+def test_motion_quality_bounds(motions, program):
+    rec, _, q = motions[program]
+    print(program, q)
+    assert q.skating_p95 < 0.01, f"stance foot skating p95 {q.skating_p95:.4f} m/frame"
+    assert q.penetration_p99 < 0.02, f"penetration p99 {q.penetration_p99:.4f} m"
+    assert q.max_joint_step < 0.15, f"frame-to-frame joint jump {q.max_joint_step:.3f} m"
+    assert q.agreement >= 0.95, f"annotator agreement {q.agreement:.3f}"
+    assert (rec.states != AnchorState.INVALID).all()
+
+
+def test_phase_labels(motions):
+    rec = motions["walk"][0]
+    loco = rec.states == AnchorState.LOCOMOTION
+    assert loco.any() and (rec.states == AnchorState.IDLE).any()
+    assert np.all(rec.phase[~loco] == 0.0)
+    assert np.all((rec.phase >= 0.0) & (rec.phase < 1.0))
+    # phase 0 at left heel strikes: the left foot lands (contact rises) where the phase wraps
+    rise = np.flatnonzero(rec.contact[1:, 0] & ~rec.contact[:-1, 0]) + 1
+    rise = rise[loco[rise]]
+    assert len(rise) >= 2
+    near = np.minimum(rec.phase[rise], 1.0 - rec.phase[rise])
+    assert near.max() < 0.06
+
+
+def test_sitting_ends_on_the_seat(gen, ctx, motions):
+    rec, fw, _ = motions["sit"]
+    name, a, k = next(s for s in rec.segments if s[0] == "sit_idle")
+    assert np.all(rec.states[a:a + k] == AnchorState.SITTING)
+    glute = fw["vertices"][a:a + k][:, gen.parts["gluteus"]]
+    seat_h = min((s.height for s in ctx.semantics.seats),
+                 key=lambda h: abs(h - glute[..., 2].min()))
+    assert abs(glute[..., 2].min() - seat_h) < 0.02
+    d = ctx.distance(glute.reshape(-1, 3).astype(np.float64))
+    assert (d < 0.05).mean() > 0.1          # the gluteus touches the seat
+    # the feet stay planted while sitting down
+    down = next(s for s in rec.segments if s[0] == "sit_down")
+    ank = fw["joints"][down[1]:down[1] + down[2], 7:9]
+    assert np.ptp(ank, axis=0).max() < 0.005
+
+
+def test_generation_is_deterministic(gen, ctx):
+    a = gen.generate(ctx, 7, "walk", fix_penetration=False)
+    b = gen.generate(ctx, 7, "walk", fix_penetration=False)
+    c = gen.generate(ctx, 8, "walk", fix_penetration=False)
+    for f in ("t", "R", "body_pose", "states", "phase", "betas"):
+        np.testing.assert_array_equal(getattr(a, f), getattr(b, f))
+    assert len(a) != len(c) or not np.array_equal(a.t, c.t)
+
+
+def test_gait_figures_match_normative_ranges(gen):
+    cfg = MotionConfig()
+    sk = Skeleton.from_model(gen.model, np.zeros(10), gen.parts)
+    st = stand_at(sk, (0.0, 0.0), 0.0, 0.0)
+    path = np.stack([np.linspace(0, 12, 121), np.zeros(121)], -1)
+    tr, _ = walk_track(sk, cfg, st, path, np.zeros(121), 1.3)
+    local, knee = solve_track(tr, sk)
+    strikes = np.flatnonzero(tr.contact[1:, 0] & ~tr.contact[:-1, 0]) + 1       # left heel strikes
+    mid = strikes[2:-2]                                                         # steady part
+    stride_time = np.diff(mid) / cfg.fps
+    cadence = 2 * 60.0 / stride_time.mean()
+    stride = np.linalg.norm(np.diff(tr.ankle[mid, 0, :2], axis=0), axis=1).mean()
+    peak = np.rad2deg(knee[strikes[1]:strikes[-2], 0].max())
+    print(f"cadence {cadence:.1f} steps/min, stride {stride:.2f} m, knee peak {peak:.1f} deg")
+    assert 100 <= cadence <= 120
+    assert 1.2 <= stride <= 1.5
+    assert 55 <= peak <= 70
+    # pelvis bob of a few cm (normative 4-5 cm; the stand-in's legs need a deeper dip
+    # at double support to reach both footprints), stance knee nearly straight in stance
+    z = tr.t[mid[0]:mid[-1], 2]
+    print(f"pelvis vertical excursion {np.ptp(z):.3f} m")
+    assert 0.02 <= np.ptp(z) <= 0.10
+    stance = tr.contact[:, 0] & (np.arange(len(tr)) > strikes[1]) & (np.arange(len(tr)) < strikes[-2])
+    assert np.rad2deg(knee[stance, 0].min()) < 20
+
+
+def test_leg_ik_reaches_targets():
+    rng = np.random.default_rng(0)
+    hip, knee, ankle = np.array([0.0, 0.09, -0.08]), np.array([0.01, 0.1, -0.45]), np.array([-0.02, 0.105, -0.87])
+    T = 50
+    tgt = hip + np.stack([rng.uniform(-0.2, 0.2, T), rng.uniform(0.0, 0.2, T), rng.uniform(-0.7, -0.45, T)], -1)
+    pole = np.tile([1.0, 0.0, 0.0], (T, 1))
+    foot = rot_z(rng.uniform(-0.5, 0.5, T))
+    Rh, Rk, Ra, k = leg_ik(hip, knee, ankle, tgt, pole, foot)
+    reached = hip + np.einsum("tij,j->ti", Rh, knee - hip) + np.einsum("tij,j->ti", Rh @ Rk, ankle - knee)
+    np.testing.assert_allclose(reached, tgt, atol=1e-9)
+    np.testing.assert_allclose(Rh @ Rk @ Ra, foot, atol=1e-9)
+    assert (k > 0).all()
+
+
+def test_idle_keeps_feet_planted(gen):
+    cfg = MotionConfig()
+    sk = Skeleton.from_model(gen.model, np.zeros(10), gen.parts)
+    st = stand_at(sk, (1.0, 2.0), 0.5, 0.0)
+    tr = idle_track(sk, cfg, st, 2.0, np.random.default_rng(0))
+    local, _ = solve_track(tr, sk)
+    T = len(tr)
+    rec = MotionRecord(cfg.fps, sk.betas, tr.t, tr.R, to_smplx_body_pose(local), np.zeros((T, 2, 12)),
+                       tr.states, tr.phase, tr.contact, np.zeros((T, 2)))
+    fw = rec.forward(gen.model, vertices=True)
+    feet = fw["vertices"][:, np.concatenate([gen.parts["left_foot"], gen.parts["right_foot"]])]
+    assert np.ptp(feet, axis=0).max() < 1e-3
+    assert abs(feet[..., 2].min()) < 0.005
+    assert np.ptp(tr.t[:, :2], axis=0).max() > 0.003                # but the body sways
+
+
+def test_config_rejects_bad_values():
+    with pytest.raises(ValueError):
+        MotionConfig(speed_range=(1.6, 0.5))
+    with pytest.raises(ValueError):
+        MotionConfig(max_joint_step=0.0)
+    assert MotionConfig.from_config().fps == 30.0
+
+
+def test_track_concat_keeps_fields():
+    cfg = MotionConfig()
+    from demos_ros.core.body.model import BodyModel
+    from demos_ros.core.body.parts import part_vertex_ids
+    m = BodyModel.from_config()
+    sk = Skeleton.from_model(m, np.zeros(10), part_vertex_ids(m))
+    st = stand_at(sk, (0.0, 0.0), 0.0, 0.0)
+    a = idle_track(sk, cfg, st, 0.5, np.random.default_rng(0))
+    b = Track.concat([a, a])
+    assert len(b) == 2 * len(a) and b.local.shape == (2 * len(a), 22, 3, 3)
