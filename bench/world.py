@@ -1,0 +1,96 @@
+"""Benchmark of the procedural motion generator: measured motion quality and speed.
+
+Generates a small set of motions (programs walk / sit / lie) over several
+procedural rooms, measures each with the body model and the scene SDF
+(demos_ros.core.motion.quality) and prints a table plus a JSON object
+(also written to ``--json PATH``).  Baseline in the same run: the body-model
+forward pass alone over the same frames, so the generator's own cost is
+reported as a ratio to it.  Timings are from a shared 2-core machine: noisy.
+
+    .venv/bin/python bench/world.py [--scenes 3] [--programs walk,sit,lie] [--json out.json]
+"""
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+import torch
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
+
+from demos_ros.core.motion.generator import MotionGenerationError, MotionGenerator, SceneContext  # noqa: E402
+from demos_ros.core.motion.quality import measure, summarize  # noqa: E402
+from demos_ros.core.world.layout import generate_scene  # noqa: E402
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--scenes", type=int, default=3)
+    ap.add_argument("--programs", default="walk,sit,lie")
+    ap.add_argument("--seed", type=int, default=0)
+    ap.add_argument("--json", default=None)
+    args = ap.parse_args(argv)
+    torch.set_num_threads(1)
+    gen = MotionGenerator.from_config()
+    rows, quals = [], []
+    prof = {"scene_context_s": 0.0, "generate_s": 0.0, "forward_s": 0.0, "measure_s": 0.0}
+    frames_total = 0
+    for k in range(args.scenes):
+        t0 = time.perf_counter()
+        ctx = SceneContext.build(generate_scene(args.seed + k, "room"))
+        prof["scene_context_s"] += time.perf_counter() - t0
+        for program in args.programs.split(","):
+            t0 = time.perf_counter()
+            try:
+                rec = gen.generate(ctx, args.seed * 100 + k, program)
+            except MotionGenerationError as exc:
+                rows.append({"scene": ctx.scene.scene_id, "program": program, "error": str(exc)})
+                continue
+            t1 = time.perf_counter()
+            fw = rec.forward(gen.model)
+            t2 = time.perf_counter()
+            q = measure(rec, fw["joints"], fw["vertices"], ctx.distance, gen.parts)
+            t3 = time.perf_counter()
+            prof["generate_s"] += t1 - t0
+            prof["forward_s"] += t2 - t1
+            prof["measure_s"] += t3 - t2
+            frames_total += len(rec)
+            quals.append(q)
+            rows.append({"scene": ctx.scene.scene_id, "program": program, "frames": len(rec),
+                         "generate_s": t1 - t0, "forward_s": t2 - t1, **q.as_dict()})
+    summary = summarize(quals) if quals else {}
+    summary["motions_per_second"] = len(quals) / max(prof["generate_s"], 1e-9)
+    summary["frames_per_second"] = frames_total / max(prof["generate_s"], 1e-9)
+    summary["generate_over_forward"] = prof["generate_s"] / max(prof["forward_s"], 1e-9)
+    targets = {"skating_p95 < 0.01": summary.get("skating_p95_worst", 1) < 0.01,
+               "penetration_p99 < 0.02": summary.get("penetration_p99_worst", 1) < 0.02,
+               "max_joint_step < 0.15": summary.get("max_joint_step", 1) < 0.15,
+               "agreement >= 0.95": summary.get("agreement_worst", 0) >= 0.95}
+    print(f"{'scene':12s} {'program':8s} {'frames':>6s} {'skate95':>8s} {'pen99':>7s} {'penmax':>7s} "
+          f"{'jump':>6s} {'agree':>6s} {'gen s':>6s} {'fwd s':>6s}")
+    for r in rows:
+        if "error" in r:
+            print(f"{r['scene']:12s} {r['program']:8s} error: {r['error']}")
+            continue
+        print(f"{r['scene']:12s} {r['program']:8s} {r['frames']:6d} {100 * r['skating_p95']:7.2f}c "
+              f"{100 * r['penetration_p99']:6.2f}c {100 * r['penetration_max']:6.2f}c "
+              f"{r['max_joint_step']:6.3f} {r['agreement']:6.3f} {r['generate_s']:6.2f} {r['forward_s']:6.2f}")
+    print("summary:", {k: (round(v, 4) if isinstance(v, float) else v) for k, v in summary.items()})
+    print("targets:", targets)
+    print("profile (s):", {k: round(v, 2) for k, v in prof.items()},
+          "(generate includes the penetration check's body-model passes)")
+    out = {"rows": rows, "summary": summary, "targets": targets, "profile_s": prof,
+           "note": "shared 2-core machine, timings noisy; baseline = body-model forward over the same frames"}
+    print(json.dumps(out, default=float))
+    if args.json:
+        Path(args.json).parent.mkdir(parents=True, exist_ok=True)
+        Path(args.json).write_text(json.dumps(out, indent=1, default=float))
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
