@@ -24,7 +24,8 @@ class NoRos(importlib.abc.MetaPathFinder):
 
 sys.meta_path.insert(0, NoRos())
 import demos_ros.core as core
-names = [m.name for m in pkgutil.walk_packages(core.__path__, "demos_ros.core.")]
+# every module except __main__ entry points (importing one runs its command line)
+names = [m.name for m in pkgutil.walk_packages(core.__path__, "demos_ros.core.") if not m.name.endswith(".__main__")]
 for name in names:
     importlib.import_module(name)
 leaked = sorted(m for m in sys.modules if m.startswith(("rclpy", "rosidl", "demos_ros.msg", "demos_ros.ros")))
