@@ -10,6 +10,7 @@ dataset:
   cloud_voxel: 0.05         # m, the stored per-scene scan cloud is voxel down-sampled to this
   crop_points: 20000        # nearest scene points returned around the start (paper K2)
   scene_kinds: [room]       # drawn in turn: room, hall, street
-  motion_seconds: 10.0      # length of one generated motion
+  motion_seconds: 10.0      # length of one synthetic test motion (--motions synthetic)
+  motion_program: auto      # generator program: auto (walk/sit/lie as the scene allows), walk, sit, lie
   precompute_perception: false   # true: store SAP/BEP maps per sample
   prior_checkpoint: ""      # VPoser checkpoint: also store theta_p latents ("" = axis-angle pose only)

@@ -239,7 +239,7 @@ def test_generator_record_conversion():
     states[-20:] = 2                                           # ends seated
     gen = SimpleNamespace(fps=30.0, betas=np.arange(10.0), t=src.t, R=R, body_pose=src.body_pose,
                           hand_pose=np.full((T, 2, 12), 0.1), states=states, phase=src.phase,
-                          segments=[("walk", 0, T - 20), ("sit_down", T - 20, 20)])
+                          segments=[("idle", 0, 15), ("walk", 15, T - 35), ("sit_down", T - 20, 20)])
     rec = from_generator_record(gen)
     np.testing.assert_allclose(rec.r6, src.r6, atol=1e-6)
     np.testing.assert_array_equal(rec.hand_pca, gen.hand_pose.astype(np.float32))
@@ -247,5 +247,19 @@ def test_generator_record_conversion():
     assert rec.kind == "sit" and rec.betas[3] == 3.0
     loco = states == 1
     np.testing.assert_allclose(rec.omega[loco], src.omega[loco], atol=1e-6)
+    # no rest segment of >= 1 s follows: every goal is the last frame
+    assert np.all(rec.goal_frame == T - 1)
     assert motion_kind(np.zeros(5, np.int8)) == "idle"
     assert motion_kind(np.array([0, 1, 3], np.int8)) == "lie"
+
+
+def test_segment_goals_skip_short_pauses():
+    from demos_ros.core.dataset.windows import segment_goal_frames
+
+    segs = [("idle", 0, 40), ("walk", 40, 100), ("sit_down", 140, 60), ("sit_idle", 200, 15),
+            ("lie_down", 215, 120), ("lie_idle", 335, 90), ("get_up", 425, 100)]
+    T = 525
+    g = segment_goal_frames(segs, T)
+    assert np.all(g[:335] == 335)            # standing, walking, sitting on the edge: aim at lying
+    assert np.all(g[335:] == T - 1)
+    assert np.all(segment_goal_frames([("walk", 0, 10)], 10) == 9)

@@ -31,7 +31,8 @@ class DatasetConfig:
     crop_points: int = 20000         # points the Dataset returns around the start (paper K2 = 20000)
     # --- generation -------------------------------------------------------------
     scene_kinds: tuple[str, ...] = ("room",)   # kinds drawn in turn: room, hall, street
-    motion_seconds: float = 10.0     # target length of one generated motion
+    motion_seconds: float = 10.0     # length of one synthetic test motion (--motions synthetic)
+    motion_program: str = "auto"     # motion generator program: auto (what the scene allows), walk, sit, lie
     precompute_perception: bool = False   # also store SAP/BEP maps per sample (perceive_batch)
     # VPoser checkpoint (file or experiment dir, demos_ros.core.body.prior.VPoser.from_checkpoint);
     # when set, every frame also stores theta_p = the encoder mean of its 21x3 body pose.
@@ -57,6 +58,8 @@ class DatasetConfig:
         bad = [k for k in self.scene_kinds if k not in ("room", "hall", "street")]
         if not self.scene_kinds or bad:
             raise ValueError(f"scene_kinds must be a non-empty list of room/hall/street, got {self.scene_kinds}")
+        if self.motion_program not in ("auto", "walk", "sit", "lie"):
+            raise ValueError(f"motion_program must be auto, walk, sit or lie, got {self.motion_program!r}")
         if not self.motion_seconds * self.fps >= self.horizon + 1:
             raise ValueError(f"motion_seconds must give at least horizon + 1 = {self.horizon + 1} frames")
 

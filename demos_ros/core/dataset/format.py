@@ -82,8 +82,12 @@ sample_bep_mask           (S, 41, 41)  bool     True where a point fell in the b
 ========================  ===========  =======  ===========================================
 
 The goal of a sample is the body at the frame the motion record names as the
-goal of the current frame or, by default, at the arrival at the next rest
-after it: the first frame of the next run of >= 10 frames in which the pelvis
+goal of the current frame.  For the motion generator's records that is the
+first frame of the next rest segment (idle, sit_idle, lie_idle) of at least
+1 s that starts after the current frame: standing before a walk aims at where
+the walk ends, walking towards a bed aims at lying on it
+(``windows.segment_goal_frames``).  Records without named segments use the
+arrival at the next rest after it: the first frame of the next run of >= 10 frames in which the pelvis
 is slower than 0.1 m/s in an idle, sitting or lying state (a standing spot, a
 seat, a bed); the motion's last frame when no rest follows
 (``windows.rest_goal_frames``).  Perception maps follow ``demos_ros.core.perception`` (SAP bins

@@ -21,6 +21,7 @@ import platform
 import subprocess
 import sys
 import time
+import warnings
 from collections import Counter
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -86,6 +87,8 @@ _WORKER: dict = {}
 def _init_worker(ds_cfg: DatasetConfig, world_cfg, perception_cfg, source: str) -> None:
     """Per-process setup: one torch thread, configs, the motion source (built once)."""
     os.environ.setdefault("OMP_NUM_THREADS", "1")
+    # the body layer hands read-only pose arrays to torch (harmless: they are only read)
+    warnings.filterwarnings("ignore", message="The given NumPy array is not writable")
     try:
         import torch
 

@@ -6,16 +6,22 @@ The generator's record carries ``t``, ``R`` (T, 3, 3), ``betas``,
 ``phase`` and ``segments`` [(name, first frame, frame count)]; the dataset
 stores ``r6`` (the 6-D form of ``R``), ``omega`` (phase step per frame,
 :func:`demos_ros.core.dataset.windows.phase_steps`) and a motion kind named
-after the most involved activity in it (lie > sit > walk > idle).
+after the most involved activity in it (lie > sit > walk > idle); the goal
+of every frame is the start of the next rest segment of at least 1 s
+(:func:`demos_ros.core.dataset.windows.segment_goal_frames`).
 """
 from __future__ import annotations
+
+import logging
 
 import numpy as np
 
 from demos_ros.core import rotations
 from demos_ros.core.dataset.config import DatasetConfig
 from demos_ros.core.dataset.record import MotionRecord
-from demos_ros.core.dataset.windows import phase_steps
+from demos_ros.core.dataset.windows import phase_steps, segment_goal_frames
+
+log = logging.getLogger(__name__)
 
 
 def motion_kind(states: np.ndarray, segments=()) -> str:
@@ -35,10 +41,12 @@ def from_generator_record(rec) -> MotionRecord:
     states = np.asarray(rec.states, np.int8)
     phase = np.asarray(rec.phase, np.float32)
     R = np.asarray(rec.R, np.float64)
+    segments = list(getattr(rec, "segments", ()) or ())
+    goal = segment_goal_frames(segments, len(states)) if segments else None
     return MotionRecord(
         t=rec.t, r6=rotations.matrix_to_rot6d(R), betas=np.asarray(rec.betas)[:10],
         body_pose=rec.body_pose, hand_pca=rec.hand_pose, state=states, phase=phase,
-        omega=phase_steps(phase, states), kind=motion_kind(states, getattr(rec, "segments", ())))
+        omega=phase_steps(phase, states), kind=motion_kind(states, segments), goal_frame=goal)
 
 
 class GeneratorMotionSource:
@@ -57,16 +65,25 @@ class GeneratorMotionSource:
         from demos_ros.core.dataset.generate import GenerationSetupError
 
         try:
-            from demos_ros.core.motion.generator import MotionGenerator
+            from demos_ros.core.motion.generator import MotionGenerationError, MotionGenerator, SceneContext
         except ImportError as exc:
             raise GenerationSetupError(
                 "the motion generator (demos_ros.core.motion.generator.MotionGenerator) is not available "
                 f"({exc}); use --motions synthetic to exercise the dataset pipeline with "
                 "kinematic test walks") from exc
-        gen = MotionGenerator.from_config(world_cfg=world_cfg)
+        gen = MotionGenerator.from_config()
 
         def make(scene, count, rng):
-            return gen.motions(scene, count, rng)
+            ctx = SceneContext.build(scene, world_cfg)              # semantics, planner, SDF: once per scene
+            out, failures = [], 0
+            while len(out) < count and failures < 3 * count + 3:
+                seed = int(rng.integers(2**31 - 1))
+                try:
+                    out.append(gen.generate(ctx, seed, program=ds_cfg.motion_program))
+                except MotionGenerationError as exc:
+                    failures += 1
+                    log.info("scene %s: motion seed %d skipped: %s", scene.scene_id, seed, exc)
+            return out
 
         return cls(make, world_cfg, ds_cfg)
 

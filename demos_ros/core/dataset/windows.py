@@ -75,3 +75,24 @@ def phase_steps(phase: np.ndarray, state: np.ndarray) -> np.ndarray:
     nxt = np.minimum(first + 1, T - 1)
     omega[first] = np.where(loco[nxt] & (nxt > first), omega[nxt], 0.0)
     return omega.astype(np.float32)
+
+
+#: Segment names of a motion generator record that are rests (a goal is reached there).
+REST_SEGMENTS = ("idle", "sit_idle", "lie_idle")
+
+
+def segment_goal_frames(segments, T: int, min_rest_frames: int = 30) -> np.ndarray:
+    """(T,) int64 goal frames from named segments [(name, first frame, frame count)].
+
+    Rests are segments named in :data:`REST_SEGMENTS` lasting at least
+    ``min_rest_frames`` (1 s; shorter pauses, such as a moment seated on a
+    bed's edge before lying down, are part of the way to the goal).  The goal
+    of frame f is the first frame of the first rest that starts after f; the
+    last frame when none follows.
+    """
+    starts = np.array(sorted(int(a) for name, a, n in segments
+                             if name in REST_SEGMENTS and int(n) >= min_rest_frames), dtype=np.int64)
+    nxt = np.searchsorted(starts, np.arange(T), side="right")       # (T,) first rest starting after f
+    if len(starts) == 0:
+        return np.full(T, T - 1, np.int64)
+    return np.where(nxt < len(starts), starts[np.minimum(nxt, len(starts) - 1)], T - 1).astype(np.int64)

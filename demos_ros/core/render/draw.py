@@ -31,7 +31,7 @@ class View:
     width: int = 960             # pixels
     height: int = 540
     dpi: int = 100
-    elev: float = 28.0           # camera elevation, degrees
+    elev: float = 32.0           # camera elevation, degrees
     azim: Optional[float] = None  # camera azimuth, degrees; None: behind-right of the mean heading
     radius: float = 2.2          # half-size (m) of the region shown around the body's path
     ceiling_cut: float = 2.0     # scene points higher than this above the floor are not drawn
@@ -90,11 +90,15 @@ def crop_scene(points: np.ndarray, path_xy: np.ndarray, radius: float, top: floa
     return pts
 
 
-def default_azimuth(path_xy: np.ndarray) -> float:
-    """A camera azimuth (degrees) looking along the path's main direction from behind-right."""
-    d = path_xy[-1] - path_xy[0]
-    heading = np.degrees(np.arctan2(d[1], d[0])) if np.linalg.norm(d) > 0.3 else 0.0
-    return float(heading - 150.0)
+def default_azimuth(path_xy: np.ndarray, scene_xy: np.ndarray) -> float:
+    """Camera azimuth (degrees): from the scene's middle towards the body's path, turned 35 deg,
+    so the camera stands on the open side of the room and the far walls are the backdrop."""
+    centre = 0.5 * (scene_xy.min(0) + scene_xy.max(0)) if len(scene_xy) else path_xy.mean(0)
+    v = centre - path_xy.mean(0)
+    if np.linalg.norm(v) < 0.5:                 # the body is in the middle: look along its path
+        d = path_xy[-1] - path_xy[0]
+        v = -d if np.linalg.norm(d) > 0.3 else np.array([1.0, -1.0])
+    return float(np.degrees(np.arctan2(v[1], v[0])) + 35.0)
 
 
 class FrameRenderer:
@@ -144,7 +148,7 @@ class FrameRenderer:
         ax.set_ylim(c[1] - half, c[1] + half)
         ax.set_zlim(zmin, zmin + max(2.0, half))
         ax.set_box_aspect((1, 1, max(2.0, half) / half))
-        azim = v.azim if v.azim is not None else default_azimuth(self.pelvis[:, :2])
+        azim = v.azim if v.azim is not None else default_azimuth(self.pelvis[:, :2], self.plan_points[:, :2])
         ax.view_init(elev=v.elev, azim=azim)
         ax.set_xlabel("x (m)", labelpad=-8)
         ax.set_ylabel("y (m)", labelpad=-8)
