@@ -137,7 +137,7 @@ class FrameRenderer:
         ax, v, pts = self.ax, self.view, self.points
         zmin, zmax = self.floor_z, self.floor_z + v.ceiling_cut
         ax.scatter(pts[:, 0], pts[:, 1], pts[:, 2], c=pts[:, 2], cmap="viridis", vmin=zmin, vmax=zmax,
-                   s=1.5, linewidths=0, alpha=0.6, depthshade=False, zorder=1)
+                   s=2.4, linewidths=0, alpha=0.6, depthshade=False, zorder=1)
         ax.plot(self.pelvis[:, 0], self.pelvis[:, 1], np.full(len(self.pelvis), self.floor_z + 0.01),
                 color="crimson", lw=1.5, alpha=0.9, zorder=2)
         lo = self.pelvis[:, :2].min(0) - v.radius * 0.75
@@ -160,7 +160,7 @@ class FrameRenderer:
     def _setup_inset(self) -> None:
         ax, pts = self.inset, self.plan_points
         order = np.argsort(pts[:, 2])                                 # higher points drawn last
-        ax.scatter(pts[order, 0], pts[order, 1], c=pts[order, 2], cmap="viridis", s=0.6, linewidths=0,
+        ax.scatter(pts[order, 0], pts[order, 1], c=pts[order, 2], cmap="viridis", s=1.0, linewidths=0,
                    vmin=self.floor_z, vmax=self.floor_z + self.view.ceiling_cut)
         ax.plot(self.pelvis[:, 0], self.pelvis[:, 1], color="crimson", lw=1.0, alpha=0.5)
         ax.set_aspect("equal")
