@@ -189,7 +189,7 @@ class MotionGenerator:
         down = sit_down_track(sk, cfg, seated, rng.uniform(*cfg.sit_duration))
         add("sit_down", down)
         add("sit_idle", sit_idle_track(sk, cfg, seated, 0.5, rng))
-        lie = lie_down_track(self.model, sk, cfg, seated, lying, rng.uniform(*cfg.lie_duration))
+        lie = lie_down_track(self.model, sk, cfg, seated, lying, rng.uniform(*cfg.lie_duration), self.parts)
         add("lie_down", lie)
         add("lie_idle", lie_idle_track(sk, cfg, lying, rng.uniform(*cfg.lie_idle_duration), rng))
         up = reverse(lie, sit_idle_track(sk, cfg, seated, 1.0 / cfg.fps, rng))

@@ -25,9 +25,7 @@ from demos_ros.core.body.model import BodyModel, BodyParams
 from demos_ros.core.motion.config import MotionConfig
 from demos_ros.core.motion.pose import LEG_JOINTS, slerp, solve_track, to_smplx_body_pose
 from demos_ros.core.motion.sit import SeatedPose, _seated_track
-from demos_ros.core.motion.skeleton import (
-    ANKLES, HIPS, KNEES, Skeleton, rot_x, rot_y, rot_z,
-)
+from demos_ros.core.motion.skeleton import ANKLES, HIPS, KNEES, SPINE2, SPINE3, Skeleton, rot_y, rot_z
 from demos_ros.core.motion.stand import minjerk, wrap
 from demos_ros.core.motion.track import Track
 from demos_ros.core.motion.upper import upper_body
@@ -35,6 +33,7 @@ from demos_ros.core.states.anchor_state import AnchorState
 from demos_ros.core.world.geometry import primitive_sdf
 
 MATTRESS_SINK = 0.004
+LONG_SIT_HIP_DEG = 102.0    # legs lifted a little above horizontal while turning onto the bed
 
 
 @dataclass(frozen=True)
@@ -67,7 +66,7 @@ def _forward(model: BodyModel, sk: Skeleton, t, R, local) -> np.ndarray:
 def _long_sit_local(seated_local: np.ndarray) -> np.ndarray:
     local = seated_local.copy()
     for j in HIPS:
-        local[j] = rot_y(np.deg2rad(-88.0))
+        local[j] = rot_y(np.deg2rad(-LONG_SIT_HIP_DEG))
     for j in KNEES:
         local[j] = rot_y(np.deg2rad(3.0))
     for j in ANKLES:
@@ -75,24 +74,37 @@ def _long_sit_local(seated_local: np.ndarray) -> np.ndarray:
     return local
 
 
+def _seated_gluteus(model: BodyModel, sk: Skeleton, parts: dict, seated: SeatedPose):
+    """Seated (track, local (22, 3, 3), gluteus centroid world (3,), centroid in the pelvis frame (3,))."""
+    tr = _seated_track(sk, seated.t, seated.yaw, seated.stand)
+    local, _ = solve_track(tr, sk)
+    v = _forward(model, sk, tr.t, tr.R, local)[0]
+    g = v[np.asarray(parts["gluteus"])].mean(0)
+    return tr, local[0], g, tr.R[0].T @ (g - seated.t)
+
+
 def fit_lying(model: BodyModel, sk: Skeleton, parts: dict, bed, seated: SeatedPose, near: list) -> LyingPose:
-    """Supine pose on ``bed`` (a :class:`~demos_ros.core.world.semantics.Bed`)."""
+    """Supine pose on ``bed`` (a :class:`~demos_ros.core.world.semantics.Bed`).
+
+    The gluteus stays where it sat (the body rolls back about it), unless the
+    head would then come closer than 8 cm to the head end of the bed.
+    """
     u = np.array([np.cos(bed.yaw), np.sin(bed.yaw)])             # head end -> foot end
     c = np.asarray(bed.center[:2])
-    side = seated.t[:2] - c
-    lat_sign = np.sign(side @ np.array([-u[1], u[0]])) or 1.0
-    lat = lat_sign * max(0.0, 0.5 * bed.size[1] - 0.35)
     # body axes: x (chest) up, z (head) towards the head end, y = z x x
     bx = np.array([0.0, 0.0, 1.0])
     bz = np.array([-u[0], -u[1], 0.0])
     by = np.cross(bz, bx)
     R = np.stack([bx, by, bz], axis=1)
     local = _lying_local()
-    v = _forward(model, sk, np.zeros((1, 3)), R[None], local[None])[0]
+    v = _forward(model, sk, np.zeros((1, 3)), R[None], local[None])[0]   # pelvis at the origin
+    g_rel = v[np.asarray(parts["gluteus"])].mean(0)
+    _, _, g0, _ = _seated_gluteus(model, sk, parts, seated)
+    xy = g0[:2] - g_rel[:2]
     head_extent = float(-(v[:, :2] @ u).min())                   # head top towards the head end
     along_min = -0.5 * bed.size[0] + 0.06 + head_extent + 0.08
-    along = max(float((seated.t[:2] - c) @ u), along_min)
-    xy = c + along * u + lat * np.array([-u[1], u[0]])
+    along = float((xy - c) @ u)
+    xy = xy + max(along_min - along, 0.0) * u
     z = bed.height - MATTRESS_SINK - float(v[:, 2].min())
     bed_prims = tuple(p for p in near if p.z_range[1] >= bed.height - 0.02 and
                       primitive_sdf(np.array([[c[0], c[1], bed.height - 0.05]]), p)[0] < 0.3)
@@ -101,28 +113,29 @@ def fit_lying(model: BodyModel, sk: Skeleton, parts: dict, bed, seated: SeatedPo
 
 
 def lie_down_track(model: BodyModel, sk: Skeleton, cfg: MotionConfig, seated: SeatedPose,
-                   lying: LyingPose, duration: float) -> Track:
-    """Sit-to-lie over ``duration`` s (frames after the seated start)."""
+                   lying: LyingPose, duration: float, parts: dict) -> Track:
+    """Sit-to-lie over ``duration`` s (frames after the seated start).
+
+    The root turns and rolls back about the gluteus centroid, so the
+    gluteus stays (nearly) still on the bed until the back takes over.
+    """
     fps = cfg.fps
     F = max(3, int(round(duration * fps)))
     s = np.arange(F + 1) / F                                     # (F+1,) includes the seated start
-    seat_tr = _seated_track(sk, seated.t, seated.yaw, seated.stand)
-    local0, _ = solve_track(seat_tr, sk)                         # (1, 22, 3, 3)
-    L0 = local0[0]
+    seat_tr, L0, g0, g_rel0 = _seated_gluteus(model, sk, parts, seated)
     L1 = _long_sit_local(L0)
     L2 = lying.local
     R0 = seat_tr.R[0]
     yaw1 = seated.yaw + wrap(lying.yaw_long - seated.yaw)
     R1 = rot_z(np.array(yaw1))
-    t0 = seated.t
-    inward = lying.t[:2] - seated.t[:2]
-    t1 = np.r_[seated.t[:2] + 0.25 * inward, seated.t[2]]
-    t2 = lying.t
-    A = 0.45                                                     # stage A share
+    v2 = _forward(model, sk, lying.t[None], lying.R[None], L2[None])[0]
+    g2 = v2[np.asarray(parts["gluteus"])].mean(0)
+    g_rel2 = lying.R.T @ (g2 - lying.t)
+    A = 0.55                                                     # stage A share
     sa = s / A
     sb = np.clip((s - A) / (1.0 - A), 0.0, 1.0)
-    w_legs = minjerk(sa / 0.55)                                  # knees extend first
-    w_turn = minjerk((sa - 0.45) / 0.55)                         # then the body turns
+    w_legs = minjerk(sa / 0.5)                                   # knees extend first
+    w_turn = minjerk((sa - 0.35) / 0.65)                         # then the body turns
     w_b = minjerk(sb)
     n = F + 1
     local = np.empty((n, 22, 3, 3))
@@ -135,10 +148,20 @@ def lie_down_track(model: BodyModel, sk: Skeleton, cfg: MotionConfig, seated: Se
     Ra = slerp(np.broadcast_to(R0, (n, 3, 3)), np.broadcast_to(R1, (n, 3, 3)), w_turn)
     Rb = slerp(np.broadcast_to(R1, (n, 3, 3)), np.broadcast_to(lying.R, (n, 3, 3)), w_b)
     R = np.where(stage_a[:, None, None], Ra, Rb)
-    t = np.where(stage_a[:, None], t0 + (t1 - t0) * w_turn[:, None], t1 + (t2 - t1) * w_b[:, None])
-    # labels from the back's clearance to the bed
+    # pivot: the gluteus centroid moves only from its seated to its lying place (stage B)
+    g = g0 + (g2 - g0) * w_b[:, None]                            # (n, 3) world
+    g_rel = g_rel0 + (g_rel2 - g_rel0) * w_b[:, None]            # (n, 3) pelvis frame
+    t = g - np.einsum("nij,nj->ni", R, g_rel)
+    # keep the gluteus on the bed: its lowest vertex follows its seated -> lying height
     v = _forward(model, sk, t, R, local)
-    back = v[:, np.asarray(_parts_cache(model)["back"])]         # (n, P, 3)
+    gl = np.asarray(parts["gluteus"])
+    gmin = v[:, gl, 2].min(1)                                    # (n,)
+    target = gmin[0] + (gmin[-1] - gmin[0]) * w_b
+    dz = target - gmin
+    t[:, 2] += dz
+    v[..., 2] += dz[:, None]
+    # labels from the back's clearance to the bed
+    back = v[:, np.asarray(parts["back"])]                       # (n, P, 3)
     d = np.full(back.shape[0] * back.shape[1], np.inf)
     for p in lying.bed_prims:
         np.minimum(d, primitive_sdf(back.reshape(-1, 3), p), out=d)
@@ -165,7 +188,6 @@ def lie_idle_track(sk: Skeleton, cfg: MotionConfig, lying: LyingPose, duration: 
     env = np.sin(np.pi * tt / (duration + 1.0 / cfg.fps)) ** 2
     breath = np.deg2rad(0.8) * env * np.sin(2 * np.pi * rng.uniform(0.2, 0.3) * tt + rng.uniform(0, 6.3))
     local = np.broadcast_to(lying.local, (T, 22, 3, 3)).copy()
-    from demos_ros.core.motion.skeleton import SPINE2, SPINE3
     local[:, SPINE2] = lying.local[SPINE2] @ rot_y(breath)
     local[:, SPINE3] = lying.local[SPINE3] @ rot_y(-breath)
     contact = np.zeros((T, 4), bool)
@@ -176,11 +198,3 @@ def lie_idle_track(sk: Skeleton, cfg: MotionConfig, lying: LyingPose, duration: 
                  pole=z + np.array([1.0, 0.0, 0.0]), local=local, ik_weight=np.zeros(T),
                  states=np.full(T, AnchorState.LYING, np.int8), phase=np.zeros(T, np.float32),
                  contact=contact)
-
-
-def _parts_cache(model: BodyModel) -> dict:
-    from demos_ros.core.body.parts import part_vertex_ids
-    return part_vertex_ids(model)
-
-
-__all__ = ["LyingPose", "fit_lying", "lie_down_track", "lie_idle_track", "rot_x"]

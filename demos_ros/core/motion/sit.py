@@ -17,6 +17,7 @@ same track played backwards.
 """
 from __future__ import annotations
 
+import logging
 from dataclasses import dataclass
 
 import numpy as np
@@ -31,10 +32,15 @@ from demos_ros.core.motion.upper import upper_body
 from demos_ros.core.states.anchor_state import AnchorState
 from demos_ros.core.world.geometry import footprint_sdf, primitive_sdf
 
+log = logging.getLogger(__name__)
+
 #: m, the back must stay this far from a backrest (the annotator's contact threshold is 5 cm)
 BACK_CLEARANCE = 0.07
 #: m, gluteus/thigh resting depth into the seat top (soft contact)
-SEAT_SINK = 0.003
+SEAT_SINK = 0.008
+#: m, deepest vertex accepted in a fitted seated pose (the sink plus a margin, under the 2 cm bound)
+PEN_OK = SEAT_SINK + 0.006
+KNEE_BEYOND_EDGE = 0.07            # m, knee joint in front of the seat's front edge
 SEATED_LEAN = np.deg2rad(6.0)        # forward trunk lean while seated
 SEATED_SHOULDER = np.deg2rad(28.0)   # hands on the thighs
 SEATED_ELBOW = np.deg2rad(65.0)
@@ -94,18 +100,26 @@ def fit_seated(model: BodyModel, sk: Skeleton, parts: dict, seat_xy, seat_height
     ts = np.stack([np.r_[seat_xy + o * fwd, z0] for o in offsets])                 # (C, 3)
     stands = []
     tracks = []
+    # feet where the shin leaves the thighs level (knee at hip height) or slightly rising
+    shin = float(sk.shin.mean())
+    dz = z0 + sk.rest[1, 2] - (floor + sk.ankle_height)
+    foot_fwd = thigh + 0.6 * np.sqrt(max(shin ** 2 - dz ** 2, 0.0))
     for c in range(C):
-        foot_xy = ts[c, :2] + (thigh + 0.07) * fwd
+        foot_xy = ts[c, :2] + foot_fwd * fwd
         feet = np.stack([np.r_[foot_xy + s * lat * left, floor + sk.ankle_height] for s in (1.0, -1.0)])
         st = Stand(feet, np.array([yaw, yaw]), float(yaw), float(floor))
         stands.append(st)
         tracks.append(_seated_track(sk, ts[c], yaw, st))
     V = _vertices(model, sk, Track.concat(tracks))                                 # (C, V, 3)
-    # lift: the lowest vertex over the seat's footprint rests on its top
-    sub = V[:, ::3]                                                                 # (C, V/3, 3)
-    over = footprint_sdf(sub.reshape(-1, 2 + 1)[:, :2], support).reshape(C, -1) < -0.01
-    lowest = np.where(over, sub[..., 2], np.inf).min(1)
-    lift = np.where(np.isfinite(lowest), seat_height - SEAT_SINK - lowest, 0.0)   # (C,)
+    # lift: the lowest gluteus or thigh vertex over the seat rests on its top (vertices
+    # well below the top are the hanging shins and feet)
+    g_ids = np.asarray(parts["gluteus"])
+    hands = np.union1d(parts["left_hand"], parts["right_hand"])
+    body_ids = np.setdiff1d(np.arange(V.shape[1]), hands)[::3]                      # resting vertices
+    sub = V[:, body_ids]                                                            # (C, N, 3)
+    over = footprint_sdf(sub.reshape(-1, 3)[:, :2], support).reshape(C, -1) < -0.01
+    over &= sub[..., 2] > seat_height - 0.12
+    lift = _seat_lift(V[:, g_ids, 2].min(1), np.where(over, sub[..., 2], np.inf).min(1), seat_height)
     sub = sub + np.stack([np.zeros(C), np.zeros(C), lift], -1)[:, None]
     flat = sub.reshape(-1, 3)
     d = np.full(len(flat), np.inf)
@@ -119,18 +133,66 @@ def fit_seated(model: BodyModel, sk: Skeleton, parts: dict, seat_xy, seat_height
     for p in primitives:
         np.minimum(db, primitive_sdf(Vb.reshape(-1, 3), p), out=db)
     back_gap = db.reshape(C, -1).min(1)
-    g_ids = np.asarray(parts["gluteus"])
     Vg = V[:, g_ids]
     g_over = (footprint_sdf(Vg.reshape(-1, 3)[:, :2], support).reshape(C, -1) < -0.02).mean(1)
-    ok = (pen > -0.008) & (back_gap > BACK_CLEARANCE) & (g_over > 0.6)
-    if ok.any():
-        c = int(np.flatnonzero(ok)[0])
-        c = min(c + 1, C - 1) if ok[min(c + 1, C - 1)] else c    # one step of margin
-    else:
-        c = int(np.argmax(pen + np.minimum(back_gap - BACK_CLEARANCE, 0.0)))
-    t = ts[c] + np.array([0.0, 0.0, lift[c]])
-    g_gap = float((Vg[c, :, 2] + lift[c]).min() - seat_height)
+    ok = (pen > -PEN_OK) & (back_gap > BACK_CLEARANCE) & (g_over > 0.6)
+    log.debug("fit_seated offsets %s pen %s back %s glute %s", offsets.round(2), pen.round(3),
+              back_gap.round(3), g_over.round(2))
+    # preferred: the knees just beyond the front edge of the seat
+    march = seat_xy[None] + np.arange(0.0, 1.5, 0.01)[:, None] * fwd[None]
+    outside = np.flatnonzero(footprint_sdf(march, support) > 0.0)
+    e0 = 0.01 * outside[0] if len(outside) else 0.0
+    pref = e0 - thigh - KNEE_BEYOND_EDGE
+    order = np.argsort(np.abs(offsets - pref), kind="stable")
+    good = [int(i) for i in order if ok[i]]
+    if not good:
+        good = [int(np.argmax(pen + np.minimum(back_gap - BACK_CLEARANCE, 0.0)))]
+        log.info("fit_seated: no clear seated pose on the seat at %s; using the least penetrating one "
+                 "(depth %.3f m)", np.round(seat_xy, 2), -pen[good[0]])
+    best = None
+    for c in good[:6]:
+        t, v = _refine_height(model, sk, ts[c] + np.array([0.0, 0.0, lift[c]]), yaw, stands[c],
+                              g_ids, body_ids, support, seat_height)
+        dmin = _min_distance(v, primitives)
+        dback = _min_distance(v[np.asarray(parts["back"])], primitives)
+        score = min(dmin + PEN_OK, 0.0) + min(dback - BACK_CLEARANCE, 0.0)
+        if best is None or score > best[0]:
+            best = (score, c, t, v)
+        if score >= 0.0:
+            break
+    _, c, t, v = best
+    g_gap = float(v[g_ids, 2].min() - seat_height)
     return SeatedPose(t=t, yaw=float(yaw), stand=stands[c], height=float(seat_height), gluteus_gap=g_gap)
+
+
+def _min_distance(v: np.ndarray, primitives: list) -> float:
+    d = np.full(len(v), np.inf)
+    for p in primitives:
+        np.minimum(d, primitive_sdf(v, p), out=d)
+    return float(d.min())
+
+
+def _seat_lift(glute_min, rest_min, seat_height):
+    """Height change that seats the gluteus ``SEAT_SINK`` into the seat, unless another
+    resting vertex (a thigh) would then sink deeper than ``PEN_OK``: it stops there."""
+    by_glute = seat_height - SEAT_SINK - glute_min
+    by_rest = seat_height - (PEN_OK - 0.002) - rest_min
+    return np.maximum(by_glute, by_rest)
+
+
+def _refine_height(model, sk, t, yaw, stand, g_ids, body_ids, support, seat_height):
+    """Re-solve the legs for the pelvis at ``t`` and set its height so the lowest
+    gluteus or thigh vertex over ``support`` rests on the seat top; (t, vertices)."""
+    for _ in range(3):
+        v = _vertices(model, sk, _seated_track(sk, t, yaw, stand))[0]
+        vb = v[body_ids]
+        sel = (footprint_sdf(vb[:, :2], support) < -0.01) & (vb[:, 2] > seat_height - 0.12)
+        dz = float(_seat_lift(v[g_ids, 2].min(), vb[sel, 2].min() if sel.any() else np.inf, seat_height))
+        t = t + np.array([0.0, 0.0, dz])
+        if abs(dz) < 5e-4:
+            break
+    v = _vertices(model, sk, _seated_track(sk, t, yaw, stand))[0]
+    return t, v
 
 
 def sit_down_track(sk: Skeleton, cfg: MotionConfig, seated: SeatedPose, duration: float) -> Track:
