@@ -180,3 +180,23 @@ def test_prior_latents_and_stored_perception(tmp_path):
         torch.testing.assert_close(a["latent"], mu, atol=1e-5, rtol=1e-5)
         for key in ("sap", "bep", "sap_mask", "bep_mask"):
             torch.testing.assert_close(a[key], b[key])
+
+
+def test_motion_generator_source(tmp_path):
+    """The CLI's default source: the project's motion generator, converted and windowed."""
+    pytest.importorskip("demos_ros.core.motion.generator")
+    cfg = DatasetConfig(test_fraction=0.0, motion_program="walk")
+    out = tmp_path / "gen"
+    m = generate_dataset(out, 1, 1, seed=4, workers=1, source="generator", cfg=cfg, progress=False)
+    assert m["motion_source"] == "generator" and m["counts"]["train"]["motions"] == 1
+    r = DatasetReader(out)
+    mo = r.motion(0, 0)
+    assert mo["kind"] == "walk" and (mo["state"] == 1).any()
+    loco = mo["state"] == 1
+    assert np.all(mo["omega"][loco] > 0) and np.all(mo["omega"][~loco] == 0)
+    n = len(r.split_index("train"))
+    assert n == m["counts"]["train"]["samples"] > 0
+    s = r.sample("train", 0)
+    # the first sample stands before the walk: its goal is where the walk ends, far from the start
+    assert np.linalg.norm(s["goal_t"][:2] - s["t0"][:2]) > 1.0
+    assert s["goal_state"] == 0
