@@ -124,6 +124,10 @@ def run_render(a: argparse.Namespace) -> int:
     from demos_ros.core.body.model import BodyModel
     from demos_ros.core.render.draw import FrameRenderer, View, body_geometry, frame_indices
 
+    import warnings
+
+    # the body layer hands read-only pose arrays to torch (harmless: they are only read)
+    warnings.filterwarnings("ignore", message="The given NumPy array is not writable")
     try:
         import torch
 
@@ -161,7 +165,8 @@ def run_render(a: argparse.Namespace) -> int:
         write_png(out / f"frame_{k:04d}.png", img, a.png_colors)
         images.append(img)
     fr.close()
-    video = None if a.no_video else write_mp4(out / "motion.mp4", images, 30.0 / max(1, a.every))
+    spacing = float(np.mean(np.diff(idx))) if len(idx) > 1 else 1.0      # frames between drawn frames
+    video = None if a.no_video else write_mp4(out / "motion.mp4", images, 30.0 / spacing)   # real time
     print(f"wrote {len(images)} PNG frames ({a.width}x{a.height}) to {out}" +
           (f" and {video}" if video else ""))
     return 0

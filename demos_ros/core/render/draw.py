@@ -35,8 +35,9 @@ class View:
     azim: Optional[float] = None  # camera azimuth, degrees; None: behind-right of the mean heading
     radius: float = 2.2          # half-size (m) of the region shown around the body's path
     ceiling_cut: float = 2.0     # scene points higher than this above the floor are not drawn
-    max_points: int = 25000      # scene points drawn (random subset beyond this)
-    body_points: int = 3500      # mesh vertices drawn per frame
+    max_points: int = 30000      # scene points drawn (random subset beyond this)
+    body_points: int = 3500      # mesh vertices drawn per frame (when no faces are given)
+    follow_half: float = 3.0     # m: paths wider than this are shown by a view that follows the body
 
 
 BODY_RGB = np.array([0.96, 0.62, 0.47])      # skin-like body colour
@@ -137,13 +138,18 @@ class FrameRenderer:
         ax, v, pts = self.ax, self.view, self.points
         zmin, zmax = self.floor_z, self.floor_z + v.ceiling_cut
         ax.scatter(pts[:, 0], pts[:, 1], pts[:, 2], c=pts[:, 2], cmap="viridis", vmin=zmin, vmax=zmax,
-                   s=2.4, linewidths=0, alpha=0.6, depthshade=False, zorder=1)
+                   s=2.4, linewidths=0, alpha=0.6, depthshade=False, zorder=1, axlim_clip=True)
         ax.plot(self.pelvis[:, 0], self.pelvis[:, 1], np.full(len(self.pelvis), self.floor_z + 0.01),
-                color="crimson", lw=1.5, alpha=0.9, zorder=2)
+                color="crimson", lw=1.5, alpha=0.9, zorder=2, axlim_clip=True)
         lo = self.pelvis[:, :2].min(0) - v.radius * 0.75
         hi = self.pelvis[:, :2].max(0) + v.radius * 0.75
         c = (lo + hi) / 2
         half = float(max(hi - lo)) / 2
+        #: a long path: the view follows the body (fixed size), else it shows the whole path
+        self.follow = half > v.follow_half
+        if self.follow:
+            half = v.follow_half
+        self.half = half
         ax.set_xlim(c[0] - half, c[0] + half)
         ax.set_ylim(c[1] - half, c[1] + half)
         ax.set_zlim(zmin, zmin + max(2.0, half))
@@ -186,6 +192,10 @@ class FrameRenderer:
         self._dynamic = []
         ax = self.ax
         color = STATE_COLORS.get(int(state), "k")
+        if self.follow:
+            c = self.pelvis[frame, :2]
+            ax.set_xlim(c[0] - self.half, c[0] + self.half)
+            ax.set_ylim(c[1] - self.half, c[1] + self.half)
         if self.faces is not None:
             self._dynamic.append(ax.add_collection3d(shaded_mesh(vertices, self.faces, zorder=3)))
         else:
