@@ -58,7 +58,7 @@ class DemosDataset(Dataset):
 
     def __init__(self, root: str | Path, split: str = "train", crop_points: int = 0,
                  perception: Literal["none", "stored", "compute"] = "none",
-                 perception_cfg=None, cloud_cache: int = 8) -> None:
+                 perception_cfg=None, cloud_cache: int = 16) -> None:
         self.reader = DatasetReader(root)
         self.split = split
         self.rows = self.reader.split_index(split)                    # (S, 2) shard, row
@@ -78,22 +78,26 @@ class DemosDataset(Dataset):
     def __len__(self) -> int:
         return len(self.rows)
 
-    def _scene_cloud(self, scene: int):
-        """SceneCloud of a scene's stored points (built once per process, LRU-cached)."""
+    def _scene_cloud(self, scene: int, kind: str):
+        """SceneCloud of a scene's stored points, built once per process (LRU-cached).
+
+        ``kind`` "crop": no second voxel pass (the stored cloud is down-sampled
+        already); "perception": the perception configuration as it is.
+        """
         from demos_ros.core.perception import PerceptionConfig, SceneCloud
 
-        cloud = self._clouds.get(scene)
+        key = (scene, kind)
+        cloud = self._clouds.get(key)
         if cloud is None:
             cfg = self.perception_cfg or PerceptionConfig.from_config()
-            pts = np.asarray(self.reader.scene_cloud(scene))
-            # the stored cloud is down-sampled already: no second voxel pass for cropping
-            crop_cfg = PerceptionConfig(**{**cfg.__dict__, "voxel_size": 0.0})
-            cloud = (SceneCloud.from_points(pts, crop_cfg), SceneCloud.from_points(pts, cfg))
-            self._clouds[scene] = cloud
+            if kind == "crop":
+                cfg = PerceptionConfig(**{**cfg.__dict__, "voxel_size": 0.0})
+            cloud = SceneCloud.from_points(np.asarray(self.reader.scene_cloud(scene)), cfg)
+            self._clouds[key] = cloud
             while len(self._clouds) > self.cloud_cache:
                 self._clouds.popitem(last=False)
         else:
-            self._clouds.move_to_end(scene)
+            self._clouds.move_to_end(key)
         return cloud
 
     def __getitem__(self, i: int) -> dict[str, torch.Tensor]:
@@ -104,17 +108,17 @@ class DemosDataset(Dataset):
         if self.perception != "stored":
             for key in ("sap", "sap_mask", "bep", "bep_mask"):
                 s.pop(key, None)
-        if self.crop_points or self.perception == "compute":
-            crop, full = self._scene_cloud(int(s["scene"]))
-            root = s["t0"].astype(np.float64)
-            if self.crop_points:
-                s["cloud"], s["cloud_mask"] = nearest_points(crop, root, self.crop_points)
-            if self.perception == "compute":
-                from demos_ros.core.perception import perceive
+        root = s["t0"].astype(np.float64)
+        if self.crop_points:
+            crop = self._scene_cloud(int(s["scene"]), "crop")
+            s["cloud"], s["cloud_mask"] = nearest_points(crop, root, self.crop_points)
+        if self.perception == "compute":
+            from demos_ros.core.perception import perceive
 
-                yaw = float(rotations.yaw_of_matrix(rotations.rot6d_to_matrix(s["r0"].astype(np.float64))))
-                p = perceive(full, root, yaw)
-                s["sap"], s["sap_mask"], s["bep"], s["bep_mask"] = p.sap, p.sap_mask, p.bep, p.bep_mask
+            full = self._scene_cloud(int(s["scene"]), "perception")
+            yaw = float(rotations.yaw_of_matrix(rotations.rot6d_to_matrix(s["r0"].astype(np.float64))))
+            p = perceive(full, root, yaw)
+            s["sap"], s["sap_mask"], s["bep"], s["bep_mask"] = p.sap, p.sap_mask, p.bep, p.bep_mask
         return {k: torch.from_numpy(np.asarray(v)) for k, v in s.items()}
 
     def __getstate__(self):
