@@ -256,6 +256,7 @@ def generate_dataset(out_dir: str | Path, num_scenes: int, motions_per_scene: in
     if workers < 1:
         raise GenerationSetupError(f"workers must be >= 1, got {workers}")
     jobs = plan_jobs(num_scenes, motions_per_scene, seed, cfg, source)
+    versions = _versions()              # of the code that starts the run
     pshape = (perception_cfg.L1, perception_cfg.L2, perception_cfg.M) if cfg.precompute_perception else None
     init_args = (cfg, world_cfg, perception_cfg, source)
     _init_worker(*init_args)            # also checks the motion source exists before workers start
@@ -311,7 +312,7 @@ def generate_dataset(out_dir: str | Path, num_scenes: int, motions_per_scene: in
         "counts": counts,
         "samples_total": total,
         "config": {"dataset": _asdict(cfg), "world": _asdict(world_cfg), "perception": _asdict(perception_cfg)},
-        "versions": _versions(),
+        "versions": versions,
         "timings": {
             "wall_s": wall, "pool_s": t_pool,
             # summed over workers (CPU seconds of each stage), so they may exceed the wall time
