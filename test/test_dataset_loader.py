@@ -200,3 +200,27 @@ def test_motion_generator_source(tmp_path):
     # the first sample stands before the walk: its goal is where the walk ends, far from the start
     assert np.linalg.norm(s["goal_t"][:2] - s["t0"][:2]) > 1.0
     assert s["goal_state"] == 0
+
+
+def test_bad_prior_checkpoint_fails_fast(tmp_path):
+    """A setup error is reported, with one worker and with a pool (no endless worker restarts)."""
+    from demos_ros.core.body.prior import PriorCheckpointError
+
+    cfg = DatasetConfig(motion_seconds=4.0, prior_checkpoint=str(tmp_path / "missing.pt"))
+    for workers in (1, 2):
+        with pytest.raises((PriorCheckpointError, FileNotFoundError, OSError)):
+            generate_dataset(tmp_path / f"w{workers}", 2, 1, seed=0, workers=workers, source="synthetic",
+                             cfg=cfg, progress=False)
+
+
+def test_pool_worker_setup_error_is_raised_by_its_jobs():
+    from demos_ros.core.dataset import generate as g
+    from demos_ros.core.perception import PerceptionConfig
+    from demos_ros.core.world.config import WorldConfig
+
+    cfg = DatasetConfig()
+    g._init_pool_worker(cfg, WorldConfig(), PerceptionConfig(), "no-such-source")
+    job = plan_jobs(1, 1, 0, cfg, "no-such-source")[0]
+    with pytest.raises(g.GenerationSetupError, match="worker setup failed.*no-such-source"):
+        g.run_scene_job(job)
+    g._WORKER.clear()

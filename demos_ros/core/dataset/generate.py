@@ -100,6 +100,16 @@ def _init_worker(ds_cfg: DatasetConfig, world_cfg, perception_cfg, source: str) 
                    source=make_motion_source(source, world_cfg, ds_cfg), prior=load_prior(ds_cfg))
 
 
+def _init_pool_worker(*args) -> None:
+    """Pool initializer: a failure is kept and raised by the first job (a raising
+    initializer would make the pool restart the worker forever)."""
+    try:
+        _init_worker(*args)
+    except Exception as exc:  # noqa: BLE001 - re-raised in run_scene_job
+        _WORKER.clear()
+        _WORKER["error"] = f"{type(exc).__name__}: {exc}"
+
+
 def load_prior(ds_cfg: DatasetConfig):
     """The VPoser of ``ds_cfg.prior_checkpoint`` (eval mode), or None without one."""
     if not ds_cfg.prior_checkpoint:
@@ -135,6 +145,20 @@ def make_motion_source(name: str, world_cfg, ds_cfg: DatasetConfig) -> MotionSou
     raise GenerationSetupError(f"motion source {name!r} is not one of {MOTION_SOURCES}")
 
 
+def check_motion_source(name: str) -> None:
+    """Raise :class:`GenerationSetupError` when motion source ``name`` cannot be used here."""
+    if name == "synthetic":
+        return
+    if name != "generator":
+        raise GenerationSetupError(f"motion source {name!r} is not one of {MOTION_SOURCES}")
+    try:
+        import demos_ros.core.motion.generator  # noqa: F401
+    except ImportError as exc:
+        raise GenerationSetupError(
+            "the motion generator (demos_ros.core.motion.generator) is not available "
+            f"({exc}); use --motions synthetic to exercise the dataset pipeline with kinematic test walks") from exc
+
+
 def downsample_cloud(points: np.ndarray, voxel: float) -> np.ndarray:
     """One scan point per ``voxel``-sized voxel (all points when voxel is 0), float32 (N', 3)."""
     from demos_ros.core.perception import voxel_downsample_indices
@@ -159,6 +183,8 @@ def run_scene_job(job: SceneJob) -> SceneResult:
     from demos_ros.core.world.layout import generate_scene
     from demos_ros.core.world.scan import sample_scan
 
+    if "error" in _WORKER:
+        raise GenerationSetupError(f"worker setup failed: {_WORKER['error']}")
     ds_cfg: DatasetConfig = _WORKER["ds_cfg"]
     world_cfg = _WORKER["world_cfg"]
     source: MotionSource = _WORKER["source"]
@@ -259,8 +285,12 @@ def generate_dataset(out_dir: str | Path, num_scenes: int, motions_per_scene: in
     versions = _versions()              # of the code that starts the run
     pshape = (perception_cfg.L1, perception_cfg.L2, perception_cfg.M) if cfg.precompute_perception else None
     init_args = (cfg, world_cfg, perception_cfg, source)
-    _init_worker(*init_args)            # also checks the motion source exists before workers start
-    has_latent = _WORKER["prior"] is not None
+    if workers == 1:
+        _init_worker(*init_args)        # this process does the work
+    else:
+        check_motion_source(source)     # fail here, not in every worker; workers build their own
+        load_prior(cfg)                 # a bad checkpoint fails here too
+    has_latent = bool(cfg.prior_checkpoint)
     writer = DatasetWriter(out_dir, cfg, has_latent=has_latent, perception_shape=pshape, overwrite=overwrite)
     timings = Counter()
     scan_points = []
@@ -293,7 +323,7 @@ def generate_dataset(out_dir: str | Path, num_scenes: int, motions_per_scene: in
             consume(run_scene_job(job))
     else:
         ctx = mp.get_context("spawn")
-        with ctx.Pool(workers, initializer=_init_worker, initargs=init_args) as pool:
+        with ctx.Pool(workers, initializer=_init_pool_worker, initargs=init_args) as pool:
             for res in pool.imap(run_scene_job, jobs, chunksize=1):
                 consume(res)
     t_pool = time.perf_counter() - t_pool
