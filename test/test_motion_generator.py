@@ -34,14 +34,14 @@ def ctx():
 @pytest.fixture(scope="module")
 def motions(gen, ctx):
     out = {}
-    for program, seed in (("walk", 1), ("sit", 1)):
+    for program, seed in (("walk", 1), ("sit", 1), ("lie", 1)):
         rec = gen.generate(ctx, seed, program)
         fw = rec.forward(gen.model)
         out[program] = (rec, fw, measure(rec, fw["joints"], fw["vertices"], ctx.distance, gen.parts))
     return out
 
 
-@pytest.mark.parametrize("program", ["walk", "sit"])
+@pytest.mark.parametrize("program", ["walk", "sit", "lie"])
 def test_motion_quality_bounds(motions, program):
     rec, _, q = motions[program]
     print(program, q)
@@ -80,6 +80,26 @@ def test_sitting_ends_on_the_seat(gen, ctx, motions):
     down = next(s for s in rec.segments if s[0] == "sit_down")
     ank = fw["joints"][down[1]:down[1] + down[2], 7:9]
     assert np.ptp(ank, axis=0).max() < 0.005
+
+
+def test_lying_rests_the_back_on_the_bed(gen, ctx, motions):
+    rec, fw, _ = motions["lie"]
+    names = [s[0] for s in rec.segments]
+    assert names.index("sit_down") < names.index("lie_down") < names.index("lie_idle") < names.index("get_up")
+    name, a, k = next(s for s in rec.segments if s[0] == "lie_idle")
+    assert np.all(rec.states[a:a + k] == AnchorState.LYING)
+    bed = ctx.semantics.beds[0]
+    back = fw["vertices"][a:a + k][:, gen.parts["back"]]
+    d = ctx.distance(back.reshape(-1, 3).astype(np.float64))
+    assert (d < 0.05).mean() > 0.1                       # the back touches the mattress
+    assert abs(back[..., 2].min() - bed.height) < 0.02
+    # supine: the chest faces up, the head points along the bed
+    R = rec.R[a]
+    assert R[2, 0] > 0.95
+    # lying down takes 3-5 s and ends where lying starts, continuously
+    down = next(s for s in rec.segments if s[0] == "lie_down")
+    assert 3.0 <= down[2] / rec.fps <= 5.0
+    assert np.linalg.norm(fw["joints"][a] - fw["joints"][a - 1], axis=-1).max() < 0.02
 
 
 def test_generation_is_deterministic(gen, ctx):

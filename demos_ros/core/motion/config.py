@@ -92,7 +92,7 @@ class MotionConfig:
     # swinging foot moves at ~2.3-2.5x the walking speed, so this caps the
     # walking speed (at 30 FPS and 0.15 m: ~1.5 m/s); faster sampled speeds
     # are reduced to the cap
-    max_joint_step: float = 0.13
+    max_joint_step: float = 0.14
 
     def __post_init__(self) -> None:
         if not self.fps > 0:

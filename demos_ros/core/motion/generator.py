@@ -36,7 +36,7 @@ from demos_ros.core.motion.sit import fit_seated, reverse, sit_down_track, sit_i
 from demos_ros.core.motion.skeleton import Skeleton
 from demos_ros.core.motion.stand import Stand, idle_track, stand_at, standing_frame
 from demos_ros.core.motion.track import Track
-from demos_ros.core.motion.walk import walk_track
+from demos_ros.core.motion.walk import WalkError, walk_track
 from demos_ros.core.states.anchor_state import AnchorState
 from demos_ros.core.world.config import WorldConfig
 from demos_ros.core.world.planner import NoPathError, Planner
@@ -46,6 +46,8 @@ from demos_ros.core.world.semantics import SceneSemantics, build_semantics, main
 log = logging.getLogger(__name__)
 
 PROGRAMS = ("auto", "walk", "sit", "lie")
+#: m, the penetration fix lifts a body at most this much (more would break its contacts)
+MAX_LIFT = 0.03
 #: hand PCA coefficients of relaxed, slightly curled hands (component 0 = curl)
 RELAXED_HANDS = np.zeros((2, 12))
 RELAXED_HANDS[:, 0] = 1.0
@@ -63,17 +65,25 @@ class SceneContext:
     semantics: SceneSemantics
     planner: Planner
     distance: Callable[[np.ndarray], np.ndarray]   # signed scene distance (N, 3) -> (N,)
+    wide: Optional[Planner] = None                 # planner with the arm-swing clearance
 
     @classmethod
-    def build(cls, scene: Scene, world_cfg: WorldConfig = WorldConfig(), sdf=None) -> "SceneContext":
-        """Semantics, planner and SDF (``sdf``: an SDFGrid or callable; built when None)."""
+    def build(cls, scene: Scene, world_cfg: WorldConfig = WorldConfig(), sdf=None,
+              walk_radius: float = 0.33) -> "SceneContext":
+        """Semantics, planners and SDF (``sdf``: an SDFGrid or callable; built when None).
+
+        Walks are planned with ``walk_radius`` of clearance first (a walker's
+        swinging hands reach ~0.3 m from the pelvis) and with the world's
+        body radius where the wide planner finds no path to the goal.
+        """
         if sdf is None:
             from demos_ros.core.world.sdf import build_sdf
             sdf = build_sdf(scene, world_cfg.sdf)
         dist = sdf.distance if hasattr(sdf, "distance") else sdf
         sem = build_semantics(scene, world_cfg.grid, world_cfg.planner.snap_radius)
         planner = Planner(sem.grid, world_cfg.grid.body_radius, world_cfg.planner)
-        return cls(scene, sem, planner, dist)
+        wide = Planner(sem.grid, max(walk_radius, world_cfg.grid.body_radius), world_cfg.planner)
+        return cls(scene, sem, planner, dist, wide)
 
 
 class MotionGenerator:
@@ -94,7 +104,8 @@ class MotionGenerator:
         return np.clip(rng.normal(0.0, c.betas_std, self.model.num_betas), -c.betas_clip, c.betas_clip)
 
     def _free_points(self, ctx: SceneContext) -> np.ndarray:
-        free = ctx.planner.free
+        """Centres of the largest free region (with the walking clearance where there is one)."""
+        free = ctx.wide.free if ctx.wide is not None and ctx.wide.free.sum() > 20 else ctx.planner.free
         labels = main_component(free)
         counts = np.bincount(labels.ravel())
         counts[0] = 0
@@ -107,7 +118,9 @@ class MotionGenerator:
     def _walk(self, sk, ctx, stand: Stand, goal_xy, rng, end_yaw=None, tail=None):
         """Walk from ``stand`` to ``goal_xy`` (plus a straight ``tail`` point); (track, stand)."""
         start = stand.pelvis_xy(sk)
-        path = ctx.planner.plan(start, goal_xy)
+        path = ctx.wide.try_plan(start, goal_xy) if ctx.wide is not None else None
+        if path is None or np.linalg.norm(path.points[-1] - np.asarray(goal_xy)) > 0.05:
+            path = ctx.planner.plan(start, goal_xy)
         pts = np.vstack([start[None], path.points[1:]])
         z = np.concatenate([[stand.floor], path.z[1:]])
         if tail is not None:
@@ -115,7 +128,8 @@ class MotionGenerator:
             z = np.concatenate([z, z[-1:]])
         z = np.nan_to_num(z, nan=stand.floor)
         speed = rng.uniform(*self.cfg.speed_range)
-        return walk_track(sk, self.cfg, stand, pts, z, speed, end_yaw, int(rng.integers(2)))
+        return walk_track(sk, self.cfg, stand, pts, z, speed, end_yaw, int(rng.integers(2)),
+                          floor_fn=ctx.semantics.grid.floor_height)
 
     def _program(self, sk, ctx: SceneContext, program: str, rng) -> tuple[list, list]:
         cfg = self.cfg
@@ -156,13 +170,17 @@ class MotionGenerator:
                 add("idle", idle_track(sk, cfg, stand, rng.uniform(*cfg.idle_duration), rng))
             return tracks, names
         if program == "sit":
-            seat = seats[int(rng.integers(len(seats)))]
-            obj = ctx.scene.object(seat.object_id)
-            near = self._near_primitives(ctx, np.asarray(seat.position[:2]), 1.6)
-            support = None
-            seated = fit_seated(self.model, sk, self.parts, seat.position[:2], seat.height, seat.yaw,
-                                self._floor_at(ctx, seat.approach), near, support)
-            del obj
+            seated, seat = None, None
+            for k in rng.permutation(len(seats)):
+                seat = seats[int(k)]
+                near = self._near_primitives(ctx, np.asarray(seat.position[:2]), 1.6)
+                seated = fit_seated(self.model, sk, self.parts, seat.position[:2], seat.height, seat.yaw,
+                                    self._floor_at(ctx, seat.approach), near)
+                if seated.usable(cfg.contact_distance):
+                    break
+                seated = None
+            if seated is None:
+                raise MotionGenerationError(f"scene {ctx.scene.scene_id}: no seat fits this body")
             tr, stand = self._walk(sk, ctx, stand, seat.approach, rng, end_yaw=seat.yaw,
                                    tail=seated.stand.pelvis_xy(sk))
             add("walk", tr)
@@ -172,17 +190,25 @@ class MotionGenerator:
             add("stand_up", reverse(down, standing_frame(sk, cfg, seated.stand)))
             add("idle", idle_track(sk, cfg, seated.stand, rng.uniform(*cfg.idle_duration), rng))
             return tracks, names
-        # lie
-        bed, side = beds[int(rng.integers(len(beds)))]
-        approach = np.asarray(bed.approach[side])
-        c = np.asarray(bed.center[:2])
-        out = approach - c
-        out /= np.linalg.norm(out)
-        yaw = float(np.arctan2(out[1], out[0]))                 # sit on the edge facing out
-        edge_xy = c + out * (0.5 * bed.size[1] - 0.12)
-        near = self._near_primitives(ctx, c, 0.5 * bed.size[0] + 1.0)
-        seated = fit_seated(self.model, sk, self.parts, edge_xy, bed.height, yaw,
-                            self._floor_at(ctx, approach), near)
+        # lie: sit on the edge of a bed (a side the body fits), lie down, get up
+        fit = None
+        for k in rng.permutation(len(beds)):
+            bed, side = beds[int(k)]
+            approach = np.asarray(bed.approach[side])
+            c = np.asarray(bed.center[:2])
+            out = approach - c
+            out /= np.linalg.norm(out)
+            yaw = float(np.arctan2(out[1], out[0]))             # sit on the edge facing out
+            edge_xy = c + out * (0.5 * bed.size[1] - 0.12)
+            near = self._near_primitives(ctx, c, 0.5 * bed.size[0] + 1.0)
+            seated = fit_seated(self.model, sk, self.parts, edge_xy, bed.height, yaw,
+                                self._floor_at(ctx, approach), near)
+            if seated.usable(cfg.contact_distance):
+                fit = (bed, approach, yaw, near, seated)
+                break
+        if fit is None:
+            raise MotionGenerationError(f"scene {ctx.scene.scene_id}: no bed edge fits this body")
+        bed, approach, yaw, near, seated = fit
         lying = fit_lying(self.model, sk, self.parts, bed, seated, near)
         tr, stand = self._walk(sk, ctx, stand, approach, rng, end_yaw=yaw, tail=seated.stand.pelvis_xy(sk))
         add("walk", tr)
@@ -228,8 +254,14 @@ class MotionGenerator:
             try:
                 tracks, names = self._program(sk, ctx, program, rng)
                 break
-            except NoPathError as exc:
+            except (NoPathError, WalkError) as exc:
                 log.debug("motion seed %d attempt %d: %s", seed, attempt, exc)
+            except MotionGenerationError as exc:
+                if program != "auto":
+                    raise
+                log.debug("motion seed %d: %s; walking instead", seed, exc)
+                tracks, names = self._program(sk, ctx, "walk", rng)
+                break
         else:
             raise MotionGenerationError(f"scene {ctx.scene.scene_id}, seed {seed}: no plannable program")
         track = Track.concat(tracks)
@@ -277,7 +309,8 @@ class MotionGenerator:
             if not excess.any():
                 break
             add = gaussian_filter1d(maximum_filter1d(excess, 9), 2.0) * movable
-            lift += add
+            log.debug("penetration fix: lifting %d frames by up to %.3f m", int((add > 1e-4).sum()), add.max())
+            lift = np.minimum(lift + add, MAX_LIFT)
             tr = Track(**{k: v.copy() for k, v in track.__dict__.items()})
             tr.t[:, 2] += lift
             rec = self._record(tr, sk, ctx, rec.seed, names)

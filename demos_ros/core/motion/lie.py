@@ -30,7 +30,7 @@ from demos_ros.core.motion.stand import minjerk, wrap
 from demos_ros.core.motion.track import Track
 from demos_ros.core.motion.upper import upper_body
 from demos_ros.core.states.anchor_state import AnchorState
-from demos_ros.core.world.geometry import primitive_sdf
+from demos_ros.core.world.geometry import footprint_sdf, primitive_sdf
 
 MATTRESS_SINK = 0.004
 LONG_SIT_HIP_DEG = 102.0    # legs lifted a little above horizontal while turning onto the bed
@@ -47,10 +47,10 @@ class LyingPose:
 
 def _lying_local() -> np.ndarray:
     local = upper_body(1, 0.0, 0.0, np.deg2rad(10.0), np.deg2rad(10.0), arm_abduction=np.deg2rad(-8.0))[0]
-    for j in HIPS:
-        local[j] = np.eye(3)
+    for j in HIPS:                 # knees slightly up: the heels rest lightly, the back carries
+        local[j] = rot_y(np.deg2rad(-10.0))
     for j in KNEES:
-        local[j] = rot_y(np.deg2rad(5.0))
+        local[j] = rot_y(np.deg2rad(16.0))
     for j in ANKLES:
         local[j] = rot_y(np.deg2rad(25.0))
     return local
@@ -105,7 +105,17 @@ def fit_lying(model: BodyModel, sk: Skeleton, parts: dict, bed, seated: SeatedPo
     along_min = -0.5 * bed.size[0] + 0.06 + head_extent + 0.08
     along = float((xy - c) @ u)
     xy = xy + max(along_min - along, 0.0) * u
-    z = bed.height - MATTRESS_SINK - float(v[:, 2].min())
+    # the back and gluteus rest on the mattress; nothing else over the bed may sink deeper
+    # than 1.2 cm (heels, calves); parts beyond the bed's ends (feet of a tall body) do not count
+    carry = np.union1d(parts["back"], parts["gluteus"])
+    z = bed.height - MATTRESS_SINK - float(v[carry, 2].min())
+    w = v + np.array([xy[0], xy[1], z])
+    over = np.zeros(len(w), bool)
+    for p in near:
+        if abs(p.z_range[1] - bed.height) < 0.02 and footprint_sdf(c[None], p)[0] < 0.0:
+            over |= footprint_sdf(w[:, :2], p) < 0.0
+    if over.any():
+        z += max(0.0, bed.height - 0.012 - float(w[over, 2].min()))
     bed_prims = tuple(p for p in near if p.z_range[1] >= bed.height - 0.02 and
                       primitive_sdf(np.array([[c[0], c[1], bed.height - 0.05]]), p)[0] < 0.3)
     yaw_long = float(np.arctan2(u[1], u[0]))

@@ -38,10 +38,16 @@ log = logging.getLogger(__name__)
 BACK_CLEARANCE = 0.07
 #: m, gluteus/thigh resting depth into the seat top (soft contact)
 SEAT_SINK = 0.008
-#: m, deepest vertex accepted in a fitted seated pose (the sink plus a margin, under the 2 cm bound)
-PEN_OK = SEAT_SINK + 0.006
+#: m, only vertices less than this in front of the pelvis carry the body (gluteus, upper thighs)
+PROXIMAL = 0.12
+#: m, deepest vertex accepted in a fitted seated pose (thighs pressing into a soft seat edge;
+#: under the 2 cm bound)
+PEN_OK = 0.017
+#: m, how deep the gluteus and upper thighs may rest in the seat
+REST_SINK = 0.012
 KNEE_BEYOND_EDGE = 0.07            # m, knee joint in front of the seat's front edge
 SEATED_LEAN = np.deg2rad(6.0)        # forward trunk lean while seated
+SEATED_TILT = np.deg2rad(15.0)       # posterior pelvic tilt while seated (the spine keeps the trunk upright)
 SEATED_SHOULDER = np.deg2rad(28.0)   # hands on the thighs
 SEATED_ELBOW = np.deg2rad(65.0)
 
@@ -55,13 +61,18 @@ class SeatedPose:
     stand: Stand          # the footprints (also where the body stands before sitting)
     height: float         # seat top height
     gluteus_gap: float    # lowest gluteus vertex above the seat top in the fitted pose (m)
+    clear: bool = True    # no vertex deeper than PEN_OK in the furniture, back clear of a backrest
+
+    def usable(self, contact_distance: float) -> bool:
+        """The gluteus rests on the seat (well within the contact distance) and nothing sinks in."""
+        return self.clear and self.gluteus_gap < 0.6 * contact_distance
 
 
 def _seated_track(sk: Skeleton, t: np.ndarray, yaw: float, stand: Stand, T: int = 1,
                   breath=0.0) -> Track:
-    R = np.broadcast_to(rot_z(yaw), (T, 3, 3)).copy()
+    R = np.broadcast_to(rot_z(yaw) @ rot_y(-SEATED_TILT), (T, 3, 3)).copy()
     local = upper_body(T, SEATED_SHOULDER, SEATED_SHOULDER, SEATED_ELBOW, SEATED_ELBOW,
-                       trunk_pitch=SEATED_LEAN + breath, arm_abduction=np.deg2rad(8.0))
+                       trunk_pitch=SEATED_LEAN + SEATED_TILT + breath, arm_abduction=np.deg2rad(8.0))
     contact = np.ones((T, 4), bool)
     contact[:, 3] = False
     return standing_track(np.broadcast_to(t, (T, 3)).copy(), R, stand, local,
@@ -119,6 +130,7 @@ def fit_seated(model: BodyModel, sk: Skeleton, parts: dict, seat_xy, seat_height
     sub = V[:, body_ids]                                                            # (C, N, 3)
     over = footprint_sdf(sub.reshape(-1, 3)[:, :2], support).reshape(C, -1) < -0.01
     over &= sub[..., 2] > seat_height - 0.12
+    over &= np.einsum("cnk,k->cn", sub[..., :2] - ts[:, None, :2], fwd) < PROXIMAL   # gluteus, upper thighs
     lift = _seat_lift(V[:, g_ids, 2].min(1), np.where(over, sub[..., 2], np.inf).min(1), seat_height)
     sub = sub + np.stack([np.zeros(C), np.zeros(C), lift], -1)[:, None]
     flat = sub.reshape(-1, 3)
@@ -150,33 +162,40 @@ def fit_seated(model: BodyModel, sk: Skeleton, parts: dict, seat_xy, seat_height
         log.info("fit_seated: no clear seated pose on the seat at %s; using the least penetrating one "
                  "(depth %.3f m)", np.round(seat_xy, 2), -pen[good[0]])
     best = None
-    for c in good[:6]:
+    for c in good[:12]:
         t, v = _refine_height(model, sk, ts[c] + np.array([0.0, 0.0, lift[c]]), yaw, stands[c],
                               g_ids, body_ids, support, seat_height)
         dmin = _min_distance(v, primitives)
         dback = _min_distance(v[np.asarray(parts["back"])], primitives)
         score = min(dmin + PEN_OK, 0.0) + min(dback - BACK_CLEARANCE, 0.0)
+        log.debug("fit_seated candidate %.2f: deepest %.3f m, back gap %.3f m", offsets[c], dmin, dback)
         if best is None or score > best[0]:
             best = (score, c, t, v)
         if score >= 0.0:
             break
-    _, c, t, v = best
+    score, c, t, v = best
     g_gap = float(v[g_ids, 2].min() - seat_height)
-    return SeatedPose(t=t, yaw=float(yaw), stand=stands[c], height=float(seat_height), gluteus_gap=g_gap)
+    clear = bool(score >= 0.0)
+    return SeatedPose(t=t, yaw=float(yaw), stand=stands[c], height=float(seat_height), gluteus_gap=g_gap,
+                      clear=clear)
 
 
-def _min_distance(v: np.ndarray, primitives: list) -> float:
+def _distances(v: np.ndarray, primitives: list) -> np.ndarray:
     d = np.full(len(v), np.inf)
     for p in primitives:
         np.minimum(d, primitive_sdf(v, p), out=d)
-    return float(d.min())
+    return d
+
+
+def _min_distance(v: np.ndarray, primitives: list) -> float:
+    return float(_distances(v, primitives).min())
 
 
 def _seat_lift(glute_min, rest_min, seat_height):
     """Height change that seats the gluteus ``SEAT_SINK`` into the seat, unless another
     resting vertex (a thigh) would then sink deeper than ``PEN_OK``: it stops there."""
     by_glute = seat_height - SEAT_SINK - glute_min
-    by_rest = seat_height - (PEN_OK - 0.002) - rest_min
+    by_rest = seat_height - REST_SINK - rest_min
     return np.maximum(by_glute, by_rest)
 
 
@@ -186,7 +205,9 @@ def _refine_height(model, sk, t, yaw, stand, g_ids, body_ids, support, seat_heig
     for _ in range(3):
         v = _vertices(model, sk, _seated_track(sk, t, yaw, stand))[0]
         vb = v[body_ids]
+        fwd = np.array([np.cos(yaw), np.sin(yaw)])
         sel = (footprint_sdf(vb[:, :2], support) < -0.01) & (vb[:, 2] > seat_height - 0.12)
+        sel &= (vb[:, :2] - t[:2]) @ fwd < PROXIMAL
         dz = float(_seat_lift(v[g_ids, 2].min(), vb[sel, 2].min() if sel.any() else np.inf, seat_height))
         t = t + np.array([0.0, 0.0, dz])
         if abs(dz) < 5e-4:
@@ -211,11 +232,11 @@ def sit_down_track(sk: Skeleton, cfg: MotionConfig, seated: SeatedPose, duration
     bump = np.sin(np.pi * np.clip(u / 0.95, 0.0, 1.0)) ** 2
     trunk = np.deg2rad(cfg.trunk_flexion_deg) * bump + SEATED_LEAN * minjerk(u)
     pelvis_tilt = 0.35 * np.deg2rad(cfg.trunk_flexion_deg) * bump
-    R = rot_z(np.full(F + 1, seated.yaw)) @ rot_y(pelvis_tilt)
+    R = rot_z(np.full(F + 1, seated.yaw)) @ rot_y(pelvis_tilt - SEATED_TILT * minjerk(u))
     a = minjerk(u)
     local = upper_body(F + 1, SEATED_SHOULDER * a, SEATED_SHOULDER * a,
                        ELBOW_REST + (SEATED_ELBOW - ELBOW_REST) * a, ELBOW_REST + (SEATED_ELBOW - ELBOW_REST) * a,
-                       trunk_pitch=trunk - 0.35 * np.deg2rad(cfg.trunk_flexion_deg) * bump,
+                       trunk_pitch=trunk - 0.35 * np.deg2rad(cfg.trunk_flexion_deg) * bump + SEATED_TILT * minjerk(u),
                        arm_abduction=np.deg2rad(8.0) * a)
     # ground truth: sitting once the gluteus is within contact distance of the seat and slow
     gap = seated.gluteus_gap + (t[:, 2] - p1[2])

@@ -51,6 +51,8 @@ PREP = 0.25                     # s, weight shift before the first step
 SETTLE = 0.3                    # s, after the closing step
 MIN_KNEE_STANCE = np.deg2rad(4.0)
 WALK_CROUCH = 0.025             # m, the pelvis walks this much below standing height (stance knee flexion)
+STEP_SLOWDOWN = 4.0             # step duration grows by this per metre of height change
+TOE_FACTOR = 1.2                # toe joint speed / ankle speed at the swing's peak (measured)
 SWING_RAMP = 0.14               # share of the swing spent accelerating (and decelerating) the foot
 
 
@@ -127,20 +129,18 @@ def heading_profile(curve: PathCurve, yaw0: float, yaw1: float | None):
 
 
 def plan_footsteps(sk: Skeleton, cfg: MotionConfig, curve: PathCurve, heading, speed: float,
-                   first_foot: int) -> Footsteps:
+                   first_foot: int, floor_fn=None, start_z=None) -> Footsteps:
     """Footstep positions and heel-strike times along ``curve`` (see the module doc)."""
     L = curve.length
     ell = float(cfg.step_length(speed))
     A = cfg.accel_steps
     best = None
-    for n in range(2, 400):
+    for n in range(2, 400):                                   # fewest steps not longer than ell
         i = np.arange(1, n)                                   # moving steps 1..n-1
         r = np.minimum(1.0, np.minimum(i + 0.5, n - i + 0.5) / (A + 1))
         tot = ell * r.sum()
-        err = abs(np.log(max(tot, 1e-9) / max(L, 1e-9)))
-        if best is None or err < best[0]:
-            best = (err, n, r, tot)
-        if tot > L * 1.5:
+        best = (0.0, n, r, tot)
+        if tot >= L:
             break
     _, n, r, tot = best
     ells = r * ell * (L / tot)                                # (n-1,)
@@ -151,7 +151,6 @@ def plan_footsteps(sk: Skeleton, cfg: MotionConfig, curve: PathCurve, heading, s
     a, b = cfg.cadence_at_rest, cfg.cadence_per_speed
     tau = (60.0 - b * ell_i) / a                              # s per step (cadence law)
     tau[0] = 0.0
-    T = PREP + np.cumsum(tau)                                 # (n+1,), T[0] = PREP
     foot = (first_foot + np.arange(n + 1) + 1) % 2            # step 1 -> first_foot
     foot[0] = 1 - first_foot
     yaw = heading(x)
@@ -164,6 +163,22 @@ def plan_footsteps(sk: Skeleton, cfg: MotionConfig, curve: PathCurve, heading, s
     lat = SIDE[foot] * width
     pos = np.stack([p[:, 0] + c * ax - s * lat, p[:, 1] + s * ax + c * lat,
                     curve.floor(x) + sk.ankle_height], axis=-1)
+    if floor_fn is not None:
+        # a foot rests on the highest floor under its heel, toe and tip (steps, kerbs)
+        pts = np.stack([sk.heel, sk.toe, sk.toe_tip])[:, :2]                       # (3, 2) foot frame
+        R2 = np.stack([np.stack([c, -s], -1), np.stack([s, c], -1)], -2)           # (n+1, 2, 2)
+        xy = pos[:, None, :2] + np.einsum("nij,kj->nki", R2, pts)                  # (n+1, 3, 2)
+        under = np.asarray(floor_fn(xy.reshape(-1, 2)), dtype=np.float64).reshape(len(pos), 3)
+        top = np.nanmax(np.where(np.isfinite(under), under, -np.inf), axis=1)
+        pos[:, 2] = np.where(np.isfinite(top), np.maximum(pos[:, 2], top + sk.ankle_height), pos[:, 2])
+    # steps up or down are taken more slowly (the swing foot travels further)
+    prev = np.concatenate([[pos[0, 2]] * 2, pos[:-2, 2]])                            # same foot, 2 steps back
+    if start_z is not None:
+        prev[1:3] = start_z[foot[1:3]]
+    dz = np.abs(pos[:, 2] - prev)
+    dz[0] = 0.0
+    tau = tau * (1.0 + STEP_SLOWDOWN * dz)
+    T = PREP + np.cumsum(tau)                                 # (n+1,), T[0] = PREP
     return Footsteps(foot, T, tau, pos, yaw, x, ramp)
 
 
@@ -195,11 +210,12 @@ def max_speed(cfg: MotionConfig) -> float:
 
     A swinging foot covers a stride (two steps) in ``(1 - 2 ds)`` of a step
     period, i.e. ``2 v / (1 - 2 ds)`` on average; the profile's peak is
-    ``SWING_PEAK_FACTOR`` times that, plus ~10 % for the toes rotating.
+    ``SWING_PEAK_FACTOR`` times that, and the toes, ahead of the rotating ankle,
+    move up to ``TOE_FACTOR`` faster still.
     """
     vs = np.linspace(0.3, 2.5, 221)
     ds = np.clip(cfg.double_support + 0.05 * (1.3 - vs), 0.06, 0.15)
-    peak = 2.0 * vs / (1.0 - 2.0 * ds) * SWING_PEAK_FACTOR * 1.1 / cfg.fps
+    peak = 2.0 * vs / (1.0 - 2.0 * ds) * SWING_PEAK_FACTOR * TOE_FACTOR / cfg.fps
     ok = peak <= cfg.max_joint_step
     return float(vs[ok].max()) if ok.any() else float(vs[0])
 
@@ -291,12 +307,14 @@ def _keys(times, key_t, key_v):
 
 def walk_track(sk: Skeleton, cfg: MotionConfig, start: Stand, path_xy: np.ndarray,
                path_z: np.ndarray, speed: float, end_yaw: float | None = None,
-               first_foot: int = 0) -> tuple[Track, Stand]:
+               first_foot: int = 0, floor_fn=None) -> tuple[Track, Stand]:
     """Walk from ``start`` along ``path_xy (P, 2)`` (floor heights ``path_z (P,)``).
 
     The path should start at the pelvis of ``start``.  Returns the track
     (frames at ``(k + 1) / fps``) and the standing state at its end, facing
-    ``end_yaw`` (default: the path's end tangent).
+    ``end_yaw`` (default: the path's end tangent).  ``floor_fn`` maps xy
+    points (N, 2) to the floor height under them (NaN where unknown; default:
+    the path's height), used for the swing-foot clearance over steps.
     """
     fps = cfg.fps
     curve = PathCurve(path_xy, path_z)
@@ -305,7 +323,7 @@ def walk_track(sk: Skeleton, cfg: MotionConfig, start: Stand, path_xy: np.ndarra
         raise WalkError(f"walk: the path is only {L:.3f} m long; stand or turn instead")
     heading = heading_profile(curve, start.yaw, end_yaw)
     speed = min(float(speed), max_speed(cfg))
-    fs = plan_footsteps(sk, cfg, curve, heading, speed, first_foot)
+    fs = plan_footsteps(sk, cfg, curve, heading, speed, first_foot, floor_fn, start.feet[:, 2])
     n = len(fs.T) - 1
     ds = 2.0 * double_support(cfg, speed) * fs.tau                   # (n+1,) double-support durations
     T_end = fs.T[n] + SETTLE
@@ -407,8 +425,11 @@ def walk_track(sk: Skeleton, cfg: MotionConfig, start: Stand, path_xy: np.ndarra
         # clearance of heel, toe and toe tip above the floor
         pts = np.stack([sk.heel, sk.toe, sk.toe_tip])                  # (3, 3) foot frame
         wpts = a[:, None] + np.einsum("tij,kj->tki", foot_R[sw, f], pts)  # (S, 3, 3)
-        floor = curve.floor(s_t[sw])
-        gap = wpts[..., 2].min(1) - floor
+        floor = np.broadcast_to(curve.floor(s_t[sw])[:, None], wpts.shape[:2])
+        if floor_fn is not None:
+            under = np.asarray(floor_fn(wpts[..., :2].reshape(-1, 2)), dtype=np.float64).reshape(wpts.shape[:2])
+            floor = np.where(np.isfinite(under), np.maximum(under, floor), floor)
+        gap = (wpts[..., 2] - floor).min(1)
         win = smoothstep(u / 0.15) * smoothstep((1.0 - u) / 0.15)
         a[:, 2] += gaussian_filter1d(np.maximum(cfg.foot_clearance - gap, 0.0) * win, 1.0)
         ankle[sw, f] = a
