@@ -165,7 +165,8 @@ def _to_tensor(x: ArrayLike, name: str, dtype=torch.float32) -> torch.Tensor:
     if isinstance(x, torch.Tensor):
         return x.to(dtype)
     try:
-        return torch.as_tensor(np.asarray(x, dtype=np.float64), dtype=dtype)
+        # torch.tensor copies: read-only inputs (memory-mapped datasets) are fine
+        return torch.tensor(np.asarray(x, dtype=np.float64), dtype=dtype)
     except (TypeError, ValueError) as exc:
         raise BodyModelError(f"{name}: cannot convert {type(x).__name__} to an array: {exc}")
 
