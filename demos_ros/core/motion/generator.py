@@ -36,7 +36,7 @@ from demos_ros.core.motion.sit import fit_seated, reverse, sit_down_track, sit_i
 from demos_ros.core.motion.skeleton import Skeleton
 from demos_ros.core.motion.stand import Stand, idle_track, stand_at, standing_frame
 from demos_ros.core.motion.track import Track
-from demos_ros.core.motion.walk import WalkError, walk_track
+from demos_ros.core.motion.walk import WalkError, max_speed, walk_track
 from demos_ros.core.states.anchor_state import AnchorState
 from demos_ros.core.world.config import WorldConfig
 from demos_ros.core.world.planner import NoPathError, Planner
@@ -127,7 +127,8 @@ class MotionGenerator:
             pts = np.vstack([pts, np.asarray(tail, dtype=np.float64)[None]])
             z = np.concatenate([z, z[-1:]])
         z = np.nan_to_num(z, nan=stand.floor)
-        speed = rng.uniform(*self.cfg.speed_range)
+        lo, hi = self.cfg.speed_range
+        speed = rng.uniform(lo, max(lo, min(hi, max_speed(self.cfg))))   # within the joint-step cap
         return walk_track(sk, self.cfg, stand, pts, z, speed, end_yaw, int(rng.integers(2)),
                           floor_fn=ctx.semantics.grid.floor_height)
 

@@ -48,8 +48,8 @@ REST_SINK = 0.012
 KNEE_BEYOND_EDGE = 0.07            # m, knee joint in front of the seat's front edge
 SEATED_LEAN = np.deg2rad(6.0)        # forward trunk lean while seated
 SEATED_TILT = np.deg2rad(15.0)       # posterior pelvic tilt while seated (the spine keeps the trunk upright)
-SEATED_SHOULDER = np.deg2rad(28.0)   # hands on the thighs
-SEATED_ELBOW = np.deg2rad(65.0)
+SEATED_SHOULDER = np.deg2rad(15.0)   # hands resting over the thighs
+SEATED_ELBOW = np.deg2rad(50.0)
 
 
 @dataclass(frozen=True)
