@@ -295,17 +295,25 @@ class MotionGenerator:
         return np.maximum(-d, 0.0).max(1)
 
     def _fix_penetration(self, rec: MotionRecord, track: Track, sk, ctx, names) -> MotionRecord:
-        """Lift non-walking frames whose vertices sink deeper than max_penetration."""
+        """Lift seated/lying frames whose vertices sink deeper than ``max_penetration``.
+
+        Only the frames of sit and lie segments are checked (walks follow the
+        planner's clearance, standing feet rest on the floor), every second
+        one (the lift is spread over neighbouring frames anyway); later
+        passes re-check only the lifted frames.
+        """
         cfg = self.cfg
-        movable = rec.states != AnchorState.LOCOMOTION
+        movable = np.zeros(len(rec), bool)
+        for name, a, k in rec.segments:
+            if name.startswith(("sit", "stand_up", "lie", "get_up")):
+                movable[a:a + k] = True
         lift = np.zeros(len(rec))
+        frames = np.flatnonzero(movable)[::2]
         for _ in range(3):
-            frames = np.flatnonzero(movable)
             if len(frames) == 0:
                 break
             depth = np.zeros(len(rec))
-            depth[frames] = self.penetration_depth(rec, ctx, frames)
-            # feet on the floor are fine: only count depth beyond the tolerance
+            depth[frames] = self.penetration_depth(rec, ctx, frames, stride=3)
             excess = np.where(depth > cfg.max_penetration, depth - cfg.max_penetration * 0.5, 0.0)
             if not excess.any():
                 break
@@ -315,4 +323,5 @@ class MotionGenerator:
             tr = Track(**{k: v.copy() for k, v in track.__dict__.items()})
             tr.t[:, 2] += lift
             rec = self._record(tr, sk, ctx, rec.seed, names)
+            frames = np.flatnonzero(add > 1e-4)[::2]
         return rec
