@@ -7,7 +7,7 @@ procedural rooms, measures each with the body model and the scene SDF
 forward pass alone over the same frames, so the generator's own cost is
 reported as a ratio to it.  Timings are from a shared 2-core machine: noisy.
 
-    .venv/bin/python bench/world.py [--scenes 3] [--programs walk,sit,lie] [--json out.json]
+    .venv/bin/python bench/world.py [--scenes 3] [--programs walk,sit,lie] [--kinds room,street] [--json out.json]
 """
 from __future__ import annotations
 
@@ -30,6 +30,7 @@ def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--scenes", type=int, default=3)
     ap.add_argument("--programs", default="walk,sit,lie")
+    ap.add_argument("--kinds", default="room", help="scene kinds, cycled over the scenes (room,street,hall)")
     ap.add_argument("--seed", type=int, default=0)
     ap.add_argument("--json", default=None)
     args = ap.parse_args(argv)
@@ -40,7 +41,8 @@ def main(argv=None) -> int:
     frames_total = 0
     for k in range(args.scenes):
         t0 = time.perf_counter()
-        ctx = SceneContext.build(generate_scene(args.seed + k, "room"))
+        kinds = args.kinds.split(",")
+        ctx = SceneContext.build(generate_scene(args.seed + k, kinds[k % len(kinds)]))
         prof["scene_context_s"] += time.perf_counter() - t0
         for program in args.programs.split(","):
             t0 = time.perf_counter()

@@ -67,6 +67,17 @@ class SceneContext:
     distance: Callable[[np.ndarray], np.ndarray]   # signed scene distance (N, 3) -> (N,)
     wide: Optional[Planner] = None                 # planner with the arm-swing clearance
 
+    def clearance_at(self, xy: np.ndarray) -> np.ndarray:
+        """Free distance (N,) around floor points (N, 2), m (0 off the grid)."""
+        if not hasattr(self, "_clear"):
+            self._clear = self.semantics.grid.clearance()
+        g = self.semantics.grid
+        ij = g.cell_of(xy)
+        ok = g.inside(ij)
+        out = np.zeros(len(ij))
+        out[ok] = self._clear[ij[ok, 0], ij[ok, 1]]
+        return out
+
     @classmethod
     def build(cls, scene: Scene, world_cfg: WorldConfig = WorldConfig(), sdf=None,
               walk_radius: float = 0.33) -> "SceneContext":
@@ -130,7 +141,7 @@ class MotionGenerator:
         lo, hi = self.cfg.speed_range
         speed = rng.uniform(lo, max(lo, min(hi, max_speed(self.cfg))))   # within the joint-step cap
         return walk_track(sk, self.cfg, stand, pts, z, speed, end_yaw, int(rng.integers(2)),
-                          floor_fn=ctx.semantics.grid.floor_height)
+                          floor_fn=ctx.semantics.grid.floor_height, clearance_fn=ctx.clearance_at)
 
     def _program(self, sk, ctx: SceneContext, program: str, rng) -> tuple[list, list]:
         cfg = self.cfg

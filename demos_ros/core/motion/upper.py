@@ -14,7 +14,7 @@ from demos_ros.core.motion.skeleton import (
 )
 
 #: rad, arm abduction from the T-pose to a relaxed hanging arm (a little away from the body)
-ARM_DOWN = np.deg2rad(78.0)
+ARM_DOWN = np.deg2rad(82.0)
 #: share of the trunk flexion/rotation carried by spine1, spine2, spine3
 SPINE_SHARE = (0.4, 0.35, 0.25)
 

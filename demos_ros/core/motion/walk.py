@@ -51,6 +51,9 @@ PREP = 0.25                     # s, weight shift before the first step
 SETTLE = 0.3                    # s, after the closing step
 MIN_KNEE_STANCE = np.deg2rad(4.0)
 WALK_CROUCH = 0.025             # m, the pelvis walks this much below standing height (stance knee flexion)
+ARM_CLEAR_MIN = 0.28            # m, free space around the pelvis below which the arms do not swing
+ARM_CLEAR_RANGE = 0.12          # m, ... and above ARM_CLEAR_MIN + this they swing fully
+LOOK_AHEAD = 0.08               # m, the swing clears the floor this far ahead of the toes
 STEP_SLOWDOWN = 4.0             # step duration grows by this per metre of height change
 TOE_FACTOR = 1.2                # toe joint speed / ankle speed at the swing's peak (measured)
 SWING_RAMP = 0.14               # share of the swing spent accelerating (and decelerating) the foot
@@ -165,7 +168,8 @@ def plan_footsteps(sk: Skeleton, cfg: MotionConfig, curve: PathCurve, heading, s
                     curve.floor(x) + sk.ankle_height], axis=-1)
     if floor_fn is not None:
         # a foot rests on the highest floor under its heel, toe and tip (steps, kerbs)
-        pts = np.stack([sk.heel, sk.toe, sk.toe_tip])[:, :2]                       # (3, 2) foot frame
+        # (the grid is coarse: sample a little beyond the heel and the toe tip)
+        pts = np.stack([sk.heel - [0.04, 0.0, 0.0], sk.toe, sk.toe_tip + [0.05, 0.0, 0.0]])[:, :2]  # (3, 2)
         R2 = np.stack([np.stack([c, -s], -1), np.stack([s, c], -1)], -2)           # (n+1, 2, 2)
         xy = pos[:, None, :2] + np.einsum("nij,kj->nki", R2, pts)                  # (n+1, 3, 2)
         under = np.asarray(floor_fn(xy.reshape(-1, 2)), dtype=np.float64).reshape(len(pos), 3)
@@ -307,7 +311,7 @@ def _keys(times, key_t, key_v):
 
 def walk_track(sk: Skeleton, cfg: MotionConfig, start: Stand, path_xy: np.ndarray,
                path_z: np.ndarray, speed: float, end_yaw: float | None = None,
-               first_foot: int = 0, floor_fn=None) -> tuple[Track, Stand]:
+               first_foot: int = 0, floor_fn=None, clearance_fn=None) -> tuple[Track, Stand]:
     """Walk from ``start`` along ``path_xy (P, 2)`` (floor heights ``path_z (P,)``).
 
     The path should start at the pelvis of ``start``.  Returns the track
@@ -315,6 +319,8 @@ def walk_track(sk: Skeleton, cfg: MotionConfig, start: Stand, path_xy: np.ndarra
     ``end_yaw`` (default: the path's end tangent).  ``floor_fn`` maps xy
     points (N, 2) to the floor height under them (NaN where unknown; default:
     the path's height), used for the swing-foot clearance over steps.
+    ``clearance_fn`` maps xy points (N, 2) to the free distance around them
+    (m); in passages narrower than a swinging arm the arm swing is damped.
     """
     fps = cfg.fps
     curve = PathCurve(path_xy, path_z)
@@ -423,7 +429,10 @@ def walk_track(sk: Skeleton, cfg: MotionConfig, start: Stand, path_xy: np.ndarra
         z_want = hip[:, 2] - np.sqrt(np.where(ok, d_want ** 2 - horiz2, 1.0))
         a[:, 2] = np.where(ok, np.maximum(z_want, a[:, 2]), a[:, 2])
         # clearance of heel, toe and toe tip above the floor
-        pts = np.stack([sk.heel, sk.toe, sk.toe_tip])                  # (3, 3) foot frame
+        # heel, toe, toe tip and points just ahead of / behind the foot (a kerb's face
+        # must be cleared before the toes are over it)
+        pts = np.stack([sk.heel, sk.toe, sk.toe_tip, sk.toe_tip + np.array([LOOK_AHEAD, 0.0, 0.0]),
+                        sk.heel - np.array([0.5 * LOOK_AHEAD, 0.0, 0.0])])  # (5, 3) foot frame
         wpts = a[:, None] + np.einsum("tij,kj->tki", foot_R[sw, f], pts)  # (S, 3, 3)
         floor = np.broadcast_to(curve.floor(s_t[sw])[:, None], wpts.shape[:2])
         if floor_fn is not None:
@@ -448,6 +457,10 @@ def walk_track(sk: Skeleton, cfg: MotionConfig, start: Stand, path_xy: np.ndarra
 
     # ---- upper body: arms swing against the legs
     A = np.deg2rad(cfg.arm_swing_deg) * amp
+    if clearance_fn is not None:
+        clear = np.asarray(clearance_fn(t[:, :2]), dtype=np.float64)
+        clear = np.where(np.isfinite(clear), clear, 1.0)
+        A = A * gaussian_filter1d(smoothstep((clear - ARM_CLEAR_MIN) / ARM_CLEAR_RANGE), 3.0)
     sh_l = -A * np.cos(2 * np.pi * u)
     sh_r = -sh_l
     e_walk = np.deg2rad(cfg.elbow_flexion_deg)
