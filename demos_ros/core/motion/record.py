@@ -49,7 +49,7 @@ class MotionRecord:
         """Body-model parameters of frames ``start:stop``."""
         sl = slice(start, stop)
         T = len(self.t[sl])
-        return BodyParams(t=self.t[sl], r=self.R[sl], betas=np.broadcast_to(self.betas, (T, len(self.betas))),
+        return BodyParams(t=self.t[sl], r=self.R[sl], betas=np.repeat(self.betas[None], T, axis=0),
                           body_pose=self.body_pose[sl], hand_pose=self.hand_pose[sl])
 
     def forward(self, model: BodyModel, chunk: int = 120, vertices: bool = True,
@@ -64,7 +64,7 @@ class MotionRecord:
             for a in range(0, len(idx), chunk):
                 sel = idx[a:a + chunk]
                 B = len(sel)
-                p = BodyParams(t=self.t[sel], r=self.R[sel], betas=np.broadcast_to(self.betas, (B, len(self.betas))),
+                p = BodyParams(t=self.t[sel], r=self.R[sel], betas=np.repeat(self.betas[None], B, axis=0),
                                body_pose=self.body_pose[sel], hand_pose=self.hand_pose[sel])
                 out = model.forward(p)
                 J.append(out.joints.numpy())
