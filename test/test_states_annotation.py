@@ -19,6 +19,7 @@ from demos_ros.core.states import (
     point_cloud_distance,
 )
 from demos_ros.core.states.annotation import AnnotationError, clean_anchor, fill_locomotion_gaps
+from scene_clouds import box_surface_cloud, floor_cloud
 
 FPS = 30.0
 CFG = AnnotationConfig()
@@ -64,21 +65,6 @@ class Body:
                              (left, right, glute, back, other)):
             X[:, self.parts[name]] = pts
         return X
-
-
-def _floor_cloud(x=(-1.5, 7.0), y=(-1.0, 1.0), step=0.02):
-    gx, gy = np.meshgrid(np.arange(*x, step), np.arange(*y, step), indexing="ij")
-    return np.stack([gx.ravel(), gy.ravel(), np.zeros(gx.size)], -1)
-
-
-def _box_surface_cloud(lo, hi, step=0.02):
-    """Points on the top and the four sides of an axis-aligned box (a scanned piece of furniture)."""
-    lo, hi = np.asarray(lo, float), np.asarray(hi, float)
-    xs, ys, zs = (np.arange(lo[i], hi[i] + 1e-9, step) for i in range(3))
-    top = np.stack(np.meshgrid(xs, ys, [hi[2]], indexing="ij"), -1).reshape(-1, 3)
-    sx = np.stack(np.meshgrid([lo[0], hi[0]], ys, zs, indexing="ij"), -1).reshape(-1, 3)
-    sy = np.stack(np.meshgrid(xs, [lo[1], hi[1]], zs, indexing="ij"), -1).reshape(-1, 3)
-    return np.concatenate([top, sx, sy])
 
 
 def _static(pts, T, offset, rng=None, jitter=0.0):
@@ -143,7 +129,7 @@ def walk_sequence(C=36.0, stride=1.3, n_steps=8, idle_before=30, idle_after=30, 
     u = np.interp(t, t_strike, u_ev)
     u = np.where(t < t_strike[0], u_ev[0] - rate * (t_strike[0] - t), u)
     phase = np.where(states == S.LOCOMOTION, np.mod(u, 1.0), 0.0)
-    scene = point_cloud_distance(_floor_cloud())
+    scene = point_cloud_distance(floor_cloud())
     return X, body.parts, scene, states, phase
 
 
@@ -174,7 +160,7 @@ def test_standing_still_is_idle():
     X = body.assemble(_static(FOOT, T, [0, 0.1, 0], rng, 0.002), _static(FOOT, T, [0, -0.1, 0], rng, 0.002),
                       _static(GLUTEUS, T, [-0.1, 0, 0.85]), _static(BACK_UPRIGHT, T, [-0.15, 0, 1.1]),
                       _static(OTHER, T, [0, 0, 1.5]))
-    ann = annotate(X, point_cloud_distance(_floor_cloud()), body.parts, CFG, FPS)
+    ann = annotate(X, point_cloud_distance(floor_cloud()), body.parts, CFG, FPS)
     acc, _ = _report("standing", ann, np.full(T, S.IDLE))
     assert acc == 1.0
     assert np.all(ann.phase == 0) and np.all(ann.omega == 0)
@@ -236,7 +222,7 @@ def test_phase_is_half_at_right_strikes_and_zero_at_left_strikes():
 def test_sitting_on_a_box():
     rng = np.random.default_rng(2)
     seat_lo, seat_hi = (1.0, -0.3, 0.0), (1.5, 0.3, 0.45)
-    scene = point_cloud_distance(np.concatenate([_floor_cloud(), _box_surface_cloud(seat_lo, seat_hi)]))
+    scene = point_cloud_distance(np.concatenate([floor_cloud(), box_surface_cloud(seat_lo, seat_hi)]))
     body, T = Body(), 60
     X = body.assemble(_static(FOOT, T, [0.7, 0.1, 0], rng, 0.002), _static(FOOT, T, [0.7, -0.1, 0], rng, 0.002),
                       _static(GLUTEUS, T, [1.25, 0, 0.455], rng, 0.002),
@@ -250,7 +236,7 @@ def test_sitting_on_a_box():
 def test_sitting_down_transition():
     rng = np.random.default_rng(3)
     seat_lo, seat_hi = (1.0, -0.3, 0.0), (1.5, 0.3, 0.45)
-    scene = point_cloud_distance(np.concatenate([_floor_cloud(), _box_surface_cloud(seat_lo, seat_hi)]))
+    scene = point_cloud_distance(np.concatenate([floor_cloud(), box_surface_cloud(seat_lo, seat_hi)]))
     body, T = Body(), 120
     t = np.arange(T)
     t0, t1 = 30, 75  # the gluteus descends from 0.85 m to the seat over 1.5 s
@@ -273,7 +259,7 @@ def test_sitting_down_transition():
 def test_lying_on_a_bed():
     rng = np.random.default_rng(4)
     bed_lo, bed_hi = (2.0, -0.5, 0.0), (4.0, 0.5, 0.55)
-    scene = point_cloud_distance(np.concatenate([_floor_cloud(), _box_surface_cloud(bed_lo, bed_hi)]))
+    scene = point_cloud_distance(np.concatenate([floor_cloud(), box_surface_cloud(bed_lo, bed_hi)]))
     body = Body()
     # Body() uses the upright back's vertex count; the flat slab has the same count
     assert len(BACK_FLAT) == len(BACK_UPRIGHT)
@@ -289,7 +275,7 @@ def test_lying_on_a_bed():
 
 def test_floating_and_sliding_bodies_are_invalid():
     body, T = Body(), 45
-    scene = point_cloud_distance(_floor_cloud())
+    scene = point_cloud_distance(floor_cloud())
     up = [0, 0, 1.0]
     X = body.assemble(_static(FOOT, T, np.add([0, 0.1, 0], up)), _static(FOOT, T, np.add([0, -0.1, 0], up)),
                       _static(GLUTEUS, T, np.add([-0.1, 0, 0.85], up)), _static(BACK_UPRIGHT, T, np.add([-0.15, 0, 1.1], up)),
@@ -385,7 +371,7 @@ def test_point_cloud_and_grid_sdf_agree_on_a_floor_and_box():
     X = body.assemble(_static(FOOT, T, [0.7, 0.1, 0]), _static(FOOT, T, [0.7, -0.1, 0]),
                       _static(GLUTEUS, T, [1.25, 0, 0.455]), _static(BACK_UPRIGHT, T, [1.35, 0, 0.6]),
                       _static(OTHER, T, [1.3, 0, 1.1]))
-    cloud = point_cloud_distance(np.concatenate([_floor_cloud(), _box_surface_cloud(lo, hi)]))
+    cloud = point_cloud_distance(np.concatenate([floor_cloud(), box_surface_cloud(lo, hi)]))
     a1 = annotate(X, cloud, body.parts, CFG, FPS)
     a2 = annotate(X, grid, body.parts, CFG, FPS)
     np.testing.assert_array_equal(a1.states, a2.states)
@@ -411,7 +397,7 @@ def test_config_file_and_validation(tmp_path):
 def test_bad_inputs_raise_clear_errors():
     body = Body()
     X = np.zeros((5, body.V, 3))
-    scene = point_cloud_distance(_floor_cloud())
+    scene = point_cloud_distance(floor_cloud())
     with pytest.raises(AnnotationError, match="back"):
         annotate(X, scene, {k: v for k, v in body.parts.items() if k != "back"})
     bad = dict(body.parts, gluteus=np.array([body.V + 3]))
@@ -440,7 +426,7 @@ def test_one_sided_speed_removes_the_stance_start_delay():
 def test_point_cloud_distance_max_distance_and_errors():
     from demos_ros.core.states.scene_distance import SceneDistanceError
 
-    floor = _floor_cloud(step=0.05)
+    floor = floor_cloud(step=0.05)
     full = point_cloud_distance(floor)
     capped = point_cloud_distance(floor, max_distance=0.05)
     q = np.random.default_rng(6).uniform([-1, -1, -0.2], [6, 1, 0.5], size=(300, 3))

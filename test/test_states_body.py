@@ -14,6 +14,7 @@ import torch
 
 from demos_ros.core import rotations
 from demos_ros.core.states import AnchorState, AnnotationConfig, annotate, point_cloud_distance
+from scene_clouds import box_surface_cloud, floor_cloud
 
 model_mod = pytest.importorskip("demos_ros.core.body.model")
 parts_mod = pytest.importorskip("demos_ros.core.body.parts")
@@ -47,20 +48,6 @@ def _forward(body, pose, t=None, R=None):
             r=torch.as_tensor(rotations.matrix_to_rot6d(np.ascontiguousarray(R)), dtype=torch.float32),
             body_pose=torch.as_tensor(pose, dtype=torch.float32)))
     return out.vertices.numpy().astype(np.float64)
-
-
-def _floor(x=(-1.5, 6.5), y=(-1.2, 1.2), step=0.02, z=0.0):
-    gx, gy = np.meshgrid(np.arange(*x, step), np.arange(*y, step), indexing="ij")
-    return np.stack([gx.ravel(), gy.ravel(), np.full(gx.size, z)], -1)
-
-
-def _box_cloud(lo, hi, step=0.02):
-    lo, hi = np.asarray(lo, float), np.asarray(hi, float)
-    xs, ys, zs = (np.arange(lo[i], hi[i] + 1e-9, step) for i in range(3))
-    top = np.stack(np.meshgrid(xs, ys, [hi[2]], indexing="ij"), -1).reshape(-1, 3)
-    sx = np.stack(np.meshgrid([lo[0], hi[0]], ys, zs, indexing="ij"), -1).reshape(-1, 3)
-    sy = np.stack(np.meshgrid(xs, [lo[1], hi[1]], zs, indexing="ij"), -1).reshape(-1, 3)
-    return np.concatenate([top, sx, sy])
 
 
 def _jitter(X, T, scale=0.001, seed=0):
@@ -134,7 +121,7 @@ def walk_sequence(body, parts, C=36.0, T=150, phi0=0.3, amp_deg=20.0, knee_deg=6
 def test_standing_is_idle(body, parts):
     h = body.rest_pelvis_height()
     X = _jitter(_forward(body, np.zeros((1, 21, 3)), t=np.array([[0, 0, h]])), 40)
-    ann = annotate(X, point_cloud_distance(_floor()), parts, CFG, FPS)
+    ann = annotate(X, point_cloud_distance(floor_cloud(x=(-1.5, 6.5), y=(-1.2, 1.2))), parts, CFG, FPS)
     acc, _ = _report("standing still", ann, np.full(40, S.IDLE))
     assert acc == 1.0
 
@@ -142,7 +129,7 @@ def test_standing_is_idle(body, parts):
 def test_floating_is_invalid(body, parts):
     h = body.rest_pelvis_height()
     X = _jitter(_forward(body, np.zeros((1, 21, 3)), t=np.array([[0, 0, h + 0.5]])), 40)
-    ann = annotate(X, point_cloud_distance(_floor()), parts, CFG, FPS)
+    ann = annotate(X, point_cloud_distance(floor_cloud(x=(-1.5, 6.5), y=(-1.2, 1.2))), parts, CFG, FPS)
     acc, _ = _report("floating 0.5 m up", ann, np.full(40, S.INVALID))
     assert acc == 1.0
 
@@ -157,7 +144,7 @@ def test_walking_states_and_phase(body, parts, estimate, max_mean_err):
     drift = np.linalg.norm(np.diff(lf, axis=0), axis=-1).mean(-1)[stance[1:] & stance[:-1]]
     assert drift.max() < 1e-3
     cfg = dataclasses.replace(CFG, speed_estimate=estimate)
-    ann = annotate(X, point_cloud_distance(_floor()), parts, cfg, FPS)
+    ann = annotate(X, point_cloud_distance(floor_cloud(x=(-1.5, 6.5), y=(-1.2, 1.2))), parts, cfg, FPS)
     gt = np.full(len(X), S.LOCOMOTION, np.int8)
     acc, err = _report(f"walk C={C:.0f} frames, {estimate} speed", ann, gt, phase_gt)
     assert acc >= 0.95
@@ -182,7 +169,7 @@ def test_sitting_on_a_box_of_seat_height(body, parts):
     hi = (knee_x - 0.05, 0.3, seat_h)
     print(f"[body model] seat height {seat_h:.3f} m")
     assert 0.3 < seat_h < 0.65
-    scene = point_cloud_distance(np.concatenate([_floor(), _box_cloud(lo, hi)]))
+    scene = point_cloud_distance(np.concatenate([floor_cloud(x=(-1.5, 6.5), y=(-1.2, 1.2)), box_surface_cloud(lo, hi)]))
     ann = annotate(_jitter(Lv[None], 40), scene, parts, CFG, FPS)
     acc, _ = _report("sitting on a box", ann, np.full(40, S.SITTING))
     assert acc == 1.0
@@ -198,7 +185,7 @@ def test_lying_on_a_bed_height_box(body, parts):
     Lv[:, 2] += bed_h + 0.003 - Lv[:, 2].min()
     lo = (Lv[:, 0].min() - 0.1, -0.5, 0.0)
     hi = (Lv[:, 0].max() + 0.1, 0.5, bed_h)
-    scene = point_cloud_distance(np.concatenate([_floor(x=(-3, 3)), _box_cloud(lo, hi)]))
+    scene = point_cloud_distance(np.concatenate([floor_cloud(x=(-3, 3), y=(-1.2, 1.2)), box_surface_cloud(lo, hi)]))
     ann = annotate(_jitter(Lv[None], 40), scene, parts, CFG, FPS)
     acc, _ = _report("lying on a 0.55 m bed", ann, np.full(40, S.LYING))
     assert acc == 1.0
@@ -214,10 +201,10 @@ def test_leaning_on_a_backrest_is_sitting_not_lying(body, parts):
     Lv[:, 2] -= Lv[feet, 2].min()
     glute, back = Lv[parts["gluteus"]], Lv[parts["back"]]
     seat_h = glute[:, 2].min() - 0.003
-    seat = _box_cloud((glute[:, 0].min() - 0.05, -0.3, 0.0), (Lv[feet, 0].min() - 0.05, 0.3, seat_h))
+    seat = box_surface_cloud((glute[:, 0].min() - 0.05, -0.3, 0.0), (Lv[feet, 0].min() - 0.05, 0.3, seat_h))
     rear = back[:, 0].min() - 0.003                     # a backrest touching the back
-    rest = _box_cloud((rear - 0.1, -0.3, seat_h), (rear, 0.3, seat_h + 0.6))
-    scene = point_cloud_distance(np.concatenate([_floor(), seat, rest]))
+    rest = box_surface_cloud((rear - 0.1, -0.3, seat_h), (rear, 0.3, seat_h + 0.6))
+    scene = point_cloud_distance(np.concatenate([floor_cloud(x=(-1.5, 6.5), y=(-1.2, 1.2)), seat, rest]))
     X = _jitter(Lv[None], 30)
     ann = annotate(X, scene, parts, CFG, FPS)
     assert ann.part("back").all() and ann.part("gluteus").all()   # both touch and are still

@@ -46,6 +46,16 @@ class ConfigError(ValueError):
     """A configuration file or value is invalid; the message says where and why."""
 
 
+def check_range(name: str, rng: tuple[float, float], low: float = 0.0) -> None:
+    """Validate a ``(low, high)`` range field: ``low_bound <= low <= high``.
+
+    For ``__post_init__`` of config dataclasses; raises ValueError naming the field.
+    """
+    lo, hi = rng
+    if not (low <= lo <= hi):
+        raise ValueError(f"{name}: expected {low} <= low <= high, got {rng}")
+
+
 def _type_name(tp: Any) -> str:
     return getattr(tp, "__name__", str(tp))
 

@@ -11,13 +11,7 @@ import os
 from dataclasses import dataclass
 from typing import Iterable
 
-from demos_ros.core.config import load_section
-
-
-def _range(name: str, rng: tuple[float, float], low: float = 0.0) -> None:
-    lo, hi = rng
-    if not (low <= lo <= hi):
-        raise ValueError(f"motion.{name}: expected {low} <= low <= high, got {rng}")
+from demos_ros.core.config import check_range, load_section
 
 
 @dataclass(frozen=True)
@@ -97,10 +91,10 @@ class MotionConfig:
     def __post_init__(self) -> None:
         if not self.fps > 0:
             raise ValueError(f"motion.fps must be > 0, got {self.fps}")
-        _range("speed_range", self.speed_range, 0.1)
+        check_range("motion.speed_range", self.speed_range, 0.1)
         for name in ("idle_duration", "sit_duration", "sit_idle_duration", "lie_duration",
                      "lie_idle_duration"):
-            _range(name, getattr(self, name), 0.0)
+            check_range(f"motion.{name}", getattr(self, name), 0.0)
         if self.sit_duration[0] < 0.5 or self.lie_duration[0] < 1.0:
             raise ValueError("motion.sit_duration must start >= 0.5 s and lie_duration >= 1.0 s")
         if not 0.0 < self.double_support < 0.25:

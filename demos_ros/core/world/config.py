@@ -9,13 +9,7 @@ import os
 from dataclasses import dataclass, field
 from typing import Iterable
 
-from demos_ros.core.config import load_section
-
-
-def _check_range(name: str, rng: tuple[float, float], low: float = 0.0) -> None:
-    lo, hi = rng
-    if not (low <= lo <= hi):
-        raise ValueError(f"{name}: expected {low} <= low <= high, got {rng}")
+from demos_ros.core.config import check_range, load_section
 
 
 @dataclass(frozen=True)
@@ -44,9 +38,9 @@ class RoomConfig:
 
     def __post_init__(self) -> None:
         for name in ("width", "depth", "height", "door_width"):
-            _check_range(name, getattr(self, name), 0.1)
+            check_range(name, getattr(self, name), 0.1)
         for name in ("doors", "tables", "chairs", "sofas", "beds", "shelves", "columns"):
-            _check_range(name, getattr(self, name), 0)
+            check_range(name, getattr(self, name), 0)
         if self.doors[0] < 1:
             raise ValueError("doors: a room needs at least one door opening")
         if self.doors[1] > 4:
@@ -73,8 +67,8 @@ class StreetConfig:
 
     def __post_init__(self) -> None:
         for name in ("length", "road_width", "sidewalk_width", "pole_spacing"):
-            _check_range(name, getattr(self, name), 0.1)
-        _check_range("benches", self.benches, 0)
+            check_range(name, getattr(self, name), 0.1)
+        check_range("benches", self.benches, 0)
 
 
 @dataclass(frozen=True)
