@@ -35,7 +35,7 @@
   <exec_depend>python3-scipy</exec_depend>
   <exec_depend>python3-yaml</exec_depend>
   <!-- torch, smplx, open3d (and rosbags/mcap for the tests) come from PyPI:
-       pip install -r requirements.txt (pinned versions); `make setup` does it. -->
+       pip install -r requirements-core.txt (pinned versions); `make setup` does it. -->
 
   <test_depend>python3-pytest</test_depend>
 

@@ -9,27 +9,28 @@ model, networks, synthetic world) without ROS:
     pip install .            # core only; demos_ros.msg / demos_ros.ros need the ROS build
 
 It installs the demos_ros Python package and the default config files
-(share/demos_ros/config), with the numerical dependencies pinned in
-requirements.txt.
+(share/demos_ros/config), with the dependencies pinned in
+requirements-core.txt.
 """
 from pathlib import Path
 
 from setuptools import find_packages, setup
 
 HERE = Path(__file__).resolve().parent
-CORE_REQUIREMENTS = ("numpy", "scipy", "torch", "smplx", "open3d-cpu", "pyyaml", "tqdm", "matplotlib",
-                     "imageio", "imageio-ffmpeg")
+TEST_REQUIREMENTS = ("pytest", "pytest-timeout", "rosbags", "mcap", "mcap-ros2-support")
 
 
-def pinned(names):
-    """The requirement lines of requirements.txt for the given distribution names."""
-    wanted, lines = set(names), []
-    for line in (HERE / "requirements.txt").read_text().splitlines():
-        line = line.split("#", 1)[0].strip()
-        name = line.split("[")[0].split("=")[0].split("<")[0].split(">")[0].strip().lower()
-        if name in wanted:
-            lines.append(line)
-    return lines
+def requirement_lines(path: Path) -> list[str]:
+    """The requirement lines of a pip requirements file (comments and blanks dropped)."""
+    lines = (line.split("#", 1)[0].strip() for line in path.read_text().splitlines())
+    return [line for line in lines if line]
+
+
+def name_of(requirement: str) -> str:
+    return requirement.split("[")[0].split("=")[0].split("<")[0].split(">")[0].strip().lower()
+
+
+CORE = requirement_lines(HERE / "requirements-core.txt")
 
 
 setup(
@@ -42,6 +43,6 @@ setup(
     python_requires=">=3.11",
     packages=find_packages(include=["demos_ros", "demos_ros.*"]),
     data_files=[("share/demos_ros/config", sorted(str(p.relative_to(HERE)) for p in (HERE / "config").glob("*.yaml")))],
-    install_requires=pinned(CORE_REQUIREMENTS),
-    extras_require={"test": pinned(("pytest", "pytest-timeout"))},
+    install_requires=[r for r in CORE if name_of(r) not in TEST_REQUIREMENTS],
+    extras_require={"test": [r for r in CORE if name_of(r) in TEST_REQUIREMENTS]},
 )

@@ -3,7 +3,7 @@
 #   1. Debian libraries open3d needs to import and to render offscreen (when
 #      missing and running as root);
 #   2. the virtual environment .venv with every pinned dependency of
-#      requirements.txt (ROS 2 Kilted wheels, torch, smplx, open3d, ...), through
+#      requirements.txt (ROS 2 Kilted wheels) and requirements-core.txt (torch, smplx, open3d, ...), through
 #      a local wheelhouse so that a fresh environment installs without
 #      downloading again;
 #   3. the msg/ interfaces compiled by rosidl and demos_ros installed into .venv
@@ -54,7 +54,7 @@ if [ ! -x "$venv/bin/python" ]; then
   "$py" -m venv "$venv"
   "$venv/bin/python" -m pip install -q --upgrade "pip>=25" >/dev/null
 fi
-req_hash=$(sha256sum "$repo/requirements.txt" | cut -d' ' -f1)
+req_hash=$(cat "$repo/requirements.txt" "$repo/requirements-core.txt" | sha256sum | cut -d' ' -f1)
 if [ "$(cat "$venv/.demos_requirements" 2>/dev/null)" != "$req_hash" ]; then
   mkdir -p "$wheelhouse"
   if ! "$venv/bin/pip" install -q --no-index --find-links "$wheelhouse" -r "$repo/requirements.txt" 2>/dev/null; then
