@@ -10,7 +10,8 @@ every run; ``start_time`` skips ahead):
   ``body_pose``  geometry_msgs/PoseStamped  a scripted reference body walking the
                                             scenario's planned path at its speed
                                             (pelvis height ``pelvis_height``)
-  ``goal_pose``  geometry_msgs/PoseStamped  the goal (latched; re-sent when it moves)
+  ``goal_pose``  geometry_msgs/PoseStamped  the goal on the floor (z = 0) with its heading
+                                            (latched; re-sent when it moves)
 
 The reference body is scripted, not synthesised: it lets perception and RViz
 set-ups be exercised against a moving body and a changing cloud. All topics
@@ -84,6 +85,7 @@ class ScenarioNode(Node):
         self._cloud_pub = self.create_publisher(PointCloud2, "cloud", qos.reliable(depth=2))
         self._pose_pub = self.create_publisher(PoseStamped, "body_pose", qos.reliable())
         self._goal_pub = self.create_publisher(PoseStamped, "goal_pose", qos.latched())
+        self.add_post_set_parameters_callback(self._apply_parameters)
         self._timer = self.create_timer(1.0 / self._rate_hz, self._on_tick)
         self.get_logger().info(
             f"scenario '{name}' (seed {seed}): {len(static)} static scan points, "
@@ -110,6 +112,13 @@ class ScenarioNode(Node):
             description="height (m) of the reference body's pelvis above the floor",
             floating_point_range=[FloatingPointRange(from_value=0.0, to_value=3.0, step=0.0)]))
 
+    def _apply_parameters(self, params) -> None:
+        for p in params:
+            if p.name == "loop":
+                self._loop = bool(p.value)
+            elif p.name == "pelvis_height":
+                self._pelvis_height = float(p.value)
+
     def _scenario_time(self) -> float:
         t = self._start_time + self._frame / self._rate_hz
         if self._loop and self._scenario.duration > 0:
@@ -117,7 +126,6 @@ class ScenarioNode(Node):
         return min(t, self._scenario.duration)
 
     def _on_tick(self) -> None:
-        self._loop = bool(self.get_parameter("loop").value)
         t = self._scenario_time()
         header = Header(frame_id=self._frame_id, stamp=self.get_clock().now().to_msg())
         self._cloud_pub.publish(create_cloud(header, self._dynamic.cloud_at(t)))
