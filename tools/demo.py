@@ -25,6 +25,7 @@ import time
 from pathlib import Path
 
 REPO = Path(__file__).resolve().parents[1]
+STARTUP_TIMEOUT_S = 60.0  # until every topic has delivered a first message
 
 TOPICS = {  # relative to the demo namespace: (type, QoS)
     "cloud": ("sensor_msgs/msg/PointCloud2", "sensor"),
@@ -40,7 +41,8 @@ def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--scenario", default="person_crossing")
     ap.add_argument("--seed", type=int, default=0)
-    ap.add_argument("--seconds", type=float, default=10.0, help="how long to record")
+    ap.add_argument("--seconds", type=float, default=10.0,
+                    help="how long to record once every topic has delivered a first message")
     ap.add_argument("--out", type=Path, default=REPO / "out" / "demo")
     ap.add_argument("--no-bag", action="store_true", help="only print the rates")
     args = ap.parse_args()
@@ -72,7 +74,6 @@ def main() -> int:
     bag_dir = args.out / f"{args.scenario}_{args.seed}"
     counts = {t: 0 for t in TOPICS}
     sizes = {t: 0 for t in TOPICS}
-    first = {}
     writer = None
     if not args.no_bag:
         if bag_dir.exists():
@@ -97,11 +98,16 @@ def main() -> int:
                     now = time.time_ns()
                     counts[topic] += 1
                     sizes[topic] += len(raw)
-                    first.setdefault(topic, now)
                     if writer is not None:
                         writer.write(connections[topic], now, raw)
 
                 node.create_subscription(cls, topic, on_raw, profiles[profile], raw=True)
+            # Start-up (discovery, scene scan, first maps) is not part of the recording window.
+            deadline = time.monotonic() + STARTUP_TIMEOUT_S
+            while (any(counts[t] == 0 for t in TOPICS) and time.monotonic() < deadline
+                   and all(p.poll() is None for p in procs)):
+                rclpy.spin_once(node, timeout_sec=0.05)
+            startup = dict(counts), dict(sizes)
             start = time.monotonic()
             while time.monotonic() - start < args.seconds and all(p.poll() is None for p in procs):
                 rclpy.spin_once(node, timeout_sec=0.05)
@@ -119,11 +125,11 @@ def main() -> int:
         if writer is not None:
             writer.close()
 
-    print(f"\n{'topic':<34}{'messages':>9}{'rate (Hz)':>11}{'MB/s':>8}")
+    print(f"\nrecorded {elapsed:.1f} s after start-up\n{'topic':<34}{'messages':>9}{'rate (Hz)':>11}{'MB/s':>8}")
     for topic in TOPICS:
-        span = (time.time_ns() - first[topic]) / 1e9 if topic in first else 0.0
-        rate = counts[topic] / min(span, elapsed) if counts[topic] > 1 and span > 0 else 0.0
-        print(f"{ns + '/' + topic:<34}{counts[topic]:>9}{rate:>11.1f}{sizes[topic] / 1e6 / elapsed:>8.2f}")
+        n = counts[topic] - startup[0][topic]            # messages inside the recording window
+        mb = (sizes[topic] - startup[1][topic]) / 1e6
+        print(f"{ns + '/' + topic:<34}{counts[topic]:>9}{n / elapsed:>11.1f}{mb / elapsed:>8.2f}")
     if writer is not None:
         print(f"\nbag: {bag_dir} (MCAP; play with `ros2 bag play {bag_dir}` and open "
               f"config/rviz/perception.rviz with topics under {ns})")

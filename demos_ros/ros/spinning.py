@@ -10,15 +10,18 @@ from rclpy.node import Node
 
 
 def spin(node: Node) -> None:
-    """``rclpy.spin``, treating rclpy's known shutdown race as the shutdown it is.
+    """``rclpy.spin``, treating rclpy's known shutdown races as the shutdown they are.
 
     A SIGINT/SIGTERM can shut the context down while the executor is building
-    its wait set; rclpy then raises RCLError "the given context is not valid"
-    instead of ExternalShutdownException (ros2/rclpy#1166).
+    its wait set or taking a message; rclpy then raises RCLError "the given
+    context is not valid" (ros2/rclpy#1166) or, from ``take_message``, a
+    pybind11 RuntimeError "Unable to convert call argument", instead of
+    ExternalShutdownException. Such an error is re-raised unless the context
+    has indeed been shut down.
     """
     try:
         rclpy.spin(node)
-    except RCLError:
+    except (RCLError, RuntimeError):
         if node.context.ok():
             raise
 
