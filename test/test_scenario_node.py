@@ -18,6 +18,7 @@ from nav_msgs.msg import OccupancyGrid
 from rclpy.node import Node
 from sensor_msgs.msg import PointCloud2
 
+from demos_ros.core.perception.cloud import voxel_downsample_indices
 from demos_ros.core.world.config import WorldConfig
 from demos_ros.core.world.scan import scan_points
 from demos_ros.core.world.scenarios import build_scenario
@@ -84,9 +85,10 @@ def test_scenario_stream_feeds_the_perception_node():
     g = goals[-1].pose.position
     np.testing.assert_allclose([g.x, g.y], scenario.goal[:2], atol=1e-6)
     # the cloud is the static scan plus the moving person: it changes between frames
-    static_n = len(scan_points(scenario.scene, WorldConfig.from_config().scan, SEED))
+    static = scan_points(scenario.scene, WorldConfig.from_config().scan, SEED)
+    static_n = len(voxel_downsample_indices(static[:, 0], static[:, 1], static[:, 2], 0.05))  # cloud_voxel default
     counts = [len(read_points(c)) for c in clouds]
-    assert min(counts) >= static_n
+    assert min(counts) >= static_n and max(counts) < len(static)
     first, last = read_points(clouds[0]).xyz(), read_points(clouds[-1]).xyz()
     assert not (first.shape == last.shape and np.array_equal(first, last))
     assert all(c.header.frame_id == "map" for c in clouds)

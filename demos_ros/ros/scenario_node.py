@@ -32,6 +32,7 @@ from rclpy.node import Node
 from sensor_msgs.msg import PointCloud2
 from std_msgs.msg import Header
 
+from demos_ros.core.perception.cloud import voxel_downsample_indices
 from demos_ros.core.world.config import WorldConfig
 from demos_ros.core.world.scan import scan_points
 from demos_ros.core.world.scenarios import SCENARIOS, ScenarioError, build_scenario
@@ -79,6 +80,10 @@ class ScenarioNode(Node):
         cfg = WorldConfig.from_config()
         self._scenario = build_scenario(name, seed, cfg)  # ValueError/ScenarioError reach main()
         static = scan_points(self._scenario.scene, cfg.scan, seed)
+        voxel = float(self.get_parameter("cloud_voxel").value)
+        if voxel > 0:  # thin the stream once; moving obstacles keep their own density
+            keep = voxel_downsample_indices(static[:, 0], static[:, 1], static[:, 2], voxel)
+            static = np.ascontiguousarray(static[keep])
         self._dynamic = self._scenario.dynamic(static, rate=self._rate_hz)
         self._frame = 0
         self._goal = None
@@ -106,6 +111,10 @@ class ScenarioNode(Node):
         self.declare_parameter("start_time", 0.0, ParameterDescriptor(
             description="scenario time (s) of the first published frame (skip ahead)", read_only=True,
             floating_point_range=[FloatingPointRange(from_value=0.0, to_value=3600.0, step=0.0)]))
+        self.declare_parameter("cloud_voxel", 0.05, ParameterDescriptor(
+            description="voxel (m) the static scan is thinned to once before streaming; 0 = full scan",
+            read_only=True,
+            floating_point_range=[FloatingPointRange(from_value=0.0, to_value=1.0, step=0.0)]))
         self.declare_parameter("loop", True, ParameterDescriptor(
             description="restart the scenario after its duration (false: hold the last frame)"))
         self.declare_parameter("pelvis_height", 0.95, ParameterDescriptor(
