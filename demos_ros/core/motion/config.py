@@ -84,9 +84,9 @@ class MotionConfig:
     contact_speed: float = 0.2
     # m, largest frame-to-frame joint displacement the motion may have.  A
     # swinging foot moves at ~2.3-2.5x the walking speed, so this caps the
-    # walking speed (at 30 FPS and 0.15 m: ~1.5 m/s); faster sampled speeds
+    # walking speed (at 30 FPS and 0.145 m: ~1.37 m/s); faster sampled speeds
     # are reduced to the cap
-    max_joint_step: float = 0.14
+    max_joint_step: float = 0.145
 
     def __post_init__(self) -> None:
         if not self.fps > 0:

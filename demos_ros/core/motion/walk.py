@@ -55,7 +55,7 @@ ARM_CLEAR_MIN = 0.28            # m, free space around the pelvis below which th
 ARM_CLEAR_RANGE = 0.12          # m, ... and above ARM_CLEAR_MIN + this they swing fully
 LOOK_AHEAD = 0.08               # m, the swing clears the floor this far ahead of the toes
 STEP_SLOWDOWN = 4.0             # step duration grows by this per metre of height change
-TOE_FACTOR = 1.2                # toe joint speed / ankle speed at the swing's peak (measured)
+TOE_FACTOR = 1.1                # peak joint step / predicted ankle peak: 1.03-1.07 measured over rooms and streets at 1.3-1.6 m/s, plus margin
 SWING_RAMP = 0.14               # share of the swing spent accelerating (and decelerating) the foot
 
 
