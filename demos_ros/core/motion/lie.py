@@ -26,7 +26,7 @@ from demos_ros.core.motion.config import MotionConfig
 from demos_ros.core.motion.pose import LEG_JOINTS, slerp, solve_track, to_smplx_body_pose
 from demos_ros.core.motion.sit import SeatedPose, _seated_track
 from demos_ros.core.motion.skeleton import ANKLES, HIPS, KNEES, SPINE2, SPINE3, Skeleton, rot_y, rot_z
-from demos_ros.core.motion.stand import minjerk, wrap
+from demos_ros.core.motion.stand import breathing, minjerk, wrap
 from demos_ros.core.motion.track import Track
 from demos_ros.core.motion.upper import upper_body
 from demos_ros.core.states.anchor_state import AnchorState
@@ -194,9 +194,7 @@ def lie_idle_track(sk: Skeleton, cfg: MotionConfig, lying: LyingPose, duration: 
                    rng: np.random.Generator) -> Track:
     """Lying still (breathing) for ``duration`` s."""
     T = max(1, int(round(duration * cfg.fps)))
-    tt = (np.arange(T) + 1) / cfg.fps
-    env = np.sin(np.pi * tt / (duration + 1.0 / cfg.fps)) ** 2
-    breath = np.deg2rad(0.8) * env * np.sin(2 * np.pi * rng.uniform(0.2, 0.3) * tt + rng.uniform(0, 6.3))
+    breath = breathing(T, duration, cfg.fps, 0.8, rng)
     local = np.broadcast_to(lying.local, (T, 22, 3, 3)).copy()
     local[:, SPINE2] = lying.local[SPINE2] @ rot_y(breath)
     local[:, SPINE3] = lying.local[SPINE3] @ rot_y(-breath)

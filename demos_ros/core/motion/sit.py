@@ -26,7 +26,7 @@ from demos_ros.core.body.model import BodyModel, BodyParams
 from demos_ros.core.motion.config import MotionConfig
 from demos_ros.core.motion.pose import solve_track, to_smplx_body_pose
 from demos_ros.core.motion.skeleton import L_ANKLE, Skeleton, rot_y, rot_z
-from demos_ros.core.motion.stand import ELBOW_REST, Stand, minjerk, standing_height, standing_track
+from demos_ros.core.motion.stand import ELBOW_REST, Stand, breathing, minjerk, standing_height, standing_track
 from demos_ros.core.motion.track import Track
 from demos_ros.core.motion.upper import upper_body
 from demos_ros.core.states.anchor_state import AnchorState
@@ -261,7 +261,5 @@ def sit_idle_track(sk: Skeleton, cfg: MotionConfig, seated: SeatedPose, duration
                    rng: np.random.Generator) -> Track:
     """Sitting still (breathing) for ``duration`` s."""
     T = max(1, int(round(duration * cfg.fps)))
-    tt = (np.arange(T) + 1) / cfg.fps
-    env = np.sin(np.pi * tt / (duration + 1.0 / cfg.fps)) ** 2
-    breath = np.deg2rad(1.2) * env * np.sin(2 * np.pi * rng.uniform(0.2, 0.3) * tt + rng.uniform(0, 6.3))
+    breath = breathing(T, duration, cfg.fps, 1.2, rng)
     return _seated_track(sk, seated.t, seated.yaw, seated.stand, T, breath)

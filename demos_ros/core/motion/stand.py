@@ -77,6 +77,13 @@ def stand_at(sk: Skeleton, xy, yaw: float, floor: float) -> Stand:
     return Stand(np.array(feet), np.array([yaw, yaw]), float(yaw), float(floor))
 
 
+def breathing(T: int, duration: float, fps: float, amplitude_deg: float, rng: np.random.Generator) -> np.ndarray:
+    """(T,) trunk breathing angle (rad) at 0.2-0.3 Hz, faded in and out (0 at both ends)."""
+    tt = (np.arange(T) + 1) / fps                                     # (T,) s
+    env = np.sin(np.pi * tt / (duration + 1.0 / fps)) ** 2            # 0 at both ends
+    return np.deg2rad(amplitude_deg) * env * np.sin(2 * np.pi * rng.uniform(0.2, 0.3) * tt + rng.uniform(0, 6.3))
+
+
 def idle_track(sk: Skeleton, cfg: MotionConfig, stand: Stand, duration: float,
                rng: np.random.Generator) -> Track:
     """Standing still for ``duration`` s: feet planted, small sway and breathing.
