@@ -27,6 +27,8 @@ colcon-test: setup  ## `colcon build` of this repo in a scratch workspace agains
 
 uninstall:       ## remove what `make setup` installed into .venv from this package
 	if [ -f build/cmake/install_manifest.txt ]; then xargs -a build/cmake/install_manifest.txt rm -f; fi
+	rm -rf $(VENV)/lib/python3*/site-packages/demos_ros $(VENV)/lib/python3*/site-packages/demos_ros-*.egg-info \
+	       $(VENV)/share/demos_ros $(VENV)/lib/demos_ros
 
 clean:           ## remove build output (keeps .venv)
 	rm -rf build
