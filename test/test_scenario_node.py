@@ -60,7 +60,13 @@ def test_scenario_stream_feeds_the_perception_node():
             node.create_subscription(PoseStamped, "goal_pose", goals.append, qos.latched())
             node.create_subscription(OccupancyGrid, "perception/bev_elevation", grids.append, qos.reliable())
             deadline = time.monotonic() + 60.0
-            while time.monotonic() < deadline and (len(poses) < 45 or len(grids) < 5 or not goals):
+            def cloud_span() -> float:  # seconds between the first and the last cloud received
+                stamp = lambda c: c.header.stamp.sec + 1e-9 * c.header.stamp.nanosec  # noqa: E731
+                return stamp(clouds[-1]) - stamp(clouds[0]) if clouds else 0.0
+
+            # clouds are large and best effort: wait for two that are at least 0.5 s apart
+            while time.monotonic() < deadline and (len(poses) < 45 or len(grids) < 5 or not goals
+                                                   or cloud_span() < 0.5):
                 if scenario_proc.poll() is not None or perception_proc.poll() is not None:
                     break
                 rclpy.spin_once(node, timeout_sec=0.1)
@@ -84,7 +90,8 @@ def test_scenario_stream_feeds_the_perception_node():
     assert np.linalg.norm(xy[0] - expected) < scenario.body_speed * 2.0  # discovery may take a while
     g = goals[-1].pose.position
     np.testing.assert_allclose([g.x, g.y], scenario.goal[:2], atol=1e-6)
-    # the cloud is the static scan plus the moving person: it changes between frames
+    # the cloud is the static scan plus the person, who walks from 2.9 s to 5.8 s: it changes
+    assert len(clouds) >= 2
     static = scan_points(scenario.scene, WorldConfig.from_config().scan, SEED)
     static_n = len(voxel_downsample_indices(static[:, 0], static[:, 1], static[:, 2], 0.05))  # cloud_voxel default
     counts = [len(read_points(c)) for c in clouds]
