@@ -26,6 +26,18 @@ _COLORS = {"wall": "0.3", "facade": "0.35", "table": "tab:brown", "chair": "tab:
            "pole": "k", "car": "tab:blue", "bench": "tab:orange", "kerb": "0.6"}
 
 
+def _save(fig, out, dpi: int) -> Path:
+    """Lay out, write and close ``fig`` as ``out`` (parents created)."""
+    import matplotlib.pyplot as plt
+
+    fig.tight_layout()
+    out = Path(out)
+    out.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(out, dpi=dpi)
+    plt.close(fig)
+    return out
+
+
 def render(scene, cfg: WorldConfig, out: Path, occlusion: bool = True, seed: int = 0) -> Path:
     import matplotlib
 
@@ -88,12 +100,7 @@ def render(scene, cfg: WorldConfig, out: Path, occlusion: bool = True, seed: int
     ax3.view_init(elev=35, azim=-60)
     span = np.ptp(c, axis=0)
     ax3.set_box_aspect((span[0], span[1], max(span[2], 0.5)))
-    fig.tight_layout()
-    out = Path(out)
-    out.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(out, dpi=90)
-    plt.close(fig)
-    return out
+    return _save(fig, out, dpi=90)
 
 
 def render_scenario(name: str, seed: int, cfg: WorldConfig, out: Path, person: str = "capsule") -> Path:
@@ -132,12 +139,7 @@ def render_scenario(name: str, seed: int, cfg: WorldConfig, out: Path, person: s
         ax.plot(g[0], g[1], "*", color="gold", ms=14)
         ax.set_aspect("equal")
         ax.set_title(f"{name} seed {seed}: t = {t:.1f} s ({len(cloud)} pts)")
-    fig.tight_layout()
-    out = Path(out)
-    out.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(out, dpi=80)
-    plt.close(fig)
-    return out
+    return _save(fig, out, dpi=80)
 
 
 def main(argv=None) -> int:

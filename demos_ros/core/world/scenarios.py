@@ -195,15 +195,25 @@ def _inside_room(scene: Scene, p) -> bool:
     return abs(p[0] - fx) < sx / 2 - 0.3 and abs(p[1] - fy) < sy / 2 - 0.3
 
 
-def doorway_blocked(seed: int = 0, cfg: WorldConfig = WorldConfig(), person="body",
-                    block: tuple[float, float] | None = None) -> Scenario:
-    """``block`` = (start, end) seconds the person stands in the door (default: from 0.5 s for 3-5 s)."""
+def _walk_out_of_room(seed: int, cfg: WorldConfig):
+    """A room, its planner, and a body path from a far point of the room out through door 0.
+
+    Returns (rng, scene, planner, start_xy, goal_xy, goal_yaw, path); ``rng`` has
+    drawn the start and goes on to draw the preset's own choices.
+    """
     rng = np.random.default_rng(seed)
     scene = generate_room(seed, cfg)
     planner = Planner.from_scene(scene, cfg.grid, cfg.planner)
     goal_xy, out_yaw = _door_points(scene, 0, 1.0)
     start_xy = _room_far_start(scene, planner, goal_xy, rng)
     path = _plan(planner, start_xy, goal_xy, f"room {seed}: body path")
+    return rng, scene, planner, start_xy, goal_xy, out_yaw, path
+
+
+def doorway_blocked(seed: int = 0, cfg: WorldConfig = WorldConfig(), person="body",
+                    block: tuple[float, float] | None = None) -> Scenario:
+    """``block`` = (start, end) seconds the person stands in the door (default: from 0.5 s for 3-5 s)."""
+    rng, scene, planner, start_xy, goal_xy, out_yaw, path = _walk_out_of_room(seed, cfg)
     if block is None:
         t0 = 0.5
         block = (t0, t0 + float(rng.uniform(3.0, 5.0)))
@@ -217,12 +227,7 @@ def doorway_blocked(seed: int = 0, cfg: WorldConfig = WorldConfig(), person="bod
 
 def goal_moved(seed: int = 0, cfg: WorldConfig = WorldConfig(), fraction: float = 0.4) -> Scenario:
     """The goal jumps after ``fraction`` of the walk to the first goal."""
-    rng = np.random.default_rng(seed)
-    scene = generate_room(seed, cfg)
-    planner = Planner.from_scene(scene, cfg.grid, cfg.planner)
-    goal_xy, out_yaw = _door_points(scene, 0, 1.0)
-    start_xy = _room_far_start(scene, planner, goal_xy, rng)
-    path = _plan(planner, start_xy, goal_xy, f"room {seed}: body path")
+    rng, scene, planner, start_xy, goal_xy, out_yaw, path = _walk_out_of_room(seed, cfg)
     t_change = fraction * path.length / BODY_SPEED
     mid, _ = _point_at(path, fraction * path.length)
     new_xy = _room_far_start(scene, planner, mid, rng)
