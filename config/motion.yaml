@@ -33,4 +33,4 @@ motion:
   max_penetration: 0.015       # m, the generator lifts a body out of furniture deeper than this
   contact_distance: 0.05       # m, a planned seat/bed contact counts within this (ground truth)
   contact_speed: 0.2           # m/s, ... and below this speed
-  max_joint_step: 0.145        # m/frame, caps the walking speed (swing foot ~2.4x faster): ~1.38 m/s
+  max_joint_step: 0.145        # m/frame, planned peak of the swinging foot joint (~2.7x the walking speed): caps walks at 1.63 m/s

@@ -185,3 +185,39 @@ def test_track_concat_keeps_fields():
     a = idle_track(sk, cfg, st, 0.5, np.random.default_rng(0))
     b = Track.concat([a, a])
     assert len(b) == 2 * len(a) and b.local.shape == (2 * len(a), 22, 3, 3)
+
+
+def _walk_joints(gen, cfg, sk, path, speed):
+    st = stand_at(sk, tuple(path[0]), float(np.arctan2(*(path[1] - path[0])[::-1])), 0.0)
+    tr, _ = walk_track(sk, cfg, st, path, np.zeros(len(path)), speed)
+    local, _ = solve_track(tr, sk)
+    T = len(tr)
+    rec = MotionRecord(cfg.fps, sk.betas, tr.t, tr.R, to_smplx_body_pose(local), np.zeros((T, 2, 12)),
+                       tr.states, tr.phase, tr.contact, np.zeros((T, 2)))
+    return tr, rec.forward(gen.model, vertices=False)["joints"]
+
+
+@pytest.mark.parametrize("shape", ["straight", "turn"])
+def test_fastest_walk_keeps_joint_steps_under_bound(gen, shape):
+    """The top of speed_range (1.6 m/s) is walked, and no joint moves 0.15 m in a frame."""
+    cfg = MotionConfig.from_config()
+    assert cfg.speed_range[1] >= 1.6
+    sk = Skeleton.from_model(gen.model, np.full(10, 1.5), gen.parts)        # a tall body
+    if shape == "straight":
+        path = np.stack([np.linspace(0, 10, 101), np.zeros(101)], -1)
+    else:                                       # 90 deg corner with a 0.4 m radius
+        a = np.linspace(0, np.pi / 2, 20)
+        arc = np.stack([4.0 + 0.4 * np.sin(a), 0.4 - 0.4 * np.cos(a)], -1)
+        path = np.vstack([np.stack([np.linspace(0, 4, 41), np.zeros(41)], -1)[:-1], arc,
+                          np.stack([np.full(30, 4.4), np.linspace(0.4, 4.4, 31)[1:]], -1)])
+    tr, joints = _walk_joints(gen, cfg, sk, path, cfg.speed_range[1])
+    step = np.linalg.norm(np.diff(joints, axis=0), axis=-1)                 # (T-1, 55)
+    print(shape, f"max joint step {step.max():.4f} m at joint {int(step.max(0).argmax())}")
+    assert step.max() < 0.15
+    if shape == "straight":
+        # the steady part really is walked at the requested speed
+        loco = np.flatnonzero(tr.states == AnchorState.LOCOMOTION)
+        mid = loco[len(loco) // 3: 2 * len(loco) // 3]
+        v = np.linalg.norm(tr.t[mid[-1], :2] - tr.t[mid[0], :2]) / ((mid[-1] - mid[0]) / cfg.fps)
+        print(f"steady speed {v:.3f} m/s")
+        assert v > 0.97 * cfg.speed_range[1]

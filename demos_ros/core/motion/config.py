@@ -82,10 +82,11 @@ class MotionConfig:
     # annotation's own thresholds, applied to the generator's design variables)
     contact_distance: float = 0.05
     contact_speed: float = 0.2
-    # m, largest frame-to-frame joint displacement the motion may have.  A
-    # swinging foot moves at ~2.3-2.5x the walking speed, so this caps the
-    # walking speed (at 30 FPS and 0.145 m: ~1.37 m/s); faster sampled speeds
-    # are reduced to the cap
+    # m, largest planned frame-to-frame displacement of the swinging foot joint
+    # (the fastest joint of a walker, ~2.7x the walking speed at its peak).  It
+    # caps straight walks (at 30 FPS and 0.145 m: 1.63 m/s, faster requested
+    # speeds are reduced to that) and slows single steps whose foot travels
+    # further (the outer foot in a tight turn)
     max_joint_step: float = 0.145
 
     def __post_init__(self) -> None:

@@ -13,13 +13,18 @@ Plan (all vectorised over frames):
    metre), so a walker can turn to face away from a seat in its last steps.
 2. **Timing.**  Step ``i`` lasts ``tau_i = 60 / cadence``; its swing foot
    lifts ``2 * double_support * tau_i`` after the previous heel strike and
-   lands at ``T_i``.  Phase: 0 at each left heel strike, 0.5 at each right
-   one, linear in between (one cycle per stride).
+   lands at ``T_i``; a step whose foot would swing faster than
+   ``max_joint_step`` per frame (the outer foot of a tight turn) is slowed.
+   Phase: 0 at each left heel strike, 0.5 at each right one, linear in
+   between (one cycle per stride).
 3. **Feet.**  In stance a foot is fixed on its footprint; it rolls over the
    heel after heel strike and over the toes before toe-off (the pivot
    points stay on the floor, the toes stay flat), so stance feet do not
-   slide.  In swing the ankle moves on a minimum-jerk path between the toe-
-   off and heel-strike poses, lifted by a bump sized so that the knee
+   slide.  In swing the foot joint moves horizontally with a smooth
+   trapezoidal speed (flat top, so its peak speed is only
+   ``SWING_PEAK_FACTOR`` above the mean) between its toe-off and heel-strike
+   positions while the foot pitches back; the ankle follows, lifted by a
+   bump sized so that the knee
    reaches ``knee_swing_peak_deg`` early in swing, and raised further where
    the toe or heel would come closer than ``foot_clearance`` to the floor.
 4. **Pelvis.**  Arc length of the pelvis interpolated (monotone cubic)
@@ -40,7 +45,7 @@ from scipy.ndimage import gaussian_filter1d, minimum_filter1d, uniform_filter1d
 
 from demos_ros.core.motion.config import MotionConfig
 from demos_ros.core.motion.ik import distance_for_knee_angle, knee_angle_for_distance
-from demos_ros.core.motion.skeleton import ANKLES, HIPS, KNEES, L_ANKLE, Skeleton, rot_x, rot_y, rot_z
+from demos_ros.core.motion.skeleton import ANKLES, HIPS, KNEES, L_ANKLE, TOES, Skeleton, rot_x, rot_y, rot_z
 from demos_ros.core.motion.stand import ELBOW_REST, Stand, minjerk, smoothstep, standing_height, wrap
 from demos_ros.core.motion.track import Track
 from demos_ros.core.motion.upper import upper_body
@@ -55,8 +60,7 @@ ARM_CLEAR_MIN = 0.28            # m, free space around the pelvis below which th
 ARM_CLEAR_RANGE = 0.12          # m, ... and above ARM_CLEAR_MIN + this they swing fully
 LOOK_AHEAD = 0.08               # m, the swing clears the floor this far ahead of the toes
 STEP_SLOWDOWN = 4.0             # step duration grows by this per metre of height change
-TOE_FACTOR = 1.1                # peak joint step / predicted ankle peak: 1.03-1.07 measured over rooms and streets at 1.3-1.6 m/s, plus margin
-SWING_RAMP = 0.14               # share of the swing spent accelerating (and decelerating) the foot
+SWING_RAMP = 0.12               # share of the swing spent accelerating (and decelerating) the foot
 
 
 class WalkError(ValueError):
@@ -132,8 +136,11 @@ def heading_profile(curve: PathCurve, yaw0: float, yaw1: float | None):
 
 
 def plan_footsteps(sk: Skeleton, cfg: MotionConfig, curve: PathCurve, heading, speed: float,
-                   first_foot: int, floor_fn=None, start_z=None) -> Footsteps:
-    """Footstep positions and heel-strike times along ``curve`` (see the module doc)."""
+                   first_foot: int, floor_fn=None, start_feet=None) -> Footsteps:
+    """Footstep positions and heel-strike times along ``curve`` (see the module doc).
+
+    ``start_feet (2, 3)``: the ankles of the standing start (left, right).
+    """
     L = curve.length
     ell = float(cfg.step_length(speed))
     A = cfg.accel_steps
@@ -177,11 +184,23 @@ def plan_footsteps(sk: Skeleton, cfg: MotionConfig, curve: PathCurve, heading, s
         pos[:, 2] = np.where(np.isfinite(top), np.maximum(pos[:, 2], top + sk.ankle_height), pos[:, 2])
     # steps up or down are taken more slowly (the swing foot travels further)
     prev = np.concatenate([[pos[0, 2]] * 2, pos[:-2, 2]])                            # same foot, 2 steps back
-    if start_z is not None:
-        prev[1:3] = start_z[foot[1:3]]
+    if start_feet is not None:
+        prev[1:3] = start_feet[foot[1:3], 2]
     dz = np.abs(pos[:, 2] - prev)
     dz[0] = 0.0
     tau = tau * (1.0 + STEP_SLOWDOWN * dz)
+    # no step swings its foot joint faster than max_joint_step per frame: the outer
+    # foot of a tight turn travels further than a straight stride, and is slowed
+    joint = sk.rest[TOES[0]] - sk.rest[ANKLES[0]]
+    jxy = pos[:, :2] + np.stack([c * joint[0] - s * joint[1] * SIDE[foot],
+                                 s * joint[0] + c * joint[1] * SIDE[foot]], -1)     # (n+1, 2)
+    before = np.concatenate([jxy[:1], jxy[:1], jxy[:-2]])                            # same foot, 2 steps back
+    if start_feet is not None:
+        before[1:3] = start_feet[foot[1:3], :2] + jxy[1:3] - pos[1:3, :2]
+    travel = np.linalg.norm(jxy - before, axis=1)
+    travel[0] = 0.0
+    swing_share = 1.0 - 2.0 * double_support(cfg, speed)
+    tau = np.maximum(tau, travel * SWING_PEAK_FACTOR / (swing_share * cfg.max_joint_step * cfg.fps))
     T = PREP + np.cumsum(tau)                                 # (n+1,), T[0] = PREP
     return Footsteps(foot, T, tau, pos, yaw, x, ramp)
 
@@ -204,22 +223,27 @@ def swing_profile(u: np.ndarray) -> np.ndarray:
     return np.interp(np.clip(u, 0.0, 1.0), _U, _POS)
 
 
-def double_support(cfg: MotionConfig, speed: float) -> float:
-    """Share of the gait cycle in double support at each end of stance; shrinks with speed."""
-    return float(np.clip(cfg.double_support + 0.05 * (1.3 - speed), 0.06, 0.15))
+def double_support(cfg: MotionConfig, speed):
+    """Share of the gait cycle in double support at each end of stance; shrinks with speed.
+
+    ``cfg.double_support`` at 1.3 m/s, ~0.076 at 1.6 m/s (fast walking: stance
+    ~57 % of the cycle), at most 0.15 when slow.  Scalar or array ``speed``.
+    """
+    out = np.clip(cfg.double_support + 0.08 * (1.3 - np.asarray(speed, dtype=np.float64)), 0.06, 0.15)
+    return float(out) if out.ndim == 0 else out
 
 
 def max_speed(cfg: MotionConfig) -> float:
-    """Fastest walk whose swinging foot moves at most ``cfg.max_joint_step`` per frame.
+    """Fastest straight walk whose foot joints move at most ``cfg.max_joint_step`` per frame.
 
-    A swinging foot covers a stride (two steps) in ``(1 - 2 ds)`` of a step
-    period, i.e. ``2 v / (1 - 2 ds)`` on average; the profile's peak is
-    ``SWING_PEAK_FACTOR`` times that, and the toes, ahead of the rotating ankle,
-    move up to ``TOE_FACTOR`` faster still.
+    A swinging foot covers a stride (two steps) in ``1 - 2 ds`` of a step
+    period, i.e. ``2 v / (1 - 2 ds)`` on average, and the foot joint (the
+    fastest joint of a walker, driven by :func:`swing_profile`) peaks at
+    ``SWING_PEAK_FACTOR`` times that.  Faster requested speeds are clamped to
+    this; :func:`plan_footsteps` also slows single steps (outer foot in a turn).
     """
     vs = np.linspace(0.3, 2.5, 221)
-    ds = np.clip(cfg.double_support + 0.05 * (1.3 - vs), 0.06, 0.15)
-    peak = 2.0 * vs / (1.0 - 2.0 * ds) * SWING_PEAK_FACTOR * TOE_FACTOR / cfg.fps
+    peak = 2.0 * vs / (1.0 - 2.0 * double_support(cfg, vs)) * SWING_PEAK_FACTOR / cfg.fps
     ok = peak <= cfg.max_joint_step
     return float(vs[ok].max()) if ok.any() else float(vs[0])
 
@@ -236,8 +260,9 @@ def _pivot_pose(pos, yaw, pitch, pivot):
     return pw - np.einsum("nij,nj->ni", Rf, pivot), Rf
 
 
-def foot_trajectory(sk: Skeleton, cfg: MotionConfig, stances: list[tuple], times: np.ndarray):
-    """One foot over ``times (T,)``.
+def foot_trajectory(sk: Skeleton, cfg: MotionConfig, stances: list[tuple], times: np.ndarray,
+                    side: int = 0):
+    """One foot (``side`` 0 left, 1 right) over ``times (T,)``.
 
     ``stances``: list of ``(land, lift, pos (3,), yaw, tau_land, tau_lift)``
     in time order (``land = -inf`` for a foot already standing, ``lift =
@@ -246,6 +271,7 @@ def foot_trajectory(sk: Skeleton, cfg: MotionConfig, stances: list[tuple], times
     stance), contact (T,) bool``.
     """
     Tn = len(times)
+    joint = sk.rest[TOES[side]] - sk.rest[ANKLES[side]]         # (3,) foot joint from the ankle, foot frame
     land = np.array([s[0] for s in stances])
     lift = np.array([s[1] for s in stances])
     pos = np.array([s[2] for s in stances])
@@ -283,15 +309,20 @@ def foot_trajectory(sk: Skeleton, cfg: MotionConfig, stances: list[tuple], times
         tw, kw = times[sw], k[sw]
         kn = np.minimum(kw + 1, len(stances) - 1)
         u = np.clip((tw - lift[kw]) / (land[kn] - lift[kw]), 0.0, 1.0)
-        a0, _ = _pivot_pose(pos[kw], yaw[kw], np.full(len(tw), psi_to), toep[:len(tw)])
-        a1, _ = _pivot_pose(pos[kn], yaw[kn], np.full(len(tw), -psi_hs), heel[:len(tw)])
-        m = swing_profile(u)[:, None]
-        a = a0 + (a1 - a0) * m
-        a[:, 2] = a0[:, 2] + (a1[:, 2] - a0[:, 2]) * smoothstep(u)
+        a0, R0 = _pivot_pose(pos[kw], yaw[kw], np.full(len(tw), psi_to), toep[:len(tw)])
+        a1, R1 = _pivot_pose(pos[kn], yaw[kn], np.full(len(tw), -psi_hs), heel[:len(tw)])
         yw = yaw[kw] + wrap(yaw[kn] - yaw[kw]) * minjerk(u)
         pw = psi_to * (1.0 - smoothstep(u / 0.45)) - psi_hs * smoothstep((u - 0.45) / 0.55)
+        Rf = rot_z(yw) @ rot_y(pw)
+        # the foot joint (the fastest point of the leg) moves horizontally on the
+        # swing profile; the ankle follows from the foot's rotation about it
+        j0 = a0 + np.einsum("nij,j->ni", R0, joint)
+        j1 = a1 + np.einsum("nij,j->ni", R1, joint)
+        jw = j0 + (j1 - j0) * swing_profile(u)[:, None]
+        a = jw - np.einsum("nij,j->ni", Rf, joint)
+        a[:, 2] = a0[:, 2] + (a1[:, 2] - a0[:, 2]) * smoothstep(u)
         ankle[sw] = a
-        foot_R[sw] = rot_z(yw) @ rot_y(pw)
+        foot_R[sw] = Rf
         toe[sw] = -psi_to * (1.0 - smoothstep(u / 0.3))
         swing_u[sw], swing_k[sw] = u, kw
     return ankle, foot_R, toe, swing_u, swing_k, in_stance
@@ -329,7 +360,7 @@ def walk_track(sk: Skeleton, cfg: MotionConfig, start: Stand, path_xy: np.ndarra
         raise WalkError(f"walk: the path is only {L:.3f} m long; stand or turn instead")
     heading = heading_profile(curve, start.yaw, end_yaw)
     speed = min(float(speed), max_speed(cfg))
-    fs = plan_footsteps(sk, cfg, curve, heading, speed, first_foot, floor_fn, start.feet[:, 2])
+    fs = plan_footsteps(sk, cfg, curve, heading, speed, first_foot, floor_fn, start.feet)
     n = len(fs.T) - 1
     ds = 2.0 * double_support(cfg, speed) * fs.tau                   # (n+1,) double-support durations
     T_end = fs.T[n] + SETTLE
@@ -348,7 +379,7 @@ def walk_track(sk: Skeleton, cfg: MotionConfig, start: Stand, path_xy: np.ndarra
             lift = fs.T[nxt - 1] + ds[nxt] if nxt is not None else np.inf
             stances[f].append((fs.T[i], lift, fs.pos[i], fs.yaw[i], fs.tau[i],
                                fs.tau[nxt] if nxt is not None else 1.0))
-    feet = [foot_trajectory(sk, cfg, stances[f], times) for f in (0, 1)]
+    feet = [foot_trajectory(sk, cfg, stances[f], times, f) for f in (0, 1)]
     ankle = np.stack([feet[0][0], feet[1][0]], axis=1)        # (F, 2, 3)
     foot_R = np.stack([feet[0][1], feet[1][1]], axis=1)       # (F, 2, 3, 3)
     toe = np.stack([feet[0][2], feet[1][2]], axis=1)          # (F, 2)
