@@ -6,12 +6,13 @@ motion:
   speed_range: [0.5, 1.6]      # m/s, walking speed sampled per walk
   cadence_at_rest: 60.0        # steps/min, intercept of cadence = a + b * v
   cadence_per_speed: 38.5      # steps/min per m/s (110 steps/min at 1.3 m/s)
+  reference_leg_length: 0.79   # m, hip-ankle legs the cadence law is for; other legs scale step length (dynamic similarity)
   step_width: 0.16             # m, lateral distance between the two ankles while walking
   double_support: 0.10         # share of the gait cycle at each end of stance
   accel_steps: 2               # steps to reach (and to leave) the steady speed
   knee_swing_peak_deg: 61.0    # peak knee flexion in early swing
   swing_peak_at: 0.35          # where in the swing the knee peaks (0..1)
-  toe_off_pitch_deg: 30.0      # heel-up angle of the foot at toe-off
+  toe_off_pitch_deg: 45.0      # heel-up angle of the foot at toe-off
   heel_strike_pitch_deg: 8.0   # toe-up angle of the foot at heel strike
   foot_clearance: 0.015        # m, minimal toe/heel clearance in swing
   pelvis_bob: 0.022            # m, half the vertical pelvis excursion per step

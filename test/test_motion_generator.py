@@ -128,13 +128,37 @@ def test_gait_figures_match_normative_ranges(gen):
     assert 100 <= cadence <= 120
     assert 1.2 <= stride <= 1.5
     assert 55 <= peak <= 70
-    # pelvis bob of a few cm (normative 4-5 cm; the stand-in's legs need a deeper dip
-    # at double support to reach both footprints), stance knee nearly straight in stance
+    # pelvis bob (normative 4-5 cm per step), highest in mid-stance
     z = tr.t[mid[0]:mid[-1], 2]
     print(f"pelvis vertical excursion {np.ptp(z):.3f} m")
-    assert 0.02 <= np.ptp(z) <= 0.10
-    stance = tr.contact[:, 0] & (np.arange(len(tr)) > strikes[1]) & (np.arange(len(tr)) < strikes[-2])
-    assert np.rad2deg(knee[stance, 0].min()) < 20
+    assert 0.03 <= np.ptp(z) <= 0.06
+    # stance knee: loading-response flexion of 10-30 deg after heel strike, nearly
+    # straight (< 8 deg) in mid-stance
+    for a, b in zip(mid[:-1], mid[1:]):
+        k = np.rad2deg(knee[a:b, 0][tr.contact[a:b, 0]])              # one left stance
+        n = len(k)
+        print(f"stance knee: loading peak {k[:n // 3].max():.1f}, mid-stance min {k[n // 4: 3 * n // 4].min():.1f} deg")
+        assert 10 <= k[:n // 3].max() <= 30
+        assert k[n // 4: 3 * n // 4].min() < 8
+
+
+def test_step_length_scales_with_leg_length(gen):
+    """Shorter legs take shorter, quicker steps at the same walking speed."""
+    cfg = MotionConfig()
+    path = np.stack([np.linspace(0, 12, 121), np.zeros(121)], -1)
+    out = {}
+    for b in (-2.0, 2.0):
+        sk = Skeleton.from_model(gen.model, np.full(10, b), gen.parts)
+        tr, _ = walk_track(sk, cfg, stand_at(sk, (0.0, 0.0), 0.0, 0.0), path, np.zeros(121), 1.3)
+        strikes = (np.flatnonzero(tr.contact[1:, 0] & ~tr.contact[:-1, 0]) + 1)[2:-2]
+        stride = np.linalg.norm(np.diff(tr.ankle[strikes, 0, :2], axis=0), axis=1).mean()
+        speed = stride / (np.diff(strikes).mean() / cfg.fps)
+        out[b] = (stride / sk.leg_length, 2 * 60.0 / (np.diff(strikes).mean() / cfg.fps), speed)
+        print(f"beta {b:+.0f}: leg {sk.leg_length:.3f} m, stride/leg {out[b][0]:.2f}, "
+              f"cadence {out[b][1]:.0f} steps/min, speed {speed:.2f} m/s")
+    assert out[-2.0][1] > out[2.0][1] + 10                          # quicker steps
+    assert abs(out[-2.0][0] - out[2.0][0]) < 0.25 * out[2.0][0]     # similar relative stride
+    assert abs(out[-2.0][2] - out[2.0][2]) < 0.1                    # at the same speed
 
 
 def test_leg_ik_reaches_targets():
@@ -221,3 +245,25 @@ def test_fastest_walk_keeps_joint_steps_under_bound(gen, shape):
         v = np.linalg.norm(tr.t[mid[-1], :2] - tr.t[mid[0], :2]) / ((mid[-1] - mid[0]) / cfg.fps)
         print(f"steady speed {v:.3f} m/s")
         assert v > 0.97 * cfg.speed_range[1]
+
+
+@pytest.mark.parametrize("edge", [3.0, 3.1, 3.2, 3.3])
+def test_planted_feet_never_straddle_a_kerb(gen, edge):
+    """Walking up a 15 cm kerb, every planted foot rests wholly on one level (no floating heel or toes)."""
+    cfg = MotionConfig()
+    sk = Skeleton.from_model(gen.model, np.zeros(10), gen.parts)
+
+    def floor(xy):
+        return np.where(np.asarray(xy)[:, 0] > edge, 0.15, 0.0)
+
+    path = np.stack([np.linspace(0, 6, 61), np.zeros(61)], -1)
+    tr, _ = walk_track(sk, cfg, stand_at(sk, (0.0, 0.0), 0.0, 0.0), path, floor(path), 1.3, floor_fn=floor)
+    for f in (0, 1):
+        planted = tr.contact[:, f]
+        heel = tr.ankle[planted, f] + np.einsum("tij,j->ti", tr.foot_R[planted, f], sk.heel)
+        tip = tr.ankle[planted, f] + np.einsum("tij,j->ti", tr.foot_R[planted, f], sk.toe_tip)
+        ball = tr.ankle[planted, f] + np.einsum("tij,j->ti", tr.foot_R[planted, f], sk.toe)
+        z_floor = np.maximum(floor(heel[:, :2]), floor(tip[:, :2]))
+        assert np.all(floor(heel[:, :2]) == floor(tip[:, :2])), "a planted foot straddles the kerb edge"
+        sole = np.minimum(heel[:, 2], ball[:, 2])             # the heel or the ball is on the floor
+        assert np.abs(sole - z_floor).max() < 0.01, "a planted foot floats above or sinks into the floor"

@@ -26,6 +26,11 @@ class MotionConfig:
     # at 1.3 m/s (normative 100-120), ~79 at 0.5 m/s, ~122 at 1.6 m/s
     cadence_at_rest: float = 60.0
     cadence_per_speed: float = 38.5
+    # m, hip-to-ankle leg length the cadence law above is for (the beta = 0 body,
+    # ~1.72 m tall).  Other bodies walk dynamically similar: step length scales
+    # with leg length l and time with sqrt(l) at the same Froude speed, so short
+    # legs take shorter, quicker steps at the same walking speed
+    reference_leg_length: float = 0.79
     # m, lateral distance between the ankles while walking (step width ~0.1-0.2 m)
     step_width: float = 0.16
     # share of the gait cycle with both feet down at each end of stance (~10 %)
@@ -37,8 +42,10 @@ class MotionConfig:
     # where in the swing (0 = toe-off, 1 = heel strike) the knee peaks (~70 % of
     # the cycle = ~25-35 % of the swing)
     swing_peak_at: float = 0.35
-    # deg, heel-up foot pitch at toe-off (the foot rolls over the toes)
-    toe_off_pitch_deg: float = 30.0
+    # deg, heel-up foot pitch (foot against the floor) at toe-off: the foot rolls
+    # over the toes (the shank leans forward too, so the ankle itself is only
+    # ~15-20 deg plantarflexed); a raised heel lets the trailing leg reach
+    toe_off_pitch_deg: float = 45.0
     # deg, toe-up foot pitch at heel strike (the foot rolls over the heel)
     heel_strike_pitch_deg: float = 8.0
     # m, minimal toe/heel clearance during swing (1-2 cm)
@@ -108,6 +115,8 @@ class MotionConfig:
             raise ValueError(f"motion.knee_swing_peak_deg must be in [20, 80], got {self.knee_swing_peak_deg}")
         if self.cadence_at_rest <= 0 or self.cadence_per_speed < 0:
             raise ValueError("motion.cadence_at_rest must be > 0 and cadence_per_speed >= 0")
+        if not self.reference_leg_length > 0:
+            raise ValueError(f"motion.reference_leg_length must be > 0 m, got {self.reference_leg_length}")
         if self.step_width < 0 or self.foot_clearance < 0 or self.max_penetration <= 0:
             raise ValueError("motion.step_width, foot_clearance >= 0 and max_penetration > 0")
         if self.betas_std < 0 or self.betas_clip <= 0:

@@ -41,7 +41,7 @@ from dataclasses import dataclass
 
 import numpy as np
 from scipy.interpolate import PchipInterpolator
-from scipy.ndimage import gaussian_filter1d, minimum_filter1d, uniform_filter1d
+from scipy.ndimage import gaussian_filter1d, maximum_filter1d
 
 from demos_ros.core.motion.config import MotionConfig
 from demos_ros.core.motion.ik import distance_for_knee_angle, knee_angle_for_distance
@@ -60,6 +60,7 @@ ARM_CLEAR_MIN = 0.28            # m, free space around the pelvis below which th
 ARM_CLEAR_RANGE = 0.12          # m, ... and above ARM_CLEAR_MIN + this they swing fully
 LOOK_AHEAD = 0.08               # m, the swing clears the floor this far ahead of the toes
 STEP_SLOWDOWN = 4.0             # step duration grows by this per metre of height change
+LATE_SWING = 0.6                # share of the swing after which the swinging leg reaches for the floor
 SWING_RAMP = 0.12               # share of the swing spent accelerating (and decelerating) the foot
 
 
@@ -135,6 +136,42 @@ def heading_profile(curve: PathCurve, yaw0: float, yaw1: float | None):
     return h
 
 
+def level_footprints(sk: Skeleton, curve: PathCurve, heading, x: np.ndarray, lat: np.ndarray,
+                     floor_fn, n: int, max_shift: float = 0.2, tolerance: float = 0.03) -> np.ndarray:
+    """Footprint arc lengths ``x (n+1,)`` moved so no foot straddles a floor edge (kerb, step).
+
+    A footprint whose heel-to-toe floor heights (a little beyond the foot: the
+    floor grid is coarse) differ by more than ``tolerance`` is moved along the
+    path by the smallest shift up to ``max_shift`` that puts the whole foot on
+    one level, as people adjust their steps before a kerb.  Steps 1..n-2 move;
+    neighbouring footprints keep at least half their planned spacing.
+    """
+    shifts = np.concatenate([[0.0], np.repeat(np.arange(1, int(max_shift / 0.05) + 1) * 0.05, 2)
+                             * np.tile([1.0, -1.0], int(max_shift / 0.05))])            # (K,)
+    along = np.linspace(sk.heel[0] - 0.04, sk.toe_tip[0] + 0.05, 6) + sk.rest[L_ANKLE, 0]  # (6,) foot frame
+    xs = np.clip(x[:, None] + shifts[None], 0.0, curve.length)                      # (n+1, K)
+    yaw = heading(xs)
+    c, s = np.cos(yaw)[..., None], np.sin(yaw)[..., None]
+    p = curve.at(xs.ravel()).reshape(*xs.shape, 2)
+    px = p[..., :1] + c * along - s * lat[:, None, None]
+    py = p[..., 1:] + s * along + c * lat[:, None, None]
+    under = np.asarray(floor_fn(np.stack([px, py], -1).reshape(-1, 2)), dtype=np.float64).reshape(px.shape)
+    spread = np.nanmax(under, -1) - np.nanmin(under, -1)                             # (n+1, K)
+    level = ~(spread > tolerance)                                                    # NaN-only: level
+    out = x.copy()
+    for i in range(1, n - 1):
+        if level[i, 0]:
+            continue
+        gap0 = out[i] - out[i - 1]
+        gap1 = x[i + 1] - x[i]
+        for k in np.flatnonzero(level[i]):
+            xi = xs[i, k]
+            if xi - out[i - 1] >= 0.5 * gap0 and x[i + 1] - xi >= 0.5 * gap1:
+                out[i] = xi
+                break
+    return out
+
+
 def plan_footsteps(sk: Skeleton, cfg: MotionConfig, curve: PathCurve, heading, speed: float,
                    first_foot: int, floor_fn=None, start_feet=None) -> Footsteps:
     """Footstep positions and heel-strike times along ``curve`` (see the module doc).
@@ -142,7 +179,9 @@ def plan_footsteps(sk: Skeleton, cfg: MotionConfig, curve: PathCurve, heading, s
     ``start_feet (2, 3)``: the ankles of the standing start (left, right).
     """
     L = curve.length
-    ell = float(cfg.step_length(speed))
+    # dynamic similarity: lengths scale with the leg, times with its square root
+    leg = sk.leg_length / cfg.reference_leg_length
+    ell = leg * float(cfg.step_length(speed / np.sqrt(leg)))
     A = cfg.accel_steps
     best = None
     for n in range(2, 400):                                   # fewest steps not longer than ell
@@ -157,16 +196,18 @@ def plan_footsteps(sk: Skeleton, cfg: MotionConfig, curve: PathCurve, heading, s
     x = np.concatenate([[0.0], np.cumsum(ells), [L]])         # (n+1,) footprint arc lengths
     x[n - 1] = L
     ramp = np.concatenate([[0.0], r, [r[-1]]])
-    ell_i = np.concatenate([[0.0], ells, [ells[-1]]])
-    a, b = cfg.cadence_at_rest, cfg.cadence_per_speed
-    tau = (60.0 - b * ell_i) / a                              # s per step (cadence law)
-    tau[0] = 0.0
     foot = (first_foot + np.arange(n + 1) + 1) % 2            # step 1 -> first_foot
     foot[0] = 1 - first_foot
-    yaw = heading(x)
     width = np.full(n + 1, 0.5 * cfg.step_width)
     stand_w = 0.5 * abs(sk.rest[L_ANKLE, 1] - sk.rest[L_ANKLE + 1, 1])
     width[n - 1:] = stand_w
+    if floor_fn is not None:
+        x = level_footprints(sk, curve, heading, x, SIDE[foot] * width, floor_fn, n)
+    ell_i = np.concatenate([[0.0], np.diff(x)[:n - 1], [ells[-1]]])
+    a, b = cfg.cadence_at_rest, cfg.cadence_per_speed
+    tau = np.sqrt(leg) * (60.0 - b * ell_i / leg) / a        # s per step (cadence law, scaled)
+    tau[0] = 0.0
+    yaw = heading(x)
     p = curve.at(x)
     c, s = np.cos(yaw), np.sin(yaw)
     ax = sk.rest[L_ANKLE, 0]
@@ -328,6 +369,20 @@ def foot_trajectory(sk: Skeleton, cfg: MotionConfig, stances: list[tuple], times
     return ankle, foot_R, toe, swing_u, swing_k, in_stance
 
 
+def pelvis_below(z_nom: np.ndarray, feasible: np.ndarray, width: int = 5,
+                 sigma: float = 1.5) -> np.ndarray:
+    """Smooth pelvis height (F,) at or below both ``z_nom (F,)`` and ``feasible (F,)``.
+
+    The deficit ``z_nom - feasible`` (where a planted leg could not reach its
+    foot) is widened by ``width`` frames and smoothed (``sigma`` frames), so the
+    pelvis dips only around double support and keeps the nominal height in
+    mid-stance, where the stance knee is nearly straight.
+    """
+    deficit = np.maximum(z_nom - feasible, 0.0)
+    soft = gaussian_filter1d(maximum_filter1d(deficit, width, mode="nearest"), sigma, mode="nearest")
+    return np.minimum(z_nom - soft, feasible)
+
+
 def _keys(times, key_t, key_v):
     """Monotone cubic through keyframes (duplicate times dropped), evaluated at times."""
     key_t = np.asarray(key_t, dtype=np.float64)
@@ -425,12 +480,12 @@ def walk_track(sk: Skeleton, cfg: MotionConfig, start: Stand, path_xy: np.ndarra
         o = np.einsum("tij,j->ti", R, sk.rest[HIPS[f]])       # (F, 3) hip offset, world
         hxy = t[:, :2] + o[:, :2] - ankle[:, f, :2]
         rad = np.sqrt(np.maximum(d_max[f] ** 2 - np.sum(hxy ** 2, -1), 1e-6))
-        feasible = np.minimum(feasible, ankle[:, f, 2] - o[:, 2] + rad)
-    z = np.minimum(z_nom, feasible)
-    h = 3
-    z = uniform_filter1d(minimum_filter1d(z, 2 * h + 1, mode="nearest"), 2 * h + 1, mode="nearest")
-    # the first frames join the standing start continuously
-    t[:, 2] = z
+        # a foot on the ground, or reaching for it in late swing (the knee extends),
+        # holds the pelvis down; in early swing the knee flexes and lifts the foot
+        # to its leg instead (see the swing height below)
+        holds = feet[f][5] | (np.nan_to_num(feet[f][3], nan=0.0) > LATE_SWING)
+        feasible = np.minimum(feasible, np.where(holds, ankle[:, f, 2] - o[:, 2] + rad, np.inf))
+    t[:, 2] = pelvis_below(z_nom, feasible)
 
     # ---- swing height: the knee follows a flexion curve peaking at knee_swing_peak_deg
     k_pk = np.deg2rad(cfg.knee_swing_peak_deg)
@@ -475,8 +530,11 @@ def walk_track(sk: Skeleton, cfg: MotionConfig, start: Stand, path_xy: np.ndarra
         ankle[sw, f] = a
 
     # ---- labels
-    t_lo = fs.T[0] + ds[1]
-    loco = (times >= t_lo) & (times < fs.T[n])
+    # locomotion: from the first heel rise (toe rocker before the first lift) to
+    # the end of the last heel rocker, while some foot is off its flat anchor
+    t_lo = max(0.0, fs.T[0] + ds[1] - 0.45 * fs.tau[1])
+    t_hi = fs.T[n] + 0.12 * fs.tau[n]
+    loco = (times >= t_lo) & (times < t_hi)
     states = np.where(loco, AnchorState.LOCOMOTION, AnchorState.IDLE).astype(np.int8)
     u_keys = np.concatenate([[0.0], np.cumsum(np.full(n, 0.5))])  # unwrapped phase at T[0..n]
     u_keys += (0.0 if fs.foot[1] == 0 else 0.5) - 0.5
