@@ -7,11 +7,13 @@ procedural rooms, measures each with the body model and the scene SDF
 forward pass alone over the same frames, so the generator's own cost is
 reported as a ratio to it.  Timings are from a shared 2-core machine: noisy.
 
-    .venv/bin/python bench/world.py [--scenes 3] [--programs walk,sit,lie] [--kinds room,street] [--json out.json]
+    .venv/bin/python bench/world.py [--scenes 3] [--programs walk,sit,lie] [--kinds room,street]
+                                    [--speed 1.6] [--json out.json]
 """
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import json
 import sys
 import time
@@ -33,9 +35,13 @@ def main(argv=None) -> int:
     ap.add_argument("--kinds", default="room", help="scene kinds, cycled over the scenes (room,street,hall)")
     ap.add_argument("--seed", type=int, default=0)
     ap.add_argument("--json", default=None)
+    ap.add_argument("--speed", type=float, default=None,
+                    help="walk every motion at this speed (m/s) instead of sampling speed_range")
     args = ap.parse_args(argv)
     torch.set_num_threads(1)
     gen = MotionGenerator.from_config()
+    if args.speed is not None:
+        gen.cfg = dataclasses.replace(gen.cfg, speed_range=(args.speed, args.speed))
     rows, quals = [], []
     prof = {"scene_context_s": 0.0, "generate_s": 0.0, "forward_s": 0.0, "measure_s": 0.0}
     frames_total = 0

@@ -539,6 +539,9 @@ def walk_track(sk: Skeleton, cfg: MotionConfig, start: Stand, path_xy: np.ndarra
     u_keys = np.concatenate([[0.0], np.cumsum(np.full(n, 0.5))])  # unwrapped phase at T[0..n]
     u_keys += (0.0 if fs.foot[1] == 0 else 0.5) - 0.5
     u = np.interp(times, fs.T, u_keys)
+    # the phase runs on (at the first / last step's rate) from the first heel rise
+    # before T[0] and through the last heel rocker after T[n]
+    u = u + np.minimum(times - fs.T[0], 0.0) * 0.5 / fs.tau[1] + np.maximum(times - fs.T[n], 0.0) * 0.5 / fs.tau[n]
     phase = np.where(loco, np.mod(u, 1.0), 0.0).astype(np.float32)
     phase[phase >= 1.0] = 0.0
     contact = np.zeros((F, 4), bool)
