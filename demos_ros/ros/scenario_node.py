@@ -37,7 +37,7 @@ from demos_ros.core.world.config import WorldConfig
 from demos_ros.core.world.scan import scan_points
 from demos_ros.core.world.scenarios import SCENARIOS, ScenarioError, build_scenario
 from demos_ros.ros import qos
-from demos_ros.ros.spinning import spin
+from demos_ros.ros.spinning import construct, spin
 from demos_ros.ros.pointcloud2 import create_cloud
 
 
@@ -155,7 +155,7 @@ def main(args=None) -> None:
     try:
         with rclpy.init(args=args):
             try:
-                node = ScenarioNode()
+                node = construct(ScenarioNode)
             except (ValueError, ScenarioError) as exc:
                 rclpy.logging.get_logger("scenario_node").fatal(
                     f"cannot build the scenario: {exc}. Pick another 'scenario' or 'seed' parameter.")

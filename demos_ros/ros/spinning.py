@@ -4,7 +4,7 @@ from __future__ import annotations
 from typing import Callable
 
 import rclpy
-from rclpy._rclpy_pybind11 import RCLError
+from rclpy._rclpy_pybind11 import InvalidHandle, RCLError
 from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 
@@ -26,10 +26,27 @@ def spin(node: Node) -> None:
             raise
 
 
+def construct(make_node: Callable[[], Node]) -> Node:
+    """``make_node()``, turning a signal that arrives while the node is being built into shutdown.
+
+    A node that does real work in its constructor (building a scenario) can
+    be interrupted between creating its handle and its publishers; rclpy then
+    raises RCLError "rcl node's context is invalid" (or InvalidHandle, when the
+    shutdown already destroyed the node).  That is reported as the
+    ExternalShutdownException it is, unless the context is still valid.
+    """
+    try:
+        return make_node()
+    except (RCLError, InvalidHandle) as exc:
+        if rclpy.ok():
+            raise
+        raise ExternalShutdownException() from exc
+
+
 def run(make_node: Callable[[], Node], args=None) -> None:
     """The body of every node's ``main()``: init, build, spin, exit cleanly on a signal."""
     try:
         with rclpy.init(args=args):
-            spin(make_node())
+            spin(construct(make_node))
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
