@@ -146,8 +146,8 @@ def level_footprints(sk: Skeleton, curve: PathCurve, heading, x: np.ndarray, lat
     one level, as people adjust their steps before a kerb.  Steps 1..n-2 move;
     neighbouring footprints keep at least half their planned spacing.
     """
-    shifts = np.concatenate([[0.0], np.repeat(np.arange(1, int(max_shift / 0.05) + 1) * 0.05, 2)
-                             * np.tile([1.0, -1.0], int(max_shift / 0.05))])            # (K,)
+    d = np.arange(1, int(round(max_shift / 0.05)) + 1) * 0.05
+    shifts = np.concatenate([[0.0], np.stack([d, -d], -1).ravel()])                  # (K,) 0, +-5 cm, ...
     along = np.linspace(sk.heel[0] - 0.04, sk.toe_tip[0] + 0.05, 6) + sk.rest[L_ANKLE, 0]  # (6,) foot frame
     xs = np.clip(x[:, None] + shifts[None], 0.0, curve.length)                      # (n+1, K)
     yaw = heading(xs)
@@ -232,9 +232,9 @@ def plan_footsteps(sk: Skeleton, cfg: MotionConfig, curve: PathCurve, heading, s
     tau = tau * (1.0 + STEP_SLOWDOWN * dz)
     # no step swings its foot joint faster than max_joint_step per frame: the outer
     # foot of a tight turn travels further than a straight stride, and is slowed
-    joint = sk.rest[TOES[0]] - sk.rest[ANKLES[0]]
-    jxy = pos[:, :2] + np.stack([c * joint[0] - s * joint[1] * SIDE[foot],
-                                 s * joint[0] + c * joint[1] * SIDE[foot]], -1)     # (n+1, 2)
+    joint = sk.rest[np.asarray(TOES)[foot]] - sk.rest[np.asarray(ANKLES)[foot]]     # (n+1, 3) foot frame
+    jxy = pos[:, :2] + np.stack([c * joint[:, 0] - s * joint[:, 1],
+                                 s * joint[:, 0] + c * joint[:, 1]], -1)            # (n+1, 2)
     before = np.concatenate([jxy[:1], jxy[:1], jxy[:-2]])                            # same foot, 2 steps back
     if start_feet is not None:
         before[1:3] = start_feet[foot[1:3], :2] + jxy[1:3] - pos[1:3, :2]
@@ -373,8 +373,8 @@ def pelvis_below(z_nom: np.ndarray, feasible: np.ndarray, width: int = 5,
                  sigma: float = 1.5) -> np.ndarray:
     """Smooth pelvis height (F,) at or below both ``z_nom (F,)`` and ``feasible (F,)``.
 
-    The deficit ``z_nom - feasible`` (where a planted leg could not reach its
-    foot) is widened by ``width`` frames and smoothed (``sigma`` frames), so the
+    The deficit ``z_nom - feasible`` (where a planted or landing leg could not
+    reach its foot) is widened by ``width`` frames and smoothed (``sigma`` frames), so the
     pelvis dips only around double support and keeps the nominal height in
     mid-stance, where the stance knee is nearly straight.
     """
