@@ -267,3 +267,20 @@ def test_planted_feet_never_straddle_a_kerb(gen, edge):
         assert np.all(floor(heel[:, :2]) == floor(tip[:, :2])), "a planted foot straddles the kerb edge"
         sole = np.minimum(heel[:, 2], ball[:, 2])             # the heel or the ball is on the floor
         assert np.abs(sole - z_floor).max() < 0.01, "a planted foot floats above or sinks into the floor"
+
+
+def test_swinging_feet_stay_beside_the_path_in_a_sharp_corner(gen):
+    """In a sharp corner a swinging foot follows the path round it, not a chord across the corner
+    (the planner keeps the path, not chords between footprints, clear of furniture)."""
+    cfg = MotionConfig()
+    sk = Skeleton.from_model(gen.model, np.zeros(10), gen.parts)
+    path = np.vstack([np.stack([np.linspace(0, 3, 31), np.zeros(31)], -1),
+                      np.stack([np.full(30, 3.0), np.linspace(0.1, 3.0, 30)], -1)])    # 90 deg corner
+    tr, joints = _walk_joints(gen, cfg, sk, path, 1.6)
+    dense = np.vstack([np.stack([np.linspace(0, 3, 301), np.zeros(301)], -1),
+                       np.stack([np.full(300, 3.0), np.linspace(0.01, 3.0, 300)], -1)])
+    for f, j in ((0, 10), (1, 11)):                                    # foot joints
+        swing = ~tr.contact[:, f]
+        d = np.linalg.norm(joints[swing, j, None, :2] - dense[None], axis=-1).min(1)
+        print(f"foot {f}: farthest from the path in swing {d.max():.3f} m")
+        assert d.max() < 0.2          # footprints lie 0.08 m beside the path, the foot joint ~0.1 m more

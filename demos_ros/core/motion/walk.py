@@ -20,10 +20,11 @@ Plan (all vectorised over frames):
 3. **Feet.**  In stance a foot is fixed on its footprint; it rolls over the
    heel after heel strike and over the toes before toe-off (the pivot
    points stay on the floor, the toes stay flat), so stance feet do not
-   slide.  In swing the foot joint moves horizontally with a smooth
-   trapezoidal speed (flat top, so its peak speed is only
-   ``SWING_PEAK_FACTOR`` above the mean) between its toe-off and heel-strike
-   positions while the foot pitches back; the ankle follows, lifted by a
+   slide.  In swing the foot joint follows the path (beside it, as its
+   footprints do; in a turn it goes round the corner instead of cutting it)
+   with a smooth trapezoidal speed (flat top, so its peak speed is only
+   ``SWING_PEAK_FACTOR`` above the mean) from its toe-off to its heel-strike
+   position while the foot pitches back; the ankle follows, lifted by a
    bump sized so that the knee
    reaches ``knee_swing_peak_deg`` early in swing, and raised further where
    the toe or heel would come closer than ``foot_clearance`` to the floor.
@@ -46,7 +47,7 @@ from scipy.ndimage import gaussian_filter1d, maximum_filter1d
 from demos_ros.core.motion.config import MotionConfig
 from demos_ros.core.motion.ik import distance_for_knee_angle, knee_angle_for_distance
 from demos_ros.core.motion.skeleton import ANKLES, HIPS, KNEES, L_ANKLE, TOES, Skeleton, rot_x, rot_y, rot_z
-from demos_ros.core.motion.stand import ELBOW_REST, Stand, minjerk, smoothstep, standing_height, wrap
+from demos_ros.core.motion.stand import ELBOW_REST, Stand, smoothstep, standing_height, wrap
 from demos_ros.core.motion.track import Track
 from demos_ros.core.motion.upper import upper_body
 from demos_ros.core.states.anchor_state import AnchorState
@@ -79,6 +80,7 @@ class Footsteps:
     yaw: np.ndarray      # (n+1,) footprint yaws
     x: np.ndarray        # (n+1,) arc length of each footprint along the path (x[0] = 0)
     ramp: np.ndarray     # (n+1,) step-length ramp factor in (0, 1]
+    lat: np.ndarray      # (n+1,) lateral offset of each footprint from the path (left +)
 
 
 class PathCurve:
@@ -172,6 +174,47 @@ def level_footprints(sk: Skeleton, curve: PathCurve, heading, x: np.ndarray, lat
     return out
 
 
+class FootJointPath:
+    """Where a foot joint is when its flat foot stands at arc length ``s``, ``lat`` beside the path.
+
+    A swinging foot follows this curve between its footprints (as the walker
+    follows the path), so in a turn it stays in the planned corridor instead
+    of cutting the corner on a straight chord.
+    """
+
+    def __init__(self, sk: Skeleton, curve: PathCurve, heading, side: int):
+        joint = sk.rest[TOES[side]] - sk.rest[ANKLES[side]]
+        self.ankle_fwd = sk.rest[L_ANKLE, 0]            # the flat-foot ankle ahead of the path point
+        self.fwd = self.ankle_fwd + joint[0]             # the foot joint ahead of the path point
+        self.left = joint[1]                             # beside the footprint's lateral offset
+        self.curve, self.heading = curve, heading
+
+    def __call__(self, s: np.ndarray, lat: np.ndarray, ankle: bool = False) -> np.ndarray:
+        """(N, 2) joint (or, with ``ankle``, ankle) xy for arc lengths ``s (N,)`` and
+        lateral offsets ``lat (N,)``."""
+        p = self.curve.at(s)
+        h = self.heading(s)
+        c, sn = np.cos(h), np.sin(h)
+        x, y = (self.ankle_fwd, lat) if ankle else (self.fwd, lat + self.left)
+        return p + np.stack([c * x - sn * y, sn * x + c * y], -1)
+
+    def peak_length(self, s0, s1, lat0, lat1, samples: int = 17) -> np.ndarray:
+        """(N,) the foot joint's (or the ankle's, if longer) way from ``(s0, lat0)`` to
+        ``(s1, lat1)`` (each (N,)) as if all of it were as long per unit of ``s`` as its
+        longest stretch (the outer foot in a turn).
+
+        A swing that runs uniformly in ``s`` peaks at this length over its duration.
+        """
+        m = np.linspace(0.0, 1.0, samples)
+        S = s0[:, None] + (s1 - s0)[:, None] * m
+        Y = lat0[:, None] + (lat1 - lat0)[:, None] * m
+        out = np.zeros(len(S))
+        for ankle in (False, True):                      # the foot joint and the ankle it carries
+            q = self(S.ravel(), Y.ravel(), ankle).reshape(*S.shape, 2)
+            out = np.maximum(out, (samples - 1) * np.linalg.norm(np.diff(q, axis=1), axis=-1).max(1))
+        return out
+
+
 def plan_footsteps(sk: Skeleton, cfg: MotionConfig, curve: PathCurve, heading, speed: float,
                    first_foot: int, floor_fn=None, start_feet=None) -> Footsteps:
     """Footstep positions and heel-strike times along ``curve`` (see the module doc).
@@ -232,18 +275,18 @@ def plan_footsteps(sk: Skeleton, cfg: MotionConfig, curve: PathCurve, heading, s
     tau = tau * (1.0 + STEP_SLOWDOWN * dz)
     # no step swings its foot joint faster than max_joint_step per frame: the outer
     # foot of a tight turn travels further than a straight stride, and is slowed
-    joint = sk.rest[np.asarray(TOES)[foot]] - sk.rest[np.asarray(ANKLES)[foot]]     # (n+1, 3) foot frame
-    jxy = pos[:, :2] + np.stack([c * joint[:, 0] - s * joint[:, 1],
-                                 s * joint[:, 0] + c * joint[:, 1]], -1)            # (n+1, 2)
-    before = np.concatenate([jxy[:1], jxy[:1], jxy[:-2]])                            # same foot, 2 steps back
-    if start_feet is not None:
-        before[1:3] = start_feet[foot[1:3], :2] + jxy[1:3] - pos[1:3, :2]
-    travel = np.linalg.norm(jxy - before, axis=1)
-    travel[0] = 0.0
+    x_from = np.concatenate([[0.0, 0.0], x[:-2]])                                   # same foot, 2 steps back
+    x_from[1:3] = 0.0                                                               # the standing start
+    lat_from = np.concatenate([lat[:2], lat[:-2]])
+    lat_from[1:3] = lat[1:3]
+    travel = np.zeros(n + 1)
+    for f in (0, 1):
+        i = np.flatnonzero(foot[1:] == f) + 1
+        travel[i] = FootJointPath(sk, curve, heading, f).peak_length(x_from[i], x[i], lat_from[i], lat[i])
     swing_share = 1.0 - 2.0 * double_support(cfg, speed)
     tau = np.maximum(tau, travel * SWING_PEAK_FACTOR / (swing_share * cfg.max_joint_step * cfg.fps))
     T = PREP + np.cumsum(tau)                                 # (n+1,), T[0] = PREP
-    return Footsteps(foot, T, tau, pos, yaw, x, ramp)
+    return Footsteps(foot, T, tau, pos, yaw, x, ramp, lat)
 
 
 _U = np.linspace(0.0, 1.0, 1001)
@@ -302,12 +345,13 @@ def _pivot_pose(pos, yaw, pitch, pivot):
 
 
 def foot_trajectory(sk: Skeleton, cfg: MotionConfig, stances: list[tuple], times: np.ndarray,
-                    side: int = 0):
+                    side: int, path: FootJointPath):
     """One foot (``side`` 0 left, 1 right) over ``times (T,)``.
 
-    ``stances``: list of ``(land, lift, pos (3,), yaw, tau_land, tau_lift)``
-    in time order (``land = -inf`` for a foot already standing, ``lift =
-    inf`` for one that stays).  Returns ``ankle (T, 3), foot_R (T, 3, 3),
+    ``stances``: list of ``(land, lift, pos (3,), yaw, tau_land, tau_lift, x,
+    lat)`` in time order (``land = -inf`` for a foot already standing, ``lift =
+    inf`` for one that stays; ``x``, ``lat``: where the footprint lies along and
+    beside the path).  In swing the foot joint follows ``path``.  Returns ``ankle (T, 3), foot_R (T, 3, 3),
     toe (T,), swing_u (T,) (NaN in stance), swing_k (T,) int (-1 in
     stance), contact (T,) bool``.
     """
@@ -317,6 +361,8 @@ def foot_trajectory(sk: Skeleton, cfg: MotionConfig, stances: list[tuple], times
     lift = np.array([s[1] for s in stances])
     pos = np.array([s[2] for s in stances])
     yaw = np.array([s[3] for s in stances])
+    xs = np.array([s[6] for s in stances])
+    lats = np.array([s[7] for s in stances])
     hr = 0.12 * np.array([s[4] for s in stances])             # heel-rocker durations
     tr = np.minimum(0.45 * np.array([s[5] for s in stances]), 0.45 * (lift - land))
     psi_to = np.deg2rad(cfg.toe_off_pitch_deg)
@@ -352,15 +398,22 @@ def foot_trajectory(sk: Skeleton, cfg: MotionConfig, stances: list[tuple], times
         u = np.clip((tw - lift[kw]) / (land[kn] - lift[kw]), 0.0, 1.0)
         a0, R0 = _pivot_pose(pos[kw], yaw[kw], np.full(len(tw), psi_to), toep[:len(tw)])
         a1, R1 = _pivot_pose(pos[kn], yaw[kn], np.full(len(tw), -psi_hs), heel[:len(tw)])
-        yw = yaw[kw] + wrap(yaw[kn] - yaw[kw]) * minjerk(u)
+        m = swing_profile(u)
+        s0, s1, l0, l1 = xs[kw], xs[kn], lats[kw], lats[kn]
+        sm = s0 + (s1 - s0) * m
+        # the foot turns with the path it follows (blended into its stance yaws)
+        yw = path.heading(sm) + (1.0 - m) * wrap(yaw[kw] - path.heading(s0)) + m * wrap(yaw[kn] - path.heading(s1))
         pw = psi_to * (1.0 - smoothstep(u / 0.45)) - psi_hs * smoothstep((u - 0.45) / 0.55)
         Rf = rot_z(yw) @ rot_y(pw)
-        # the foot joint (the fastest point of the leg) moves horizontally on the
-        # swing profile; the ankle follows from the foot's rotation about it
-        j0 = a0 + np.einsum("nij,j->ni", R0, joint)
-        j1 = a1 + np.einsum("nij,j->ni", R1, joint)
-        jw = j0 + (j1 - j0) * swing_profile(u)[:, None]
-        a = jw - np.einsum("nij,j->ni", Rf, joint)
+        # the foot joint (the fastest point of the leg) moves along the path on the
+        # swing profile, blended into its toe-off and heel-strike positions; the
+        # ankle follows from the foot's rotation about it
+        j0 = (a0 + np.einsum("nij,j->ni", R0, joint))[:, :2]
+        j1 = (a1 + np.einsum("nij,j->ni", R1, joint))[:, :2]
+        on_path = path(sm, l0 + (l1 - l0) * m)
+        jw = on_path + (1.0 - m)[:, None] * (j0 - path(s0, l0)) + m[:, None] * (j1 - path(s1, l1))
+        a = np.empty((len(tw), 3))
+        a[:, :2] = jw - np.einsum("nij,j->ni", Rf, joint)[:, :2]
         a[:, 2] = a0[:, 2] + (a1[:, 2] - a0[:, 2]) * smoothstep(u)
         ankle[sw] = a
         foot_R[sw] = Rf
@@ -424,17 +477,21 @@ def walk_track(sk: Skeleton, cfg: MotionConfig, start: Stand, path_xy: np.ndarra
 
     # ---- feet
     stances = {0: [], 1: []}
+    h0 = float(heading(np.array([0.0]))[0])
     for f in (0, 1):
         steps = [i for i in range(1, n + 1) if fs.foot[i] == f]
         first_lift = (fs.T[steps[0] - 1] + ds[steps[0]]) if steps else np.inf
+        rel = start.feet[f, :2] - curve.at(np.array([0.0]))[0]
+        lat0 = float(-np.sin(h0) * rel[0] + np.cos(h0) * rel[1])     # the start foot beside the path
         stances[f].append((-np.inf, first_lift, start.feet[f], start.feet_yaw[f], 0.0,
-                           fs.tau[steps[0]] if steps else 1.0))
+                           fs.tau[steps[0]] if steps else 1.0, 0.0, lat0))
         for a, i in enumerate(steps):
             nxt = steps[a + 1] if a + 1 < len(steps) else None
             lift = fs.T[nxt - 1] + ds[nxt] if nxt is not None else np.inf
             stances[f].append((fs.T[i], lift, fs.pos[i], fs.yaw[i], fs.tau[i],
-                               fs.tau[nxt] if nxt is not None else 1.0))
-    feet = [foot_trajectory(sk, cfg, stances[f], times, f) for f in (0, 1)]
+                               fs.tau[nxt] if nxt is not None else 1.0, fs.x[i], fs.lat[i]))
+    feet = [foot_trajectory(sk, cfg, stances[f], times, f, FootJointPath(sk, curve, heading, f))
+            for f in (0, 1)]
     ankle = np.stack([feet[0][0], feet[1][0]], axis=1)        # (F, 2, 3)
     foot_R = np.stack([feet[0][1], feet[1][1]], axis=1)       # (F, 2, 3, 3)
     toe = np.stack([feet[0][2], feet[1][2]], axis=1)          # (F, 2)
