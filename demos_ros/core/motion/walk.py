@@ -351,9 +351,9 @@ def foot_trajectory(sk: Skeleton, cfg: MotionConfig, stances: list[tuple], times
     ``stances``: list of ``(land, lift, pos (3,), yaw, tau_land, tau_lift, x,
     lat)`` in time order (``land = -inf`` for a foot already standing, ``lift =
     inf`` for one that stays; ``x``, ``lat``: where the footprint lies along and
-    beside the path).  In swing the foot joint follows ``path``.  Returns ``ankle (T, 3), foot_R (T, 3, 3),
-    toe (T,), swing_u (T,) (NaN in stance), swing_k (T,) int (-1 in
-    stance), contact (T,) bool``.
+    beside the path).  In swing the foot joint follows ``path``.  Returns
+    ``ankle (T, 3), foot_R (T, 3, 3), toe (T,), swing_u (T,) (NaN in stance),
+    swing_k (T,) int (-1 in stance), contact (T,) bool``.
     """
     Tn = len(times)
     joint = sk.rest[TOES[side]] - sk.rest[ANKLES[side]]         # (3,) foot joint from the ankle, foot frame
