@@ -2,7 +2,7 @@
 
 Generates a small set of motions (programs walk / sit / lie) over several
 procedural rooms, measures each with the body model and the scene SDF
-(demos_ros.core.motion.quality) and prints a table plus a JSON object
+(demos_ros.core.procedural.quality) and prints a table plus a JSON object
 (also written to ``--json PATH``).  Baseline in the same run: the body-model
 forward pass alone over the same frames, so the generator's own cost is
 reported as a ratio to it.  Timings are from a shared 2-core machine: noisy.
@@ -23,8 +23,8 @@ import torch
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
-from demos_ros.core.motion.generator import MotionGenerationError, MotionGenerator, SceneContext  # noqa: E402
-from demos_ros.core.motion.quality import measure, summarize  # noqa: E402
+from demos_ros.core.procedural.generator import MotionGenerationError, MotionGenerator, SceneContext  # noqa: E402
+from demos_ros.core.procedural.quality import measure, summarize  # noqa: E402
 from demos_ros.core.world.layout import generate_scene  # noqa: E402
 
 

@@ -1,5 +1,5 @@
-# Procedural scene-aware human motion (demos_ros.core.motion); every key is
-# documented in demos_ros/core/motion/config.py (MotionConfig).  Metres,
+# Procedural scene-aware human motion (demos_ros.core.procedural); every key is
+# documented in demos_ros/core/procedural/config.py (MotionConfig).  Metres,
 # seconds, degrees where the name says _deg.
 motion:
   fps: 30.0                    # frames per second (the paper's 30 FPS)

@@ -184,7 +184,7 @@ def test_prior_latents_and_stored_perception(tmp_path):
 
 def test_motion_generator_source(tmp_path):
     """The CLI's default source: the project's motion generator, converted and windowed."""
-    pytest.importorskip("demos_ros.core.motion.generator")
+    pytest.importorskip("demos_ros.core.procedural.generator")
     cfg = DatasetConfig(test_fraction=0.0, motion_program="walk")
     out = tmp_path / "gen"
     m = generate_dataset(out, 1, 1, seed=4, workers=1, source="generator", cfg=cfg, progress=False)

@@ -13,14 +13,16 @@ from __future__ import annotations
 
 import numpy as np
 
-NUM_BODY_JOINTS = 21          # joints 1..21 (pelvis excluded): the 21x3 body pose
-NUM_HAND_JOINTS = 15          # per hand: 5 fingers x 3 joints
-NUM_FACE_JOINTS = 3           # jaw, left eye, right eye
-NUM_FINGERS = 5
-JOINTS_PER_FINGER = NUM_HAND_JOINTS // NUM_FINGERS
-NUM_JOINTS = 1 + NUM_BODY_JOINTS + NUM_FACE_JOINTS + 2 * NUM_HAND_JOINTS  # 55
-NUM_POSE_JOINTS = NUM_JOINTS - 1  # joints with a pose-corrective basis (posedirs)
-POSEDIRS_DIM = NUM_POSE_JOINTS * 9  # 486: (R - I) entries of every non-root joint
+from demos_ros.core.constants import (  # noqa: F401  (re-exported joint counts)
+    JOINTS_PER_FINGER,
+    NUM_BODY_JOINTS,
+    NUM_FACE_JOINTS,
+    NUM_FINGERS,
+    NUM_HAND_JOINTS,
+    NUM_JOINTS,
+    NUM_POSE_JOINTS,
+    POSEDIRS_DIM,
+)
 
 ROOT = 0
 JAW = 1 + NUM_BODY_JOINTS                    # 22

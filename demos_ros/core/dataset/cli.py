@@ -83,7 +83,7 @@ def build_parser() -> argparse.ArgumentParser:
     g.add_argument("--seed", type=int, default=0)
     g.add_argument("--workers", type=int, default=2, help="worker processes (1 torch thread each)")
     g.add_argument("--motions", choices=("generator", "synthetic"), default="generator",
-                   help="generator: demos_ros.core.motion; synthetic: kinematic test walks")
+                   help="generator: demos_ros.core.procedural; synthetic: kinematic test walks")
     g.add_argument("--perception", action="store_true", help="also store SAP/BEP maps per sample")
     g.add_argument("--motion-seconds", type=float, default=None, help="length of one motion (s)")
     g.add_argument("--kinds", default=None, help="comma-separated scene kinds, e.g. room,hall,street")

@@ -132,7 +132,7 @@ def encode_latents(prior, body_pose: np.ndarray, chunk: int = 1024) -> np.ndarra
 
 
 def make_motion_source(name: str, world_cfg, ds_cfg: DatasetConfig) -> MotionSource:
-    """``"generator"``: the project's motion generator (demos_ros.core.motion);
+    """``"generator"``: the project's motion generator (demos_ros.core.procedural);
     ``"synthetic"``: kinematic test walks (:mod:`demos_ros.core.dataset.synthetic`)."""
     if name == "synthetic":
         from demos_ros.core.dataset.synthetic import SyntheticMotionSource
@@ -152,10 +152,10 @@ def check_motion_source(name: str) -> None:
     if name != "generator":
         raise GenerationSetupError(f"motion source {name!r} is not one of {MOTION_SOURCES}")
     try:
-        import demos_ros.core.motion.generator  # noqa: F401
+        import demos_ros.core.procedural.generator  # noqa: F401
     except ImportError as exc:
         raise GenerationSetupError(
-            "the motion generator (demos_ros.core.motion.generator) is not available "
+            "the motion generator (demos_ros.core.procedural.generator) is not available "
             f"({exc}); use --motions synthetic to exercise the dataset pipeline with kinematic test walks") from exc
 
 

@@ -1,4 +1,4 @@
-"""Adapter from the project's motion generator (``demos_ros.core.motion``) to
+"""Adapter from the project's motion generator (``demos_ros.core.procedural``) to
 :class:`demos_ros.core.dataset.record.MotionRecord`.
 
 The generator's record carries ``t``, ``R`` (T, 3, 3), ``betas``,
@@ -37,7 +37,7 @@ def motion_kind(states: np.ndarray, segments=()) -> str:
 
 
 def from_generator_record(rec) -> MotionRecord:
-    """Convert one ``demos_ros.core.motion`` record into the dataset's record."""
+    """Convert one ``demos_ros.core.procedural`` record into the dataset's record."""
     states = np.asarray(rec.states, np.int8)
     phase = np.asarray(rec.phase, np.float32)
     R = np.asarray(rec.R, np.float64)
@@ -50,7 +50,7 @@ def from_generator_record(rec) -> MotionRecord:
 
 
 class GeneratorMotionSource:
-    """Motions of one scene from ``demos_ros.core.motion``."""
+    """Motions of one scene from ``demos_ros.core.procedural``."""
 
     name = "generator"
 
@@ -65,10 +65,10 @@ class GeneratorMotionSource:
         from demos_ros.core.dataset.generate import GenerationSetupError
 
         try:
-            from demos_ros.core.motion.generator import MotionGenerationError, MotionGenerator, SceneContext
+            from demos_ros.core.procedural.generator import MotionGenerationError, MotionGenerator, SceneContext
         except ImportError as exc:
             raise GenerationSetupError(
-                "the motion generator (demos_ros.core.motion.generator.MotionGenerator) is not available "
+                "the motion generator (demos_ros.core.procedural.generator.MotionGenerator) is not available "
                 f"({exc}); use --motions synthetic to exercise the dataset pipeline with "
                 "kinematic test walks") from exc
         gen = MotionGenerator.from_config()

@@ -1,6 +1,6 @@
 """Simple kinematic motion records for testing and benchmarking the dataset code.
 
-These are NOT the project's motion generator (``demos_ros.core.motion``): the
+These are NOT the project's motion generator (``demos_ros.core.procedural``): the
 body stands still (idle) or glides along a straight line or a planned path at
 constant speed with a sinusoidal hip/knee swing, and states and phases are
 set by construction.  They exercise every field of the sample format with

@@ -9,17 +9,6 @@ message's anchor-state constants.
 """
 from __future__ import annotations
 
-import enum
+from demos_ros.core.constants import NUM_STATES, AnchorState
 
-
-class AnchorState(enum.IntEnum):
-    IDLE = 0          # both feet anchored, nothing else
-    LOCOMOTION = 1    # exactly one foot anchored (and neither gluteus nor back)
-    SITTING = 2       # gluteus anchored, back not
-    LYING = 3         # back anchored
-    INVALID = -1      # none of the above; not used for training/testing
-
-
-#: Number of trainable state classes (IDLE..LYING), i.e. C of the paper's
-#: state probability s_i^c.
-NUM_STATES = 4
+__all__ = ["AnchorState", "NUM_STATES"]

@@ -22,13 +22,13 @@ from dataclasses import dataclass
 import numpy as np
 
 from demos_ros.core.body.model import BodyModel, BodyParams
-from demos_ros.core.motion.config import MotionConfig
-from demos_ros.core.motion.pose import LEG_JOINTS, slerp, solve_track, to_smplx_body_pose
-from demos_ros.core.motion.sit import SeatedPose, _seated_track
-from demos_ros.core.motion.skeleton import ANKLES, HIPS, KNEES, SPINE2, SPINE3, Skeleton, rot_y, rot_z
-from demos_ros.core.motion.stand import breathing, minjerk, wrap
-from demos_ros.core.motion.track import Track
-from demos_ros.core.motion.upper import upper_body
+from demos_ros.core.procedural.config import MotionConfig
+from demos_ros.core.procedural.pose import LEG_JOINTS, slerp, solve_track, to_smplx_body_pose
+from demos_ros.core.procedural.sit import SeatedPose, _seated_track
+from demos_ros.core.procedural.skeleton import ANKLES, HIPS, KNEES, SPINE2, SPINE3, Skeleton, rot_y, rot_z
+from demos_ros.core.procedural.stand import breathing, minjerk, wrap
+from demos_ros.core.procedural.track import Track
+from demos_ros.core.procedural.upper import upper_body
 from demos_ros.core.states.anchor_state import AnchorState
 from demos_ros.core.world.geometry import footprint_sdf, primitive_sdf
 

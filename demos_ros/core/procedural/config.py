@@ -16,7 +16,7 @@ from demos_ros.core.config import check_range, load_section
 
 @dataclass(frozen=True)
 class MotionConfig:
-    """All settings of :mod:`demos_ros.core.motion`."""
+    """All settings of :mod:`demos_ros.core.procedural`."""
 
     # frames per second (the paper's datasets are 30 FPS)
     fps: float = 30.0

@@ -2,8 +2,8 @@
 beds, doors, a planned path) and a perspective view of its scan; or, with
 ``--scenario``, three top-down snapshots of a scenario's cloud stream.
 
-    python -m demos_ros.core.world.render_scene --seed 0 --kind room --out /tmp/room.png
-    python -m demos_ros.core.world.render_scene --scenario forklift_across --out /tmp/fork.png
+    python -m demos_ros.core.render.scene --seed 0 --kind room --out /tmp/room.png
+    python -m demos_ros.core.render.scene --scenario forklift_across --out /tmp/fork.png
 """
 from __future__ import annotations
 

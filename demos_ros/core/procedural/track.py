@@ -1,9 +1,9 @@
 """A motion before leg IK: pelvis, foot targets, upper-body rotations, labels.
 
 Every activity (idle, walk, sit, lie) builds a :class:`Track` of T frames;
-tracks are concatenated in time and :func:`demos_ros.core.motion.pose.solve_track`
+tracks are concatenated in time and :func:`demos_ros.core.procedural.pose.solve_track`
 turns them into SMPL-X parameters.  The world is REP-103 (z up); rotations
-of joints are local, in the body frame of :mod:`demos_ros.core.motion.skeleton`.
+of joints are local, in the body frame of :mod:`demos_ros.core.procedural.skeleton`.
 """
 from __future__ import annotations
 
@@ -11,7 +11,7 @@ from dataclasses import dataclass, fields
 
 import numpy as np
 
-from demos_ros.core.motion.skeleton import NB
+from demos_ros.core.procedural.skeleton import NB
 
 
 @dataclass

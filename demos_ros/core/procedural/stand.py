@@ -12,11 +12,11 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from demos_ros.core.motion.config import MotionConfig
-from demos_ros.core.motion.ik import distance_for_knee_angle
-from demos_ros.core.motion.skeleton import L_ANKLE, L_HIP, L_KNEE, Skeleton, rot_z
-from demos_ros.core.motion.track import Track
-from demos_ros.core.motion.upper import upper_body
+from demos_ros.core.procedural.config import MotionConfig
+from demos_ros.core.procedural.ik import distance_for_knee_angle
+from demos_ros.core.procedural.skeleton import L_ANKLE, L_HIP, L_KNEE, Skeleton, rot_z
+from demos_ros.core.procedural.track import Track
+from demos_ros.core.procedural.upper import upper_body
 from demos_ros.core.states.anchor_state import AnchorState
 
 #: rad, elbow flexion of relaxed hanging arms

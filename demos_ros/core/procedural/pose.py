@@ -4,11 +4,11 @@ from __future__ import annotations
 import numpy as np
 
 from demos_ros.core import rotations
-from demos_ros.core.motion.ik import leg_ik
-from demos_ros.core.motion.skeleton import (
+from demos_ros.core.procedural.ik import leg_ik
+from demos_ros.core.procedural.skeleton import (
     ANKLES, HIPS, KNEES, NB, TOES, Skeleton, body_to_smplx_rot, rot_y,
 )
-from demos_ros.core.motion.track import Track
+from demos_ros.core.procedural.track import Track
 
 LEG_JOINTS = HIPS + KNEES + ANKLES + TOES
 

@@ -3,7 +3,7 @@
 Given the hip (fixed in the pelvis frame), an ankle target, the direction the
 knee should point and the desired global foot orientation, return the local
 rotations of hip, knee and ankle.  The knee bends about its own +y axis
-(flexion, see :mod:`demos_ros.core.motion.skeleton`); the reach is limited
+(flexion, see :mod:`demos_ros.core.procedural.skeleton`); the reach is limited
 so that the knee never flexes less than ``min_knee`` (the caller keeps the
 targets reachable by lowering the pelvis, so the limit is a safety net).
 """
@@ -11,7 +11,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from demos_ros.core.motion.skeleton import rot_y
+from demos_ros.core.procedural.skeleton import rot_y
 
 
 def _unit(v: np.ndarray) -> np.ndarray:

@@ -23,12 +23,12 @@ from dataclasses import dataclass
 import numpy as np
 
 from demos_ros.core.body.model import BodyModel, BodyParams
-from demos_ros.core.motion.config import MotionConfig
-from demos_ros.core.motion.pose import solve_track, to_smplx_body_pose
-from demos_ros.core.motion.skeleton import L_ANKLE, Skeleton, rot_y, rot_z
-from demos_ros.core.motion.stand import ELBOW_REST, Stand, breathing, minjerk, standing_height, standing_track
-from demos_ros.core.motion.track import Track
-from demos_ros.core.motion.upper import upper_body
+from demos_ros.core.procedural.config import MotionConfig
+from demos_ros.core.procedural.pose import solve_track, to_smplx_body_pose
+from demos_ros.core.procedural.skeleton import L_ANKLE, Skeleton, rot_y, rot_z
+from demos_ros.core.procedural.stand import ELBOW_REST, Stand, breathing, minjerk, standing_height, standing_track
+from demos_ros.core.procedural.track import Track
+from demos_ros.core.procedural.upper import upper_body
 from demos_ros.core.states.anchor_state import AnchorState
 from demos_ros.core.world.geometry import footprint_sdf, primitive_sdf
 

@@ -44,12 +44,12 @@ import numpy as np
 from scipy.interpolate import PchipInterpolator
 from scipy.ndimage import gaussian_filter1d, maximum_filter1d
 
-from demos_ros.core.motion.config import MotionConfig
-from demos_ros.core.motion.ik import distance_for_knee_angle, knee_angle_for_distance
-from demos_ros.core.motion.skeleton import ANKLES, HIPS, KNEES, L_ANKLE, TOES, Skeleton, rot_x, rot_y, rot_z
-from demos_ros.core.motion.stand import ELBOW_REST, Stand, smoothstep, standing_height, wrap
-from demos_ros.core.motion.track import Track
-from demos_ros.core.motion.upper import upper_body
+from demos_ros.core.procedural.config import MotionConfig
+from demos_ros.core.procedural.ik import distance_for_knee_angle, knee_angle_for_distance
+from demos_ros.core.procedural.skeleton import ANKLES, HIPS, KNEES, L_ANKLE, TOES, Skeleton, rot_x, rot_y, rot_z
+from demos_ros.core.procedural.stand import ELBOW_REST, Stand, smoothstep, standing_height, wrap
+from demos_ros.core.procedural.track import Track
+from demos_ros.core.procedural.upper import upper_body
 from demos_ros.core.states.anchor_state import AnchorState
 
 SIDE = np.array([1.0, -1.0])    # lateral sign of the left / right foot

@@ -9,7 +9,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from demos_ros.core.motion.skeleton import (
+from demos_ros.core.procedural.skeleton import (
     HEAD, L_ELBOW, L_SHOULDER, NECK, R_ELBOW, R_SHOULDER, SPINE1, SPINE2, SPINE3, NB, rot_x, rot_y, rot_z,
 )
 

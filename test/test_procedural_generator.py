@@ -5,16 +5,16 @@ import numpy as np
 import pytest
 import torch
 
-from demos_ros.core.motion.config import MotionConfig
-from demos_ros.core.motion.generator import MotionGenerator, SceneContext
-from demos_ros.core.motion.ik import leg_ik
-from demos_ros.core.motion.pose import solve_track, to_smplx_body_pose
-from demos_ros.core.motion.quality import measure
-from demos_ros.core.motion.record import MotionRecord
-from demos_ros.core.motion.skeleton import Skeleton, rot_z
-from demos_ros.core.motion.stand import idle_track, stand_at
-from demos_ros.core.motion.track import Track
-from demos_ros.core.motion.walk import walk_track
+from demos_ros.core.procedural.config import MotionConfig
+from demos_ros.core.procedural.generator import MotionGenerator, SceneContext
+from demos_ros.core.procedural.ik import leg_ik
+from demos_ros.core.procedural.pose import solve_track, to_smplx_body_pose
+from demos_ros.core.procedural.quality import measure
+from demos_ros.core.procedural.record import MotionRecord
+from demos_ros.core.procedural.skeleton import Skeleton, rot_z
+from demos_ros.core.procedural.stand import idle_track, stand_at
+from demos_ros.core.procedural.track import Track
+from demos_ros.core.procedural.walk import walk_track
 from demos_ros.core.states.anchor_state import AnchorState
 from demos_ros.core.world.layout import generate_scene
 

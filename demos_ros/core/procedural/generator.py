@@ -1,7 +1,7 @@
 """Scene-aware motion programs: idle, walk, sit, lie, chained into one record.
 
 :class:`MotionGenerator` holds the body model and configuration and turns a
-scene and a seed into a :class:`~demos_ros.core.motion.record.MotionRecord`:
+scene and a seed into a :class:`~demos_ros.core.procedural.record.MotionRecord`:
 
 1. sample a body shape (betas) and measure its :class:`Skeleton`;
 2. pick a program (``walk``: wander between free floor points; ``sit``:
@@ -28,15 +28,15 @@ from scipy.ndimage import gaussian_filter1d, maximum_filter1d
 
 from demos_ros.core.body.model import BodyModel
 from demos_ros.core.body.parts import part_vertex_ids
-from demos_ros.core.motion.config import MotionConfig
-from demos_ros.core.motion.lie import fit_lying, lie_down_track, lie_idle_track
-from demos_ros.core.motion.pose import solve_track, to_smplx_body_pose
-from demos_ros.core.motion.record import MotionRecord
-from demos_ros.core.motion.sit import fit_seated, reverse, sit_down_track, sit_idle_track
-from demos_ros.core.motion.skeleton import Skeleton
-from demos_ros.core.motion.stand import Stand, idle_track, stand_at, standing_frame
-from demos_ros.core.motion.track import Track
-from demos_ros.core.motion.walk import WalkError, max_speed, walk_track
+from demos_ros.core.procedural.config import MotionConfig
+from demos_ros.core.procedural.lie import fit_lying, lie_down_track, lie_idle_track
+from demos_ros.core.procedural.pose import solve_track, to_smplx_body_pose
+from demos_ros.core.procedural.record import MotionRecord
+from demos_ros.core.procedural.sit import fit_seated, reverse, sit_down_track, sit_idle_track
+from demos_ros.core.procedural.skeleton import Skeleton
+from demos_ros.core.procedural.stand import Stand, idle_track, stand_at, standing_frame
+from demos_ros.core.procedural.track import Track
+from demos_ros.core.procedural.walk import WalkError, max_speed, walk_track
 from demos_ros.core.states.anchor_state import AnchorState
 from demos_ros.core.world.config import WorldConfig
 from demos_ros.core.world.planner import NoPathError, Planner
