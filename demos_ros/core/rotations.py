@@ -28,6 +28,11 @@ Representations and conventions
   axis (REP-103, z up) of the body's forward axis; by default the forward
   axis is the body's ``x`` axis, i.e. ``yaw = atan2(R[1, 0], R[0, 0])``.
   ``matrix_from_yaw`` is the rotation by ``yaw`` about world ``z``.
+* **body heading**: ``body_heading`` is the heading of a *body* in any
+  posture (standing, reclining, lying on the back, side or front), continuous
+  as the body lies down; it equals the yaw of ``x`` while the body is upright.
+  Use it wherever a body's heading is taken (heading-aligned frames,
+  perception, datasets, networks, messages).
 """
 from __future__ import annotations
 
@@ -55,6 +60,7 @@ __all__ = [
     "axis_angle_to_rot6d",
     "rot6d_to_axis_angle",
     "yaw_of_matrix",
+    "body_heading",
     "matrix_from_yaw",
 ]
 
@@ -395,6 +401,31 @@ def yaw_of_matrix(R: ArrayLike, forward_axis: int = 0) -> ArrayLike:
             f"yaw_of_matrix: forward_axis must be 0 (x) or 1 (y), got {forward_axis!r}"
         )
     return ops.atan2(R[..., 1, forward_axis], R[..., 0, forward_axis])
+
+
+def body_heading(R: ArrayLike) -> ArrayLike:
+    """(..., 3, 3) body orientations -> (...,) body heading about world z, in ``(-pi, pi]``.
+
+    The heading is the angle of ``h = P(x) - x_z P(z)``, where ``x`` (forward)
+    and ``z`` (up, towards the head) are the body's axes, ``P`` drops the
+    vertical component and ``x_z`` is the height of ``x``.  Upright
+    (``x_z = 0``) it is the yaw of ``x``; for a body reclining or pitching
+    forward about its own ``y`` axis it stays the standing heading, because
+    the head's horizontal offset ``-x_z P(z)`` points the same way as
+    ``P(x)``; lying on the back (``x`` up) it points from the head to the
+    feet, the way the body faced while it sat down; lying face down it points
+    from the feet to the head.  ``|h|`` is 1 in all those postures and
+    vanishes only for head-down bodies (``z_z = -x_z^2``); there the heading
+    of ``-y`` turned by +90° (the body's right-to-left axis) is used.
+    """
+    R, ops = _prepare(R, (3, 3), "body_heading")
+    xz = R[..., 2, 0]
+    hx = R[..., 0, 0] - xz * R[..., 0, 2]                    # (...,) P(x) - x_z P(z), world x
+    hy = R[..., 1, 0] - xz * R[..., 1, 2]                    # (...,) world y
+    degenerate = hx * hx + hy * hy < 1e-8
+    hx = ops.where(degenerate, R[..., 1, 1], hx)             # y turned by -90°: (y_y, -y_x)
+    hy = ops.where(degenerate, -R[..., 0, 1], hy)
+    return ops.atan2(hy, hx)
 
 
 def matrix_from_yaw(yaw: ArrayLike) -> ArrayLike:
