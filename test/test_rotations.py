@@ -173,6 +173,65 @@ def test_yaw_round_trip_and_forward_axis(rng):
         rot.yaw_of_matrix(R, forward_axis=2)
 
 
+def _wrap(a):
+    return np.angle(np.exp(1j * np.asarray(a)))
+
+
+def test_body_heading_upright_is_the_yaw_of_x(rng):
+    """Standing, walking, leaning: the body heading is the yaw of its forward axis."""
+    yaw = rng.uniform(-np.pi, np.pi, size=64)
+    lean = Rotation.from_euler("ZYX", np.stack([yaw, rng.uniform(-0.4, 0.4, 64), rng.uniform(-0.3, 0.3, 64)], -1))
+    R = Rotation.from_euler("z", yaw[:, None]).as_matrix()
+    np.testing.assert_allclose(rot.body_heading(R), yaw, atol=1e-12)
+    np.testing.assert_allclose(rot.body_heading(R), rot.yaw_of_matrix(R), atol=1e-12)
+    # leaning forward/back (pitch) never turns the heading
+    pitch_only = Rotation.from_euler("ZY", np.stack([yaw, rng.uniform(-1.5, 1.5, 64)], -1)).as_matrix()
+    np.testing.assert_allclose(_wrap(rot.body_heading(pitch_only) - yaw), 0.0, atol=1e-9)
+    assert np.abs(_wrap(rot.body_heading(lean.as_matrix()) - yaw)).max() < 0.2
+
+
+def test_body_heading_lying_on_the_back_points_from_head_to_feet():
+    # x (forward, out of the chest) points up, y (left) along world +x: the head (z) points along world +y
+    R = rot.rot6d_to_matrix(np.array([0.0, 0, 1, 1, 0, 0]))
+    np.testing.assert_allclose(R[:, 2], [0, 1, 0], atol=1e-12)
+    assert rot.body_heading(R) == pytest.approx(-np.pi / 2)      # towards the feet: world -y
+    assert rot.yaw_of_matrix(R) == pytest.approx(0.0)               # the x-axis yaw is meaningless here
+    # face down: x points down, head along +y -> heading towards the head
+    prone = Rotation.from_euler("ZY", [np.pi / 2, np.pi / 2]).as_matrix()
+    np.testing.assert_allclose(prone[:, 0], [0, 0, -1], atol=1e-12)
+    assert rot.body_heading(prone) == pytest.approx(np.pi / 2)
+    assert rot.body_heading(torch.tensor(R)).item() == pytest.approx(-np.pi / 2)
+
+
+@pytest.mark.parametrize("yaw", [0.0, 1.0, -2.5, np.pi])
+def test_body_heading_is_continuous_while_lying_down(yaw):
+    """Sitting, reclining back onto a bed, lying, then rolling onto a side: no jump, and the
+    heading keeps the sitting direction throughout the recline (yaw_of_matrix jumps at 90 deg)."""
+    recline = np.linspace(0.0, np.pi / 2, 181)                     # 0 = upright, pi/2 = on the back
+    roll = np.linspace(0.0, np.pi / 2, 91)                          # then onto the left side
+    frames = [Rotation.from_euler("ZY", [yaw, -r]) for r in recline]
+    frames += [Rotation.from_euler("ZYZ", [yaw, -np.pi / 2, q]) for q in roll]
+    R = np.stack([f.as_matrix() for f in frames])
+    h = rot.body_heading(R)
+    assert np.abs(np.diff(np.unwrap(h))).max() < np.radians(2.0)
+    np.testing.assert_allclose(_wrap(h[: len(recline)] - yaw), 0.0, atol=1e-9)
+    assert np.isfinite(h).all()
+
+
+def test_body_heading_defined_for_every_orientation(rng):
+    R = Rotation.random(20000, random_state=1).as_matrix()
+    h = rot.body_heading(R)
+    assert np.isfinite(h).all() and (np.abs(h) <= np.pi).all()
+    # exactly on the head-down degenerate set (world z = (x_z, 0, -x_z^2) in body coordinates)
+    # the heading comes from the left axis: y = world +y gives heading 0
+    c = np.sqrt((np.sqrt(5) - 1) / 2)                               # x_z, with x_z^2 + x_z^4 = 1
+    theta = np.arctan2(-c, -c * c)
+    Rd = Rotation.from_euler("y", theta).as_matrix()
+    np.testing.assert_allclose(Rd[2], [c, 0.0, -c * c], atol=1e-12)
+    assert rot.body_heading(Rd) == pytest.approx(0.0, abs=1e-9)
+    assert np.isfinite(rot.body_heading(Rd))
+
+
 def test_wrong_shape_raises_typed_error():
     with pytest.raises(rot.RotationShapeError, match=r"\(\.\.\., 3, 3\)"):
         rot.matrix_to_axis_angle(np.zeros((4, 3)))
