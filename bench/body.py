@@ -187,9 +187,9 @@ def main() -> None:
         t0 = time.perf_counter()
         standin.write_standin(tmp, ["neutral"])
         out["standin_build_and_write_s"] = time.perf_counter() - t0
-    cfg = BodyModelConfig.load()
+    cfg = BodyModelConfig.from_config()
     t0 = time.perf_counter()
-    model = BodyModel.from_config(cfg)
+    model = BodyModel.build(cfg)
     out["model_load_s"] = time.perf_counter() - t0
     out["model_file"] = str(model.model_file)
     out["is_standin"] = model.is_standin

@@ -24,7 +24,7 @@ EXTRA = ("nose", "reye", "leye", "rear", "lear", "LBigToe", "LSmallToe", "LHeel"
 
 @pytest.fixture(scope="module")
 def bm():
-    return BodyModel.from_config(BodyModelConfig())   # stand-in, generated once into the cache
+    return BodyModel.build(BodyModelConfig())   # stand-in, generated once into the cache
 
 
 @pytest.fixture(scope="module")
@@ -277,7 +277,7 @@ def test_model_dir_in_the_real_layout_loads_npz_and_pkl(tmp_path, bm, h0):
         y = tmp_path / f"{sub}.yaml"
         y.write_text(f"body_model:\n  model_dir: {tmp_path / sub}\n  gender: male\n")
         cfg = load_section(BodyModelConfig, "body_model", paths=[y])
-        models.append(BodyModel.from_config(cfg))
+        models.append(BodyModel.build(cfg))
     assert models[0].is_standin and not models[1].is_standin
     assert models[1].model_file.suffix == ".pkl"
     outs = [m(BodyParams(t=[[0, 0, 1.0]], r=np.eye(3)[None],
@@ -285,12 +285,12 @@ def test_model_dir_in_the_real_layout_loads_npz_and_pkl(tmp_path, bm, h0):
     np.testing.assert_allclose(outs[0].numpy(), outs[1].numpy(), atol=1e-6)
     assert models[0].rest_pelvis_height() > h0          # the male variant is taller
     with pytest.raises(BodyModelError, match="SMPLX_FEMALE"):
-        BodyModel.from_config(BodyModelConfig(model_dir=str(tmp_path / "pkl"), gender="female"))
+        BodyModel.build(BodyModelConfig(model_dir=str(tmp_path / "pkl"), gender="female"))
 
 
 def test_default_config_generates_the_standin_in_the_cache(tmp_path, monkeypatch):
     monkeypatch.setenv("DEMOS_ROS_CACHE", str(tmp_path))
-    m = BodyModel.from_config(BodyModelConfig(gender="female"))
+    m = BodyModel.build(BodyModelConfig(gender="female"))
     assert m.model_file == tmp_path / "body_models" / "smplx" / "SMPLX_FEMALE.npz"
     assert m.is_standin
 

@@ -15,7 +15,7 @@ torch.set_num_threads(1)
 
 @pytest.fixture(scope="module")
 def bm():
-    return BodyModel.from_config(BodyModelConfig())
+    return BodyModel.build(BodyModelConfig())
 
 
 @pytest.fixture(scope="module")
@@ -80,7 +80,7 @@ def test_non_standin_file_gets_the_smplx_table(tmp_path):
     with open(tmp_path / "smplx" / "SMPLX_NEUTRAL.pkl", "wb") as fh:
         pickle.dump(data, fh)
     (tmp_path / "smplx" / "SMPLX_NEUTRAL.npz").unlink()
-    m = BodyModel.from_config(BodyModelConfig(model_dir=str(tmp_path)))
+    m = BodyModel.build(BodyModelConfig(model_dir=str(tmp_path)))
     assert not m.is_standin
     ids = P.part_vertex_ids(m)
     seg = P.smplx_segments()

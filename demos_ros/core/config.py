@@ -12,6 +12,24 @@ section, e.g.::
 from that section.  Unknown keys, wrong types and missing files raise
 :class:`ConfigError` with the file, the key path and what to do.  Nested
 dataclasses, tuples and ``Optional`` fields are supported.
+
+One signature: ``from_config``
+------------------------------
+Every config class (``WorldConfig``, ``PerceptionConfig``, ``AnnotationConfig``,
+``MotionConfig``, ``DatasetConfig``, ``BodyModelConfig``, ``PriorTrainConfig``)
+and every builder configured by the files (``BodyModel``, ``MotionGenerator``)
+has the one classmethod::
+
+    X.from_config(paths=None, **overrides)
+
+``paths`` are the YAML files to read (None: every shipped ``config/*.yaml``,
+see :func:`shipped_config_files`); ``overrides`` replace keys of the class's
+own section after the files are read, with the same strict checks (a builder's
+own section is that of its settings: ``body_model`` for ``BodyModel``,
+``motion`` for ``MotionGenerator``; the other sections it needs come from the
+same ``paths``).  Only entry points (command lines, ROS nodes, benchmarks)
+call ``from_config``; library code takes the typed objects they build, or the
+dataclass defaults (``WorldConfig()``), and reads no file itself.
 """
 from __future__ import annotations
 

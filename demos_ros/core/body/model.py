@@ -59,7 +59,7 @@ import logging
 import os
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any, Mapping, Optional, Protocol, Union
+from typing import Any, Iterable, Mapping, Optional, Protocol, Union
 
 import numpy as np
 import torch
@@ -116,8 +116,9 @@ class BodyModelConfig:
             raise ValueError(f"num_hand_pca must be in 1..45, got {self.num_hand_pca}")
 
     @classmethod
-    def load(cls, paths=None) -> "BodyModelConfig":
-        return load_section(cls, "body_model", paths)
+    def from_config(cls, paths: Iterable[os.PathLike | str] | None = None, **overrides) -> "BodyModelConfig":
+        """Load section ``body_model`` (defaults where the yaml is silent; see :mod:`demos_ros.core.config`)."""
+        return load_section(cls, "body_model", paths, overrides)
 
 
 @dataclass
@@ -198,7 +199,8 @@ def smplx_to_world(x: torch.Tensor, j0: torch.Tensor, R_root: torch.Tensor,
 class BodyModel:
     """Batched SMPL-X forward in the world frame (stand-in or real files).
 
-    Build with :meth:`from_config` (or give the model file directly).  One
+    Build with :meth:`from_config` (config files), :meth:`build` (a typed
+    ``BodyModelConfig``) or give the model file directly.  One
     ``smplx.SMPLX`` layer is created per batch size and kept.
     """
 
@@ -235,10 +237,14 @@ class BodyModel:
 
     # ------------------------------------------------------------------ build
     @classmethod
-    def from_config(cls, cfg: BodyModelConfig | None = None,
-                    prior: Optional[PosePrior] = None) -> "BodyModel":
-        """Build from ``BodyModelConfig`` (default: ``config/body_model.yaml``)."""
-        cfg = cfg if cfg is not None else BodyModelConfig.load()
+    def from_config(cls, paths: Iterable[os.PathLike | str] | None = None, **overrides) -> "BodyModel":
+        """Build from section ``body_model`` of the config files (``overrides``: its keys,
+        e.g. ``gender="female"``; see :mod:`demos_ros.core.config`)."""
+        return cls.build(BodyModelConfig.from_config(paths, **overrides))
+
+    @classmethod
+    def build(cls, cfg: BodyModelConfig = BodyModelConfig(), prior: Optional[PosePrior] = None) -> "BodyModel":
+        """Build from a typed ``BodyModelConfig`` (an empty ``model_dir``: the stand-in)."""
         model_dir = cfg.model_dir or standin.ensure_standin()
         return cls(find_model_file(model_dir, cfg.gender), cfg.gender,
                    cfg.num_betas, cfg.num_hand_pca, prior)

@@ -46,7 +46,7 @@ import logging
 import math
 import os
 from pathlib import Path
-from typing import Any, Mapping, NamedTuple
+from typing import Any, Iterable, Mapping, NamedTuple
 
 import numpy as np
 import torch
@@ -54,6 +54,7 @@ from torch import nn
 from torch.nn import functional as F
 
 from demos_ros.core import rotations
+from demos_ros.core.config import load_section
 
 log = logging.getLogger(__name__)
 
@@ -383,10 +384,9 @@ class PriorTrainConfig:
             raise ValueError(f"prior.dropout must be in [0, 1), got {self.dropout}")
 
     @classmethod
-    def from_config(cls, paths=None) -> "PriorTrainConfig":
-        from demos_ros.core.config import load_section
-
-        return load_section(cls, "prior", paths)
+    def from_config(cls, paths: Iterable[os.PathLike | str] | None = None, **overrides) -> "PriorTrainConfig":
+        """Load section ``prior`` (defaults where the yaml is silent; see :mod:`demos_ros.core.config`)."""
+        return load_section(cls, "prior", paths, overrides)
 
 
 class TrainedPrior(NamedTuple):

@@ -65,5 +65,5 @@ class DatasetConfig:
 
     @classmethod
     def from_config(cls, paths: Iterable[os.PathLike | str] | None = None, **overrides) -> "DatasetConfig":
-        """Load section ``dataset`` (defaults where the yaml is silent)."""
-        return load_section(cls, "dataset", paths, overrides or None)
+        """Load section ``dataset`` (defaults where the yaml is silent; see :mod:`demos_ros.core.config`)."""
+        return load_section(cls, "dataset", paths, overrides)

@@ -112,8 +112,6 @@ class PerceptionConfig:
         return self.M + 2
 
     @classmethod
-    def from_config(
-        cls, paths: Iterable[os.PathLike | str] | None = None, **overrides
-    ) -> "PerceptionConfig":
-        """Load the ``perception`` section (shipped YAML by default)."""
-        return load_section(cls, "perception", paths=paths, overrides=overrides or None)
+    def from_config(cls, paths: Iterable[os.PathLike | str] | None = None, **overrides) -> "PerceptionConfig":
+        """Load section ``perception`` (defaults where the yaml is silent; see :mod:`demos_ros.core.config`)."""
+        return load_section(cls, "perception", paths, overrides)

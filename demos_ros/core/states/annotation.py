@@ -79,10 +79,12 @@ unaffected.  ``speed_estimate: min_one_sided`` removes the extra frame.
 from __future__ import annotations
 
 import dataclasses
-from typing import Callable, Literal, Mapping, Optional, Sequence
+import os
+from typing import Callable, Iterable, Literal, Mapping, Optional, Sequence
 
 import numpy as np
 
+from demos_ros.core.config import load_section
 from demos_ros.core.states.anchor_state import AnchorState
 
 #: Anchor parts, in the column order of :attr:`Annotation.anchored`.
@@ -166,10 +168,9 @@ class AnnotationConfig:
             raise ValueError(f"annotation.default_step_time must be > 0 s, got {self.default_step_time}")
 
     @classmethod
-    def from_config(cls, paths=None) -> "AnnotationConfig":
-        from demos_ros.core.config import load_section
-
-        return load_section(cls, "annotation", paths)
+    def from_config(cls, paths: Iterable[os.PathLike | str] | None = None, **overrides) -> "AnnotationConfig":
+        """Load section ``annotation`` (defaults where the yaml is silent; see :mod:`demos_ros.core.config`)."""
+        return load_section(cls, "annotation", paths, overrides)
 
 
 @dataclasses.dataclass(frozen=True, eq=False)

@@ -153,6 +153,6 @@ class WorldConfig:
     dynamic: DynamicConfig = field(default_factory=DynamicConfig)
 
     @classmethod
-    def from_config(cls, paths: Iterable[os.PathLike | str] | None = None) -> "WorldConfig":
-        """Load section ``world`` (defaults where the yaml is silent)."""
-        return load_section(cls, "world", paths)
+    def from_config(cls, paths: Iterable[os.PathLike | str] | None = None, **overrides) -> "WorldConfig":
+        """Load section ``world`` (defaults where the yaml is silent; see :mod:`demos_ros.core.config`)."""
+        return load_section(cls, "world", paths, overrides)
