@@ -1,6 +1,8 @@
 # Anchor-based state annotation and locomotion phase (paper §3.1); every key
 # is documented in demos_ros/core/states/annotation.py (AnnotationConfig).
 annotation:
+  # contact_distance and contact_speed are also the generator's ground-truth
+  # contact thresholds (demos_ros.core.procedural, MotionGenerator.from_config)
   contact_distance: 0.05      # m, vertex-scene contact threshold (PROX/POSA-style 5 cm)
   contact_fraction: 0.1       # share of a part's vertices that must touch
   contact_speed: 0.2          # m/s, a part is still below this mean vertex speed

@@ -32,6 +32,4 @@ motion:
   betas_std: 1.0               # betas ~ N(0, std^2) clipped to +-betas_clip
   betas_clip: 2.0
   max_penetration: 0.015       # m, the generator lifts a body out of furniture deeper than this
-  contact_distance: 0.05       # m, a planned seat/bed contact counts within this (ground truth)
-  contact_speed: 0.2           # m/s, ... and below this speed
   max_joint_step: 0.145        # m/frame, planned peak of the swinging foot joint (~2.7x the walking speed): caps walks at 1.63 m/s

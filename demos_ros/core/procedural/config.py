@@ -84,11 +84,9 @@ class MotionConfig:
     # m, the generator lifts a body whose vertices reach deeper than this into
     # furniture (the quality target is < 2 cm at p99)
     max_penetration: float = 0.015
-    # m and m/s: a planned seat/bed/back contact is a ground-truth anchor once the
-    # part is this close to its support and slower than contact_speed (the
-    # annotation's own thresholds, applied to the generator's design variables)
-    contact_distance: float = 0.05
-    contact_speed: float = 0.2
+    # (the distance and speed below which a planned seat/bed/back contact is a
+    # ground-truth anchor are the annotation's own: AnnotationConfig.contact_distance
+    # and contact_speed, config/annotation.yaml, passed to MotionGenerator)
     # m, largest planned frame-to-frame displacement of the swinging foot joint
     # (the fastest joint of a walker, ~2.7x the walking speed at its peak).  It
     # caps straight walks (at 30 FPS and 0.145 m: 1.63 m/s, faster requested
@@ -123,13 +121,11 @@ class MotionConfig:
             raise ValueError("motion.betas_std >= 0 and betas_clip > 0")
         if self.max_joint_step <= 0:
             raise ValueError(f"motion.max_joint_step must be > 0, got {self.max_joint_step}")
-        if self.contact_distance <= 0 or self.contact_speed <= 0:
-            raise ValueError("motion.contact_distance and contact_speed must be > 0")
 
     @classmethod
-    def from_config(cls, paths: Iterable[os.PathLike | str] | None = None) -> "MotionConfig":
-        """Load section ``motion`` (defaults where the yaml is silent)."""
-        return load_section(cls, "motion", paths)
+    def from_config(cls, paths: Iterable[os.PathLike | str] | None = None, **overrides) -> "MotionConfig":
+        """Load section ``motion`` (defaults where the yaml is silent; see :mod:`demos_ros.core.config`)."""
+        return load_section(cls, "motion", paths, overrides)
 
     # ---------------------------------------------------------------- derived
     def cadence(self, speed):

@@ -20,8 +20,9 @@ seed and configuration give the same motion.
 from __future__ import annotations
 
 import logging
+import os
 from dataclasses import dataclass
-from typing import Callable, Optional
+from typing import Callable, Iterable, Optional
 
 import numpy as np
 from scipy.ndimage import gaussian_filter1d, maximum_filter1d
@@ -38,6 +39,7 @@ from demos_ros.core.procedural.stand import Stand, idle_track, stand_at, standin
 from demos_ros.core.procedural.track import Track
 from demos_ros.core.procedural.walk import WalkError, max_speed, walk_track
 from demos_ros.core.states.anchor_state import AnchorState
+from demos_ros.core.states.annotation import AnnotationConfig
 from demos_ros.core.world.config import WorldConfig
 from demos_ros.core.world.planner import NoPathError, Planner
 from demos_ros.core.world.scene import Scene
@@ -100,14 +102,21 @@ class SceneContext:
 class MotionGenerator:
     """Procedural human motion in scenes (see the module docstring)."""
 
-    def __init__(self, model: BodyModel, cfg: MotionConfig = MotionConfig()):
+    def __init__(self, model: BodyModel, cfg: MotionConfig = MotionConfig(),
+                 contact: AnnotationConfig = AnnotationConfig()):
         self.model = model
         self.cfg = cfg
+        #: the annotation's contact thresholds: planned seat/bed/back contacts become
+        #: ground-truth anchors by the same contact_distance / contact_speed
+        self.contact = contact
         self.parts = part_vertex_ids(model)
 
     @classmethod
-    def from_config(cls, paths=None) -> "MotionGenerator":
-        return cls(BodyModel.from_config(), MotionConfig.from_config(paths))
+    def from_config(cls, paths: Iterable[os.PathLike | str] | None = None, **overrides) -> "MotionGenerator":
+        """Body model, section ``motion`` (``overrides``: its keys) and the annotation's
+        contact thresholds, all from the same config files (see :mod:`demos_ros.core.config`)."""
+        return cls(BodyModel.from_config(paths), MotionConfig.from_config(paths, **overrides),
+                   AnnotationConfig.from_config(paths))
 
     # ------------------------------------------------------------- sampling
     def sample_betas(self, rng: np.random.Generator) -> np.ndarray:
@@ -188,7 +197,7 @@ class MotionGenerator:
                 near = self._near_primitives(ctx, np.asarray(seat.position[:2]), 1.6)
                 seated = fit_seated(self.model, sk, self.parts, seat.position[:2], seat.height, seat.yaw,
                                     self._floor_at(ctx, seat.approach), near)
-                if seated.usable(cfg.contact_distance):
+                if seated.usable(self.contact.contact_distance):
                     break
                 seated = None
             if seated is None:
@@ -196,7 +205,7 @@ class MotionGenerator:
             tr, stand = self._walk(sk, ctx, stand, seat.approach, rng, end_yaw=seat.yaw,
                                    tail=seated.stand.pelvis_xy(sk))
             add("walk", tr)
-            down = sit_down_track(sk, cfg, seated, rng.uniform(*cfg.sit_duration))
+            down = sit_down_track(sk, cfg, seated, rng.uniform(*cfg.sit_duration), self.contact)
             add("sit_down", down)
             add("sit_idle", sit_idle_track(sk, cfg, seated, rng.uniform(*cfg.sit_idle_duration), rng))
             add("stand_up", reverse(down, standing_frame(sk, cfg, seated.stand)))
@@ -215,7 +224,7 @@ class MotionGenerator:
             near = self._near_primitives(ctx, c, 0.5 * bed.size[0] + 1.0)
             seated = fit_seated(self.model, sk, self.parts, edge_xy, bed.height, yaw,
                                 self._floor_at(ctx, approach), near)
-            if seated.usable(cfg.contact_distance):
+            if seated.usable(self.contact.contact_distance):
                 fit = (bed, approach, yaw, near, seated)
                 break
         if fit is None:
@@ -224,10 +233,11 @@ class MotionGenerator:
         lying = fit_lying(self.model, sk, self.parts, bed, seated, near)
         tr, stand = self._walk(sk, ctx, stand, approach, rng, end_yaw=yaw, tail=seated.stand.pelvis_xy(sk))
         add("walk", tr)
-        down = sit_down_track(sk, cfg, seated, rng.uniform(*cfg.sit_duration))
+        down = sit_down_track(sk, cfg, seated, rng.uniform(*cfg.sit_duration), self.contact)
         add("sit_down", down)
         add("sit_idle", sit_idle_track(sk, cfg, seated, 0.5, rng))
-        lie = lie_down_track(self.model, sk, cfg, seated, lying, rng.uniform(*cfg.lie_duration), self.parts)
+        lie = lie_down_track(self.model, sk, cfg, seated, lying, rng.uniform(*cfg.lie_duration), self.parts,
+                             self.contact)
         add("lie_down", lie)
         add("lie_idle", lie_idle_track(sk, cfg, lying, rng.uniform(*cfg.lie_idle_duration), rng))
         up = reverse(lie, sit_idle_track(sk, cfg, seated, 1.0 / cfg.fps, rng))

@@ -30,6 +30,7 @@ from demos_ros.core.procedural.stand import breathing, minjerk, wrap
 from demos_ros.core.procedural.track import Track
 from demos_ros.core.procedural.upper import upper_body
 from demos_ros.core.states.anchor_state import AnchorState
+from demos_ros.core.states.annotation import AnnotationConfig
 from demos_ros.core.world.geometry import footprint_sdf, primitive_sdf
 
 MATTRESS_SINK = 0.004
@@ -123,7 +124,7 @@ def fit_lying(model: BodyModel, sk: Skeleton, parts: dict, bed, seated: SeatedPo
 
 
 def lie_down_track(model: BodyModel, sk: Skeleton, cfg: MotionConfig, seated: SeatedPose,
-                   lying: LyingPose, duration: float, parts: dict) -> Track:
+                   lying: LyingPose, duration: float, parts: dict, contact: AnnotationConfig) -> Track:
     """Sit-to-lie over ``duration`` s (frames after the seated start).
 
     The root turns and rolls back about the gluteus centroid, so the
@@ -175,7 +176,7 @@ def lie_down_track(model: BodyModel, sk: Skeleton, cfg: MotionConfig, seated: Se
     d = np.full(back.shape[0] * back.shape[1], np.inf)
     for p in lying.bed_prims:
         np.minimum(d, primitive_sdf(back.reshape(-1, 3), p), out=d)
-    frac = (d.reshape(n, -1) < cfg.contact_distance).mean(1)
+    frac = (d.reshape(n, -1) < contact.contact_distance).mean(1)
     lying_now = np.maximum.accumulate(frac >= 0.1)
     states = np.where(lying_now, AnchorState.LYING, AnchorState.SITTING).astype(np.int8)
     contact = np.zeros((n, 4), bool)

@@ -30,6 +30,7 @@ from demos_ros.core.procedural.stand import ELBOW_REST, Stand, breathing, minjer
 from demos_ros.core.procedural.track import Track
 from demos_ros.core.procedural.upper import upper_body
 from demos_ros.core.states.anchor_state import AnchorState
+from demos_ros.core.states.annotation import AnnotationConfig
 from demos_ros.core.world.geometry import footprint_sdf, primitive_sdf
 
 log = logging.getLogger(__name__)
@@ -216,8 +217,10 @@ def _refine_height(model, sk, t, yaw, stand, g_ids, body_ids, support, seat_heig
     return t, v
 
 
-def sit_down_track(sk: Skeleton, cfg: MotionConfig, seated: SeatedPose, duration: float) -> Track:
-    """Stand-to-sit over ``duration`` s from standing on ``seated.stand`` (F frames)."""
+def sit_down_track(sk: Skeleton, cfg: MotionConfig, seated: SeatedPose, duration: float,
+                   contact: AnnotationConfig) -> Track:
+    """Stand-to-sit over ``duration`` s from standing on ``seated.stand`` (F frames);
+    sitting from the frame the gluteus is within ``contact``'s distance and speed."""
     fps = cfg.fps
     F = max(2, int(round(duration * fps)))
     u = np.arange(F + 1) / F                                   # includes the standing start
@@ -241,7 +244,7 @@ def sit_down_track(sk: Skeleton, cfg: MotionConfig, seated: SeatedPose, duration
     # ground truth: sitting once the gluteus is within contact distance of the seat and slow
     gap = seated.gluteus_gap + (t[:, 2] - p1[2])
     speed = np.abs(np.gradient(t[:, 2])) * fps
-    sitting = (gap < cfg.contact_distance) & (speed < cfg.contact_speed)
+    sitting = (gap < contact.contact_distance) & (speed < contact.contact_speed)
     sitting = np.maximum.accumulate(sitting)
     states = np.where(sitting, AnchorState.SITTING, AnchorState.IDLE)
     contact = np.ones((F + 1, 4), bool)
