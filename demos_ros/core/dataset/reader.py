@@ -49,6 +49,7 @@ from typing import Optional
 import numpy as np
 
 from demos_ros.core.dataset import format as fmt
+from demos_ros.core.world.scene import Scene
 
 
 class _Shard:
@@ -139,8 +140,6 @@ class DatasetReader:
 
     def scene_description(self, scene: int):
         """The stored :class:`demos_ros.core.world.scene.Scene` of scene index ``scene``."""
-        from demos_ros.core.world.scene import Scene
-
         rel = self.scenes[scene].get("scene")
         if rel is None:
             raise fmt.DatasetFormatError(f"scene {self.scenes[scene]['id']} has no scene.json stored")

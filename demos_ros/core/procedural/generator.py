@@ -43,6 +43,7 @@ from demos_ros.core.states.annotation import AnnotationConfig
 from demos_ros.core.world.config import WorldConfig
 from demos_ros.core.world.planner import NoPathError, Planner
 from demos_ros.core.world.scene import Scene
+from demos_ros.core.world.sdf import build_sdf
 from demos_ros.core.world.semantics import SceneSemantics, build_semantics, main_component
 
 log = logging.getLogger(__name__)
@@ -90,7 +91,6 @@ class SceneContext:
         body radius where the wide planner finds no path to the goal.
         """
         if sdf is None:
-            from demos_ros.core.world.sdf import build_sdf
             sdf = build_sdf(scene, world_cfg.sdf)
         dist = sdf.distance if hasattr(sdf, "distance") else sdf
         sem = build_semantics(scene, world_cfg.grid, world_cfg.planner.snap_radius)

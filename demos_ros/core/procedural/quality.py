@@ -24,6 +24,7 @@ from typing import Callable, Mapping
 
 import numpy as np
 
+from demos_ros.core.states.anchor_state import AnchorState
 from demos_ros.core.states.annotation import AnnotationConfig, annotate
 
 
@@ -70,8 +71,6 @@ def measure(record, joints: np.ndarray, vertices: np.ndarray,
             annotation_cfg: AnnotationConfig = AnnotationConfig(),
             floor_tolerance: float = 0.01) -> MotionQuality:
     """Quality of ``record`` given its ``joints (T, 55, 3)`` and ``vertices (T, V, 3)``."""
-    from demos_ros.core.states.anchor_state import AnchorState
-
     T, V, _ = vertices.shape
     dist = np.asarray(scene_distance(vertices.reshape(-1, 3)), dtype=np.float64).reshape(T, V)  # (T, V)
     skate = foot_skating(vertices, dist, record.contact, parts)

@@ -16,6 +16,9 @@ from dataclasses import dataclass
 from typing import Optional, Sequence
 
 import numpy as np
+import torch
+
+from demos_ros.core.body.model import BodyParams
 
 STATE_NAMES = {-1: "invalid", 0: "idle", 1: "locomotion", 2: "sitting", 3: "lying"}
 STATE_COLORS = {-1: "0.5", 0: "tab:blue", 1: "tab:green", 2: "tab:orange", 3: "tab:purple"}
@@ -60,10 +63,6 @@ def shaded_mesh(vertices: np.ndarray, faces: np.ndarray, zorder: int = 3):
 def body_geometry(body_model, t: np.ndarray, r6: np.ndarray, betas: np.ndarray, body_pose: np.ndarray,
                   hand_pca: np.ndarray, chunk: int = 60) -> tuple[np.ndarray, np.ndarray]:
     """World vertices (T, V, 3) and joints (T, 55, 3) of T frames (float32), in chunks of ``chunk``."""
-    import torch
-
-    from demos_ros.core.body.model import BodyParams
-
     T = t.shape[0]
     verts, joints = [], []
     with torch.no_grad():

@@ -17,6 +17,7 @@ from demos_ros.core.world.config import WorldConfig
 from demos_ros.core.world.layout import generate_scene
 from demos_ros.core.world.planner import Planner
 from demos_ros.core.world.scan import sample_scan
+from demos_ros.core.world.scenarios import build_scenario
 from demos_ros.core.world.semantics import build_semantics
 
 log = logging.getLogger(__name__)
@@ -109,8 +110,6 @@ def render_scenario(name: str, seed: int, cfg: WorldConfig, out: Path, person: s
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
-
-    from demos_ros.core.world.scenarios import build_scenario
 
     kwargs = {"person": person} if name in ("person_crossing", "two_people_towards", "doorway_blocked") else {}
     sc = build_scenario(name, seed, cfg, **kwargs)

@@ -11,12 +11,15 @@ PROX itself ships ``scenes/<name>.ply`` and ``sdf/<name>_sdf.npy`` +
 """
 from __future__ import annotations
 
+import argparse
+import logging
 from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 
 from demos_ros.core.world.config import WorldConfig
+from demos_ros.core.world.layout import generate_scene
 from demos_ros.core.world.mesh import scene_mesh
 from demos_ros.core.world.scan import sample_scan
 from demos_ros.core.world.scene import Scene
@@ -79,11 +82,6 @@ def load_exported(root: str | Path, scene_id: str) -> ExportedScene:
 
 def main(argv=None) -> int:
     """``python -m demos_ros.core.world.export --kind room --seeds 0 9 --out DIR``"""
-    import argparse
-    import logging
-
-    from demos_ros.core.world.layout import generate_scene
-
     ap = argparse.ArgumentParser(description="write generated scenes in the PROX-like folder layout")
     ap.add_argument("--kind", default="room", choices=["room", "hall", "street"])
     ap.add_argument("--seeds", type=int, nargs=2, default=(0, 0), metavar=("FIRST", "LAST"))
