@@ -10,12 +10,16 @@ Measures, in one run:
 * with ``--target``: one 2-worker run sized for >= 10 000 training samples,
   timed against the issue's 15-minute budget;
 * loading: samples per second through the PyTorch ``Dataset`` with
-  DataLoader ``num_workers`` 0 and 2, with and without the 20 000-point cloud
-  crop around the start;
+  DataLoader ``num_workers`` 0 and 2, with and without the cloud crop around
+  the start (``crop_points`` of ``config/dataset.yaml``, 20 000);
 * disk bytes per sample of the stored format against materialised windows
   (every sample's 61 frames stored on their own);
 * a profile: CPU seconds per stage (scene, scan, motion, perception, write)
-  and cProfile's top functions of one scene job.
+  and cProfile's top functions of one scene job (run by the dataset's own
+  ``SceneWorker``).
+
+The config files are read once here (``--config``, default the shipped
+``config/*.yaml``) and passed down typed, the motion generator built once.
 
 ``--source synthetic`` uses the kinematic test walks of
 ``demos_ros.core.dataset.synthetic`` (it measures the dataset part alone);
@@ -46,11 +50,14 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1]))  # run from a sourc
 
 import torch  # noqa: E402
 
+from demos_ros.core.dataset.cli import generator_for  # noqa: E402
 from demos_ros.core.dataset.config import DatasetConfig  # noqa: E402
 from demos_ros.core.dataset.generate import (  # noqa: E402
-    _init_worker, generate_dataset, plan_jobs, run_scene_job, summary_lines,
+    SceneWorker, generate_dataset, generation_setup, plan_jobs, summary_lines,
 )
 from demos_ros.core.dataset.torch_dataset import DemosDataset  # noqa: E402
+from demos_ros.core.perception import PerceptionConfig  # noqa: E402
+from demos_ros.core.world.config import WorldConfig  # noqa: E402
 
 TARGET_TRAIN_SAMPLES = 10_000
 TARGET_SECONDS = 15 * 60
@@ -60,10 +67,23 @@ def dir_bytes(path: Path) -> int:
     return sum(f.stat().st_size for f in path.rglob("*") if f.is_file())
 
 
-def gen(out: Path, scenes: int, motions: int, workers: int, source: str, seed: int) -> dict:
+class Settings:
+    """The configs of every run, read once from the config files, and the motion generator."""
+
+    def __init__(self, paths, source: str) -> None:
+        self.source = source
+        self.ds = DatasetConfig.from_config(paths)
+        self.world = WorldConfig.from_config(paths)
+        self.perception = PerceptionConfig.from_config(paths)
+        self.generator = generator_for(source, paths)
+
+
+def gen(out: Path, scenes: int, motions: int, workers: int, st: Settings, seed: int) -> dict:
     if out.exists():
         shutil.rmtree(out)
-    return generate_dataset(out, scenes, motions, seed=seed, workers=workers, source=source, progress=False)
+    return generate_dataset(out, scenes, motions, seed=seed, workers=workers, source=st.source, cfg=st.ds,
+                            world_cfg=st.world, perception_cfg=st.perception, generator=st.generator,
+                            progress=False)
 
 
 def load_rate(root: Path, workers: int, crop: int, n_max: int = 2000) -> dict:
@@ -77,16 +97,12 @@ def load_rate(root: Path, workers: int, crop: int, n_max: int = 2000) -> dict:
     return {"workers": workers, "crop_points": crop, "samples": count, "seconds": dt, "samples_per_s": count / dt}
 
 
-def profile_one_scene(scenes: int, motions: int, source: str, seed: int) -> str:
-    cfg = DatasetConfig.from_config()
-    from demos_ros.core.perception import PerceptionConfig
-    from demos_ros.core.world.config import WorldConfig
-
-    _init_worker(cfg, WorldConfig.from_config(), PerceptionConfig.from_config(), source)
-    job = plan_jobs(scenes, motions, seed, cfg, source)[0]
+def profile_one_scene(scenes: int, motions: int, st: Settings, seed: int) -> str:
+    worker = SceneWorker(generation_setup(st.source, st.ds, st.world, st.perception, st.generator))
+    job = plan_jobs(scenes, motions, seed, st.ds, st.source)[0]
     pr = cProfile.Profile()
     pr.enable()
-    run_scene_job(job)
+    worker.run(job)
     pr.disable()
     s = io.StringIO()
     pstats.Stats(pr, stream=s).sort_stats("cumulative").print_stats(14)
@@ -103,15 +119,17 @@ def main(argv=None) -> int:
     ap.add_argument("--target", action="store_true", help="also generate >= 10 000 training samples (2 workers)")
     ap.add_argument("--seed", type=int, default=0)
     ap.add_argument("--keep", type=Path, default=None, help="keep the 2-worker dataset in this directory")
+    ap.add_argument("--config", type=Path, nargs="*", default=None, help="YAML files (default: config/*.yaml)")
     a = ap.parse_args(argv)
     torch.set_num_threads(1)
+    st = Settings(a.config, a.source)
     tmp = Path(tempfile.mkdtemp(prefix="demos_bench_dataset_"))
     res: dict = {"source": a.source, "scenes": a.scenes, "motions_per_scene": a.motions_per_scene,
                  "cpu_count": os.cpu_count()}
     try:
-        m1 = gen(tmp / "w1", a.scenes, a.motions_per_scene, 1, a.source, a.seed)
+        m1 = gen(tmp / "w1", a.scenes, a.motions_per_scene, 1, st, a.seed)
         out2 = a.keep if a.keep is not None else tmp / "w2"
-        m2 = gen(out2, a.scenes, a.motions_per_scene, 2, a.source, a.seed)
+        m2 = gen(out2, a.scenes, a.motions_per_scene, 2, st, a.seed)
         res["generate"] = {
             "workers_1": {"wall_s": m1["timings"]["wall_s"], "samples": m1["samples_total"],
                           "train_samples": m1["counts"]["train"]["samples"],
@@ -133,19 +151,18 @@ def main(argv=None) -> int:
                        "materialised_bytes_per_sample": (K + 1) * per_frame,
                        "ratio": (K + 1) * per_frame / (stored / max(n, 1))}
         # loading
-        res["load"] = [load_rate(out2, w, c) for w in (0, 2) for c in (0, 20000)]
+        res["load"] = [load_rate(out2, w, c) for w in (0, 2) for c in (0, st.ds.crop_points)]
         if a.target:
             per_scene = m2["counts"]["train"]["samples"] / max(1, m2["counts"]["train"]["scenes"])
-            cfg = DatasetConfig.from_config()
-            need = math.ceil(TARGET_TRAIN_SAMPLES / per_scene / (1 - cfg.test_fraction) * 1.08)
-            mt = gen(tmp / "target", need, a.motions_per_scene, 2, a.source, a.seed + 1)
+            need = math.ceil(TARGET_TRAIN_SAMPLES / per_scene / (1 - st.ds.test_fraction) * 1.08)
+            mt = gen(tmp / "target", need, a.motions_per_scene, 2, st, a.seed + 1)
             res["target"] = {"scenes": need, "wall_s": mt["timings"]["wall_s"],
                              "train_samples": mt["counts"]["train"]["samples"],
                              "test_samples": mt["counts"]["test"]["samples"],
                              "within_budget": bool(mt["timings"]["wall_s"] <= TARGET_SECONDS
                                                    and mt["counts"]["train"]["samples"] >= TARGET_TRAIN_SAMPLES),
                              "summary": summary_lines(mt)}
-        res["profile_one_scene"] = profile_one_scene(a.scenes, a.motions_per_scene, a.source, a.seed)
+        res["profile_one_scene"] = profile_one_scene(a.scenes, a.motions_per_scene, st, a.seed)
     finally:
         shutil.rmtree(tmp, ignore_errors=True)
 

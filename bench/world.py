@@ -13,7 +13,6 @@ reported as a ratio to it.  Timings are from a shared 2-core machine: noisy.
 from __future__ import annotations
 
 import argparse
-import dataclasses
 import json
 import sys
 import time
@@ -39,9 +38,8 @@ def main(argv=None) -> int:
                     help="walk every motion at this speed (m/s) instead of sampling speed_range")
     args = ap.parse_args(argv)
     torch.set_num_threads(1)
-    gen = MotionGenerator.from_config()
-    if args.speed is not None:
-        gen.cfg = dataclasses.replace(gen.cfg, speed_range=(args.speed, args.speed))
+    speed = {} if args.speed is None else {"speed_range": (args.speed, args.speed)}
+    gen = MotionGenerator.from_config(**speed)
     rows, quals = [], []
     prof = {"scene_context_s": 0.0, "generate_s": 0.0, "forward_s": 0.0, "measure_s": 0.0}
     frames_total = 0

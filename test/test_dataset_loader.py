@@ -11,6 +11,7 @@ import torch
 from torch.utils.data import DataLoader
 
 from demos_ros.core.dataset.config import DatasetConfig
+from demos_ros.core.dataset.format import GenerationSetupError
 from demos_ros.core.dataset.generate import generate_dataset, plan_jobs
 from demos_ros.core.dataset.reader import DatasetReader
 from demos_ros.core.dataset.torch_dataset import DemosDataset
@@ -184,10 +185,12 @@ def test_prior_latents_and_stored_perception(tmp_path):
 
 def test_motion_generator_source(tmp_path):
     """The CLI's default source: the project's motion generator, converted and windowed."""
-    pytest.importorskip("demos_ros.core.procedural.generator")
+    from demos_ros.core.procedural.generator import MotionGenerator
+
     cfg = DatasetConfig(test_fraction=0.0, motion_program="walk")
     out = tmp_path / "gen"
-    m = generate_dataset(out, 1, 1, seed=4, workers=1, source="generator", cfg=cfg, progress=False)
+    m = generate_dataset(out, 1, 1, seed=4, workers=1, source="generator", cfg=cfg,
+                         generator=MotionGenerator.from_config(), progress=False)
     assert m["motion_source"] == "generator" and m["counts"]["train"]["motions"] == 1
     r = DatasetReader(out)
     mo = r.motion(0, 0)
@@ -213,14 +216,35 @@ def test_bad_prior_checkpoint_fails_fast(tmp_path):
                              cfg=cfg, progress=False)
 
 
-def test_pool_worker_setup_error_is_raised_by_its_jobs():
-    from demos_ros.core.dataset import generate as g
+class _FailingSource:
+    """A motion source that raises (or, with ``exit_code``, kills its process) in the worker."""
+
+    name = "failing"
+
+    def __init__(self, exit_code=None):
+        self.exit_code = exit_code
+
+    def motions(self, scene, count, rng):
+        if self.exit_code is not None:
+            os._exit(self.exit_code)
+        raise ValueError(f"no motions in {scene.scene_id}")
+
+
+@pytest.mark.parametrize("exit_code, error, match", [
+    (None, ValueError, "no motions in room_"),                        # the job's own exception
+    (3, GenerationSetupError, "exited with code 3 before finishing"),  # a worker process that died
+])
+def test_worker_process_failures_reach_the_caller(exit_code, error, match):
+    from demos_ros.core.dataset.generate import GenerationSetup, run_scene_jobs
     from demos_ros.core.perception import PerceptionConfig
     from demos_ros.core.world.config import WorldConfig
 
     cfg = DatasetConfig()
-    g._init_pool_worker(cfg, WorldConfig(), PerceptionConfig(), "no-such-source")
-    job = plan_jobs(1, 1, 0, cfg, "no-such-source")[0]
-    with pytest.raises(g.GenerationSetupError, match="worker setup failed.*no-such-source"):
-        g.run_scene_job(job)
-    g._WORKER.clear()
+    setup = GenerationSetup(cfg, WorldConfig(), PerceptionConfig(), _FailingSource(exit_code))
+    with pytest.raises(error, match=match):
+        list(run_scene_jobs(setup, plan_jobs(2, 1, 0, cfg, "failing"), workers=2))
+
+
+def test_generator_source_needs_a_generator(tmp_path):
+    with pytest.raises(GenerationSetupError, match="needs a MotionGenerator.*from_config"):
+        generate_dataset(tmp_path / "ds", 1, 1, workers=1, source="generator", progress=False)

@@ -41,13 +41,13 @@ def test_render_scene_seed_frames_and_mp4(tmp_path):
         assert mp4.read_bytes()[4:8] == b"ftyp"      # an MP4 container
 
 
-def test_render_dataset_sample_via_dataset_cli(tmp_path):
+def test_render_dataset_sample_via_module_command(tmp_path):
     ds = tmp_path / "ds"
     generate_dataset(ds, 1, 1, seed=1, workers=1, source="synthetic",
                      cfg=DatasetConfig(motion_seconds=4.0, test_fraction=0.0), progress=False)
     out = tmp_path / "r2"
     env = {**os.environ, "PYTHONPATH": str(REPO), "OMP_NUM_THREADS": "1"}
-    p = subprocess.run([sys.executable, "-m", "demos_ros.core.dataset", "render", "--dataset", str(ds),
+    p = subprocess.run([sys.executable, "-m", "demos_ros.core.render", "--dataset", str(ds),
                         "--sample", "0", "--out", str(out), "--max-frames", "2", "--every", "30",
                         "--width", "640", "--height", "360", "--no-video"],
                        capture_output=True, text=True, timeout=120, env=env, cwd=REPO)

@@ -1,30 +1,43 @@
-"""Command line of the dataset: generate, inspect and render.
+"""Command line of the dataset: generate and inspect.
 
     python -m demos_ros.core.dataset generate --out DIR --scenes N --motions-per-scene M --seed S [--workers 2]
     python -m demos_ros.core.dataset info DIR
-    python -m demos_ros.core.dataset render --scene-seed S --out DIR [--kind room] [--frames 90]
-    python -m demos_ros.core.dataset render --dataset DIR --sample I --out DIR
 
 ``generate`` shows a progress bar per scene, writes ``DIR/manifest.json`` and
-prints samples per split and per state and the samples per second.
-``render`` writes PNG frames and an MP4 of a scene with a motion
-(see :mod:`demos_ros.core.render`).
+prints samples per split and per state and the samples per second.  This is
+the entry point: it reads the config files (``--config``, default the shipped
+``config/*.yaml``) and builds the motion generator, and hands both down typed.
+Pictures of a scene with a motion or of a dataset sample:
+``python -m demos_ros.core.render`` (:mod:`demos_ros.core.render.cli`).
 """
 from __future__ import annotations
 
 import argparse
 import json
 import logging
+import os
 import sys
 from pathlib import Path
+from typing import Iterable, Optional
+
+from demos_ros.core.dataset.config import DatasetConfig
+from demos_ros.core.dataset.format import DatasetFormatError, GenerationSetupError
+from demos_ros.core.dataset.generate import MOTION_SOURCES, generate_dataset, summary_lines
+from demos_ros.core.dataset.reader import DatasetReader
+from demos_ros.core.perception import PerceptionConfig
+from demos_ros.core.procedural.generator import MotionGenerator
+from demos_ros.core.world.config import WorldConfig
 
 log = logging.getLogger("demos_ros.dataset")
 
 
-def _generate(a: argparse.Namespace) -> int:
-    from demos_ros.core.dataset.config import DatasetConfig
-    from demos_ros.core.dataset.generate import GenerationSetupError, generate_dataset, summary_lines
+def generator_for(source: str, paths: Optional[Iterable[os.PathLike | str]] = None) -> Optional[MotionGenerator]:
+    """The motion generator a motion source needs, built from the config files ``paths``
+    (None for the synthetic source, which needs none)."""
+    return MotionGenerator.from_config(paths) if source == "generator" else None
 
+
+def _generate(a: argparse.Namespace) -> int:
     overrides = {}
     if a.perception:
         overrides["precompute_perception"] = True
@@ -35,7 +48,9 @@ def _generate(a: argparse.Namespace) -> int:
     cfg = DatasetConfig.from_config(a.config, **overrides)
     try:
         manifest = generate_dataset(a.out, a.scenes, a.motions_per_scene, a.seed, a.workers, a.motions, cfg,
-                                    overwrite=a.overwrite, progress=not a.quiet)
+                                    WorldConfig.from_config(a.config), PerceptionConfig.from_config(a.config),
+                                    generator=generator_for(a.motions, a.config), overwrite=a.overwrite,
+                                    progress=not a.quiet)
     except (GenerationSetupError, FileExistsError) as exc:
         log.error("%s", exc)
         return 2
@@ -46,10 +61,6 @@ def _generate(a: argparse.Namespace) -> int:
 
 
 def _info(a: argparse.Namespace) -> int:
-    from demos_ros.core.dataset.format import DatasetFormatError
-    from demos_ros.core.dataset.generate import summary_lines
-    from demos_ros.core.dataset.reader import DatasetReader
-
     try:
         r = DatasetReader(a.dir)
     except DatasetFormatError as exc:
@@ -66,12 +77,6 @@ def _info(a: argparse.Namespace) -> int:
     return 0
 
 
-def _render(a: argparse.Namespace) -> int:
-    from demos_ros.core.render.cli import run_render
-
-    return run_render(a)
-
-
 def build_parser() -> argparse.ArgumentParser:
     ap = argparse.ArgumentParser(prog="python -m demos_ros.core.dataset", description=__doc__.splitlines()[0])
     sub = ap.add_subparsers(dest="command", required=True)
@@ -82,7 +87,7 @@ def build_parser() -> argparse.ArgumentParser:
     g.add_argument("--motions-per-scene", type=int, required=True, help="motions M per scene")
     g.add_argument("--seed", type=int, default=0)
     g.add_argument("--workers", type=int, default=2, help="worker processes (1 torch thread each)")
-    g.add_argument("--motions", choices=("generator", "synthetic"), default="generator",
+    g.add_argument("--motions", choices=MOTION_SOURCES, default="generator",
                    help="generator: demos_ros.core.procedural; synthetic: kinematic test walks")
     g.add_argument("--perception", action="store_true", help="also store SAP/BEP maps per sample")
     g.add_argument("--motion-seconds", type=float, default=None, help="length of one motion (s)")
@@ -95,12 +100,6 @@ def build_parser() -> argparse.ArgumentParser:
     i = sub.add_parser("info", help="print what a dataset holds")
     i.add_argument("dir", type=Path)
     i.set_defaults(func=_info)
-
-    from demos_ros.core.render.cli import add_render_arguments
-
-    r = sub.add_parser("render", help="render a scene with a motion to PNG frames and an MP4")
-    add_render_arguments(r)
-    r.set_defaults(func=_render)
     return ap
 
 

@@ -28,7 +28,8 @@ class DatasetConfig:
     shard_frames: int = 50000        # a shard is closed once it holds this many frames (~14 MB)
     # --- scene clouds (stored once per scene) ------------------------------------
     cloud_voxel: float = 0.05        # m, voxel down-sampling of the scan before it is stored
-    crop_points: int = 20000         # points the Dataset returns around the start (paper K2 = 20000)
+    crop_points: int = 20000         # scene points DemosDataset(crop_points=...) returns around the start
+                                     # (paper K2 = 20000); entry points pass it (bench/dataset.py)
     # --- generation -------------------------------------------------------------
     scene_kinds: tuple[str, ...] = ("room",)   # kinds drawn in turn: room, hall, street
     motion_seconds: float = 10.0     # length of one synthetic test motion (--motions synthetic)

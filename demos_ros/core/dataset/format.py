@@ -115,6 +115,10 @@ class DatasetFormatError(ValueError):
     """A dataset directory or array does not match the documented format."""
 
 
+class GenerationSetupError(RuntimeError):
+    """The requested generation cannot run (unknown or incomplete motion source, bad counts)."""
+
+
 @dataclass(frozen=True)
 class ArraySpec:
     """One stored array: name, shape after the leading count axis, dtype, meaning."""

@@ -1,10 +1,18 @@
 """Generate a dataset: N procedural scenes x M motions, cut into unified samples.
 
-One *scene job* runs in a worker process: build the scene from its seed, scan
-it and voxel down-sample the scan (stored once per scene), generate M motions
-in it, and (optionally) compute SAP/BEP maps at every sample start.  The main
-process writes the results in job order, so a seed always gives the same
-dataset whatever the number of workers.  Workers use one torch thread each.
+One *scene job* is run by a :class:`SceneWorker`: build the scene from its
+seed, scan it and voxel down-sample the scan (stored once per scene), make M
+motions in it with the motion source, and (optionally) compute SAP/BEP maps at
+every sample start.  :func:`run_scene_jobs` runs the jobs in this process or
+in a :class:`ScenePool` of worker processes (each set up once from one
+:class:`GenerationSetup`, one torch thread each) and hands the results back
+in job order, so the main process writes them in job order and a seed always
+gives the same dataset whatever the number of workers.
+
+Everything arrives typed: the configs, and for the ``generator`` source the
+:class:`~demos_ros.core.procedural.generator.MotionGenerator`, are built by
+the entry point (``python -m demos_ros.core.dataset generate``, the
+benchmarks) and passed in; nothing here reads a config file.
 
 Scene seeds are drawn from ``np.random.SeedSequence(seed)``; scene kinds cycle
 through ``DatasetConfig.scene_kinds``; the split assigns whole scenes to
@@ -17,31 +25,49 @@ import json
 import logging
 import multiprocessing as mp
 import os
+import pickle
 import platform
+import queue
 import subprocess
 import sys
 import time
+import traceback
 import warnings
 from collections import Counter
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Callable, Optional, Protocol
+from typing import Callable, Iterator, Optional, Protocol, Sequence
 
 import numpy as np
+import torch
 
+try:
+    from tqdm import tqdm
+except ImportError:  # pragma: no cover - tqdm is a dependency
+    tqdm = None
+
+import demos_ros
+from demos_ros.core import rotations
+from demos_ros.core.body.prior import VPoser
 from demos_ros.core.dataset import format as fmt
 from demos_ros.core.dataset.config import DatasetConfig
+from demos_ros.core.dataset.format import GenerationSetupError
+from demos_ros.core.dataset.motion_source import GeneratorMotionSource
 from demos_ros.core.dataset.record import MotionRecord
+from demos_ros.core.dataset.synthetic import SyntheticMotionSource
 from demos_ros.core.dataset.windows import split_scenes, window_starts
 from demos_ros.core.dataset.writer import DatasetWriter
+from demos_ros.core.perception import PerceptionConfig, SceneCloud, perceive_batch, voxel_downsample_indices
+from demos_ros.core.procedural.generator import MotionGenerator
+from demos_ros.core.world.config import WorldConfig
+from demos_ros.core.world.layout import generate_scene
+from demos_ros.core.world.scan import sample_scan
 
 log = logging.getLogger(__name__)
 
 MOTION_SOURCES = ("generator", "synthetic")
-
-
-class GenerationSetupError(RuntimeError):
-    """The requested generation cannot run (missing motion generator, bad counts)."""
+#: s between checks that the worker processes are still alive while waiting for a result
+_POLL_S = 1.0
 
 
 class MotionSource(Protocol):
@@ -55,7 +81,7 @@ class MotionSource(Protocol):
 
 @dataclass(frozen=True)
 class SceneJob:
-    """Everything a worker needs to build one scene's data."""
+    """Everything a worker needs to know about one scene."""
 
     index: int
     seed: int
@@ -80,49 +106,62 @@ class SceneResult:
     scan_points: int = 0
 
 
-# ------------------------------------------------------------------ workers
-_WORKER: dict = {}
+@dataclass(frozen=True)
+class GenerationSetup:
+    """What every scene worker holds: built once by the caller, sent once to each worker process."""
+
+    ds_cfg: DatasetConfig
+    world_cfg: WorldConfig
+    perception_cfg: PerceptionConfig
+    source: MotionSource                      # makes the motions of a scene
+    prior: Optional[VPoser] = None            # encodes theta_p of every frame when given
 
 
-def _init_worker(ds_cfg: DatasetConfig, world_cfg, perception_cfg, source: str) -> None:
-    """Per-process setup: one torch thread, configs, the motion source (built once)."""
-    os.environ.setdefault("OMP_NUM_THREADS", "1")
-    # the body layer hands read-only pose arrays to torch (harmless: they are only read)
-    warnings.filterwarnings("ignore", message="The given NumPy array is not writable")
-    try:
-        import torch
-
-        torch.set_num_threads(1)
-    except ImportError:  # pragma: no cover - torch is a dependency
-        pass
-    _WORKER.clear()
-    _WORKER.update(ds_cfg=ds_cfg, world_cfg=world_cfg, perception_cfg=perception_cfg,
-                   source=make_motion_source(source, world_cfg, ds_cfg), prior=load_prior(ds_cfg))
-
-
-def _init_pool_worker(*args) -> None:
-    """Pool initializer: a failure is kept and raised by the first job (a raising
-    initializer would make the pool restart the worker forever)."""
-    try:
-        _init_worker(*args)
-    except Exception as exc:  # noqa: BLE001 - re-raised in run_scene_job
-        _WORKER.clear()
-        _WORKER["error"] = f"{type(exc).__name__}: {exc}"
-
-
-def load_prior(ds_cfg: DatasetConfig):
+# ------------------------------------------------------------------ set-up
+def load_prior(ds_cfg: DatasetConfig) -> Optional[VPoser]:
     """The VPoser of ``ds_cfg.prior_checkpoint`` (eval mode), or None without one."""
     if not ds_cfg.prior_checkpoint:
         return None
-    from demos_ros.core.body.prior import VPoser
-
     return VPoser.from_checkpoint(ds_cfg.prior_checkpoint).eval()
 
 
-def encode_latents(prior, body_pose: np.ndarray, chunk: int = 1024) -> np.ndarray:
-    """(T, 21, 3) axis-angle -> (T, 32) float32 theta_p, the prior encoder's mean."""
-    import torch
+def make_motion_source(name: str, world_cfg: WorldConfig, ds_cfg: DatasetConfig,
+                       generator: Optional[MotionGenerator] = None) -> MotionSource:
+    """``"generator"``: ``generator`` (the project's motion generator, built by the entry
+    point, e.g. ``MotionGenerator.from_config()``); ``"synthetic"``: kinematic test walks
+    (:mod:`demos_ros.core.dataset.synthetic`)."""
+    if name == "synthetic":
+        return SyntheticMotionSource(world_cfg, ds_cfg.fps, ds_cfg.motion_seconds)
+    if name == "generator":
+        if generator is None:
+            raise GenerationSetupError(
+                "the generator motion source needs a MotionGenerator: build one with "
+                "demos_ros.core.procedural.generator.MotionGenerator.from_config() and pass it as generator=, "
+                "or use the synthetic source (--motions synthetic)")
+        return GeneratorMotionSource(generator, world_cfg, ds_cfg)
+    raise GenerationSetupError(f"motion source {name!r} is not one of {MOTION_SOURCES}")
 
+
+def generation_setup(source: str, ds_cfg: DatasetConfig, world_cfg: WorldConfig,
+                     perception_cfg: PerceptionConfig,
+                     generator: Optional[MotionGenerator] = None) -> GenerationSetup:
+    """The set-up of every worker: motion source ``source`` (see :func:`make_motion_source`)
+    and the pose prior of ``ds_cfg.prior_checkpoint`` (a bad checkpoint fails here)."""
+    return GenerationSetup(ds_cfg, world_cfg, perception_cfg,
+                           make_motion_source(source, world_cfg, ds_cfg, generator), load_prior(ds_cfg))
+
+
+def configure_process() -> None:
+    """One torch thread, and no warning for the read-only pose arrays the body layer
+    hands to torch (harmless: they are only read)."""
+    os.environ.setdefault("OMP_NUM_THREADS", "1")
+    warnings.filterwarnings("ignore", message="The given NumPy array is not writable")
+    torch.set_num_threads(1)
+
+
+# ------------------------------------------------------------------ one scene
+def encode_latents(prior: VPoser, body_pose: np.ndarray, chunk: int = 1024) -> np.ndarray:
+    """(T, 21, 3) axis-angle -> (T, 32) float32 theta_p, the prior encoder's mean."""
     out = []
     with torch.no_grad():
         for a in range(0, len(body_pose), chunk):
@@ -131,38 +170,8 @@ def encode_latents(prior, body_pose: np.ndarray, chunk: int = 1024) -> np.ndarra
     return np.concatenate(out) if out else np.zeros((0, 32), np.float32)
 
 
-def make_motion_source(name: str, world_cfg, ds_cfg: DatasetConfig) -> MotionSource:
-    """``"generator"``: the project's motion generator (demos_ros.core.procedural);
-    ``"synthetic"``: kinematic test walks (:mod:`demos_ros.core.dataset.synthetic`)."""
-    if name == "synthetic":
-        from demos_ros.core.dataset.synthetic import SyntheticMotionSource
-
-        return SyntheticMotionSource(world_cfg, ds_cfg.fps, ds_cfg.motion_seconds)
-    if name == "generator":
-        from demos_ros.core.dataset.motion_source import GeneratorMotionSource
-
-        return GeneratorMotionSource.create(world_cfg, ds_cfg)
-    raise GenerationSetupError(f"motion source {name!r} is not one of {MOTION_SOURCES}")
-
-
-def check_motion_source(name: str) -> None:
-    """Raise :class:`GenerationSetupError` when motion source ``name`` cannot be used here."""
-    if name == "synthetic":
-        return
-    if name != "generator":
-        raise GenerationSetupError(f"motion source {name!r} is not one of {MOTION_SOURCES}")
-    try:
-        import demos_ros.core.procedural.generator  # noqa: F401
-    except ImportError as exc:
-        raise GenerationSetupError(
-            "the motion generator (demos_ros.core.procedural.generator) is not available "
-            f"({exc}); use --motions synthetic to exercise the dataset pipeline with kinematic test walks") from exc
-
-
 def downsample_cloud(points: np.ndarray, voxel: float) -> np.ndarray:
     """One scan point per ``voxel``-sized voxel (all points when voxel is 0), float32 (N', 3)."""
-    from demos_ros.core.perception import voxel_downsample_indices
-
     pts = np.ascontiguousarray(points, dtype=np.float32)
     if voxel <= 0 or len(pts) == 0:
         return pts
@@ -173,57 +182,173 @@ def downsample_cloud(points: np.ndarray, voxel: float) -> np.ndarray:
 
 def headings(r6: np.ndarray) -> np.ndarray:
     """(S, 6) root orientations -> (S,) yaw of the body's forward (x) axis, rad."""
-    from demos_ros.core import rotations
-
     return np.asarray(rotations.yaw_of_matrix(rotations.rot6d_to_matrix(r6.astype(np.float64))))
 
 
-def run_scene_job(job: SceneJob) -> SceneResult:
-    """Build one scene's cloud, motions and (optionally) perception maps."""
-    from demos_ros.core.world.layout import generate_scene
-    from demos_ros.core.world.scan import sample_scan
+def scene_perception(cloud: np.ndarray, records: Sequence[MotionRecord], ds_cfg: DatasetConfig,
+                     pcfg: PerceptionConfig) -> list[dict]:
+    """SAP/BEP maps of every record at its window starts (S of them): ``sap``,
+    ``sap_mask`` (S, L1, L2) and ``bep``, ``bep_mask`` (S, M, M), in the frame of the
+    body heading at each start."""
+    sc = SceneCloud.from_points(cloud, pcfg)
+    out = []
+    for rec in records:
+        starts = window_starts(rec.state, ds_cfg.horizon, ds_cfg.stride)
+        if len(starts) == 0:
+            out.append({"sap": np.zeros((0, pcfg.L1, pcfg.L2), np.float32),
+                        "sap_mask": np.zeros((0, pcfg.L1, pcfg.L2), bool),
+                        "bep": np.zeros((0, pcfg.M, pcfg.M), np.float32),
+                        "bep_mask": np.zeros((0, pcfg.M, pcfg.M), bool)})
+            continue
+        p = perceive_batch(sc, rec.t[starts], headings(rec.r6[starts]), pcfg)
+        out.append({"sap": p.sap, "sap_mask": p.sap_mask, "bep": p.bep, "bep_mask": p.bep_mask})
+    return out
 
-    if "error" in _WORKER:
-        raise GenerationSetupError(f"worker setup failed: {_WORKER['error']}")
-    ds_cfg: DatasetConfig = _WORKER["ds_cfg"]
-    world_cfg = _WORKER["world_cfg"]
-    source: MotionSource = _WORKER["source"]
-    tm: dict[str, float] = {}
-    t0 = time.perf_counter()
-    scene = generate_scene(job.seed, job.kind, world_cfg)
-    tm["scene"] = time.perf_counter() - t0
-    t0 = time.perf_counter()
-    scan = sample_scan(scene, world_cfg.scan, seed=job.seed).points
-    cloud = downsample_cloud(scan, ds_cfg.cloud_voxel)
-    tm["scan"] = time.perf_counter() - t0
-    t0 = time.perf_counter()
-    rng = np.random.default_rng(np.random.SeedSequence([job.seed, job.index, 7]))
-    records = source.motions(scene, job.motions, rng)
-    tm["motion"] = time.perf_counter() - t0
-    if _WORKER.get("prior") is not None:
+
+class SceneWorker:
+    """Runs scene jobs in the process that holds it (set up once per process)."""
+
+    def __init__(self, setup: GenerationSetup) -> None:
+        configure_process()
+        self.setup = setup
+
+    def run(self, job: SceneJob) -> SceneResult:
+        """Build one scene's cloud, motions and (optionally) perception maps."""
+        s = self.setup
+        tm: dict[str, float] = {}
         t0 = time.perf_counter()
-        records = [dataclasses.replace(r, body_latent=encode_latents(_WORKER["prior"], r.body_pose))
-                   for r in records]
-        tm["latent"] = time.perf_counter() - t0
-    t0 = time.perf_counter()
-    perception: list[Optional[dict]] = [None] * len(records)
-    if job.precompute_perception:
-        from demos_ros.core.perception import SceneCloud, perceive_batch
+        scene = generate_scene(job.seed, job.kind, s.world_cfg)
+        tm["scene"] = time.perf_counter() - t0
+        t0 = time.perf_counter()
+        scan = sample_scan(scene, s.world_cfg.scan, seed=job.seed).points
+        cloud = downsample_cloud(scan, s.ds_cfg.cloud_voxel)
+        tm["scan"] = time.perf_counter() - t0
+        t0 = time.perf_counter()
+        rng = np.random.default_rng(np.random.SeedSequence([job.seed, job.index, 7]))
+        records = s.source.motions(scene, job.motions, rng)
+        tm["motion"] = time.perf_counter() - t0
+        if s.prior is not None:
+            t0 = time.perf_counter()
+            records = [dataclasses.replace(r, body_latent=encode_latents(s.prior, r.body_pose)) for r in records]
+            tm["latent"] = time.perf_counter() - t0
+        t0 = time.perf_counter()
+        perception: list[Optional[dict]] = [None] * len(records)
+        if job.precompute_perception:
+            perception = scene_perception(cloud, records, s.ds_cfg, s.perception_cfg)
+        tm["perception"] = time.perf_counter() - t0
+        return SceneResult(job, scene.scene_id, scene.to_json(), cloud, records, perception, tm, len(scan))
 
-        pcfg = _WORKER["perception_cfg"]
-        sc = SceneCloud.from_points(cloud, pcfg)
-        for k, rec in enumerate(records):
-            starts = window_starts(rec.state, ds_cfg.horizon, ds_cfg.stride)
-            if len(starts) == 0:
-                perception[k] = {"sap": np.zeros((0, pcfg.L1, pcfg.L2), np.float32),
-                                 "sap_mask": np.zeros((0, pcfg.L1, pcfg.L2), bool),
-                                 "bep": np.zeros((0, pcfg.M, pcfg.M), np.float32),
-                                 "bep_mask": np.zeros((0, pcfg.M, pcfg.M), bool)}
-                continue
-            p = perceive_batch(sc, rec.t[starts], headings(rec.r6[starts]), pcfg)
-            perception[k] = {"sap": p.sap, "sap_mask": p.sap_mask, "bep": p.bep, "bep_mask": p.bep_mask}
-    tm["perception"] = time.perf_counter() - t0
-    return SceneResult(job, scene.scene_id, scene.to_json(), cloud, records, perception, tm, len(scan))
+
+# ------------------------------------------------------------------ worker processes
+class _RemoteTraceback(Exception):
+    """The traceback of an exception raised in a worker process (set as its cause)."""
+
+    def __str__(self) -> str:
+        return self.args[0]
+
+
+def _picklable(exc: BaseException) -> BaseException:
+    """``exc`` when it survives pickling (to be raised as itself in the main process), else a RuntimeError."""
+    try:
+        pickle.loads(pickle.dumps(exc))
+        return exc
+    except Exception:  # noqa: BLE001 - any unpicklable exception
+        return RuntimeError(f"{type(exc).__name__}: {exc}")
+
+
+def _serve(setup: GenerationSetup, jobs, results) -> None:
+    """Body of one worker process: set up once, then run jobs until the ``None`` sentinel.
+
+    Puts ``(position, result, None)`` or ``(position, exception, traceback text)`` on ``results``
+    (position -1: the set-up failed)."""
+    try:
+        worker = SceneWorker(setup)
+    except Exception as exc:  # noqa: BLE001 - reported by the main process
+        results.put((-1, GenerationSetupError(f"worker setup failed: {type(exc).__name__}: {exc}"),
+                     traceback.format_exc()))
+        return
+    for position, job in iter(jobs.get, None):
+        try:
+            results.put((position, worker.run(job), None))
+        except Exception as exc:  # noqa: BLE001 - re-raised by the main process
+            results.put((position, _picklable(exc), traceback.format_exc()))
+
+
+class ScenePool:
+    """``workers`` spawned processes, each holding one :class:`SceneWorker` of ``setup``.
+
+    Use as a context manager; :meth:`imap` yields the results in job order and
+    raises the first exception a job raised (its worker's traceback as the
+    cause), or an error naming the exit code when a worker process dies."""
+
+    def __init__(self, setup: GenerationSetup, workers: int) -> None:
+        if workers < 1:
+            raise GenerationSetupError(f"workers must be >= 1, got {workers}")
+        ctx = mp.get_context("spawn")
+        self._jobs = ctx.Queue()
+        self._results = ctx.Queue()
+        self._procs = [ctx.Process(target=_serve, args=(setup, self._jobs, self._results), daemon=True,
+                                   name=f"demos-scene-worker-{k}") for k in range(workers)]
+        for p in self._procs:
+            p.start()
+
+    def __enter__(self) -> "ScenePool":
+        return self
+
+    def __exit__(self, exc_type, *_) -> None:
+        self.close(terminate=exc_type is not None)
+
+    def _next_result(self):
+        """The next message of any worker; raises when a worker died without one."""
+        while True:
+            try:
+                return self._results.get(timeout=_POLL_S)
+            except queue.Empty:
+                failed = [p for p in self._procs if p.exitcode not in (None, 0)]
+                if failed or all(p.exitcode is not None for p in self._procs):
+                    p = (failed or self._procs)[0]
+                    raise GenerationSetupError(
+                        f"scene worker process {p.name} exited with code {p.exitcode} before "
+                        "finishing its jobs (out of memory, or killed)") from None
+
+    def imap(self, jobs: Sequence[SceneJob]) -> Iterator[SceneResult]:
+        """Run ``jobs``; yield their results in the order of ``jobs``."""
+        for position, job in enumerate(jobs):
+            self._jobs.put((position, job))
+        for _ in self._procs:
+            self._jobs.put(None)
+        done: dict[int, SceneResult] = {}
+        for position in range(len(jobs)):
+            while position not in done:
+                got, value, tb = self._next_result()
+                if tb is not None:
+                    raise value from _RemoteTraceback(tb)
+                done[got] = value
+            yield done.pop(position)
+
+    def close(self, terminate: bool = False) -> None:
+        """Stop the workers: at once with ``terminate`` (after an error), else once they
+        finished their jobs (those still running 5 s later are terminated)."""
+        for p in self._procs:
+            if not terminate:
+                p.join(timeout=5.0)
+            if p.is_alive():
+                p.terminate()
+                p.join()
+
+
+def run_scene_jobs(setup: GenerationSetup, jobs: Sequence[SceneJob], workers: int) -> Iterator[SceneResult]:
+    """Results of ``jobs`` in job order: made in this process (``workers`` = 1) or by a
+    :class:`ScenePool` of ``workers`` processes."""
+    if workers < 1:
+        raise GenerationSetupError(f"workers must be >= 1, got {workers}")
+    if workers == 1:
+        worker = SceneWorker(setup)
+        for job in jobs:
+            yield worker.run(job)
+        return
+    with ScenePool(setup, workers) as pool:
+        yield from pool.imap(jobs)
 
 
 # --------------------------------------------------------------------- main
@@ -240,20 +365,13 @@ def plan_jobs(num_scenes: int, motions_per_scene: int, seed: int, cfg: DatasetCo
 
 
 def _versions() -> dict:
-    import numpy
-    out = {"python": platform.python_version(), "numpy": numpy.__version__,
-           "format": fmt.FORMAT_VERSION}
+    out = {"python": platform.python_version(), "numpy": np.__version__, "format": fmt.FORMAT_VERSION}
     for mod in ("torch", "scipy", "open3d", "smplx"):
         try:
             out[mod] = __import__(mod).__version__
         except Exception:  # noqa: BLE001 - optional: report what is importable
             out[mod] = None
-    try:
-        import demos_ros
-
-        out["demos_ros"] = getattr(demos_ros, "__version__", None)
-    except ImportError:  # pragma: no cover
-        out["demos_ros"] = None
+    out["demos_ros"] = getattr(demos_ros, "__version__", None)
     try:
         repo = Path(__file__).resolve().parents[3]
         out["git_commit"] = subprocess.run(["git", "-C", str(repo), "rev-parse", "HEAD"], capture_output=True,
@@ -267,71 +385,62 @@ def _asdict(cfg) -> dict:
     return json.loads(json.dumps(dataclasses.asdict(cfg)))
 
 
-def generate_dataset(out_dir: str | Path, num_scenes: int, motions_per_scene: int, seed: int = 0,
-                     workers: int = 2, source: str = "generator", cfg: Optional[DatasetConfig] = None,
-                     world_cfg=None, perception_cfg=None, overwrite: bool = False, progress: bool = True,
-                     on_scene: Optional[Callable[[SceneResult], None]] = None) -> dict:
-    """Generate the dataset into ``out_dir``; returns the manifest (also written to manifest.json)."""
-    from demos_ros.core.perception import PerceptionConfig
-    from demos_ros.core.world.config import WorldConfig
+@dataclass
+class WriteTally:
+    """What the main process counts while it writes scene results."""
 
+    stage_s: Counter = field(default_factory=Counter)   # CPU seconds per stage, summed over workers
+    scan_points: list[int] = field(default_factory=list)  # scan points of every scene
+    samples: int = 0                                       # samples written so far
+
+
+def write_scene(writer: DatasetWriter, res: SceneResult, tally: WriteTally) -> None:
+    """Store one scene result (its cloud, motions and maps) and count it in ``tally``."""
+    t0 = time.perf_counter()
+    si = writer.add_scene(res.scene_id, res.job.kind, res.job.seed, res.job.split, res.cloud, res.scene_json)
+    for rec, per in zip(res.records, res.perception):
+        tally.samples += writer.add_motion(si, rec, per)
+    tally.stage_s.update(res.timings)
+    tally.stage_s["write"] += time.perf_counter() - t0
+    tally.scan_points.append(res.scan_points)
+
+
+def generate_dataset(out_dir: str | Path, num_scenes: int, motions_per_scene: int, seed: int = 0,
+                     workers: int = 2, source: str = "generator", cfg: DatasetConfig = DatasetConfig(),
+                     world_cfg: WorldConfig = WorldConfig(), perception_cfg: PerceptionConfig = PerceptionConfig(),
+                     generator: Optional[MotionGenerator] = None, overwrite: bool = False, progress: bool = True,
+                     on_scene: Optional[Callable[[SceneResult], None]] = None) -> dict:
+    """Generate the dataset into ``out_dir``; returns the manifest (also written to manifest.json).
+
+    ``source`` names the motion source (:data:`MOTION_SOURCES`); ``"generator"`` needs
+    ``generator``, built by the caller (e.g. ``MotionGenerator.from_config()``).  The
+    configs are the caller's typed objects (the dataclass defaults when omitted).
+    """
     t_start = time.perf_counter()
-    cfg = cfg if cfg is not None else DatasetConfig.from_config()
-    world_cfg = world_cfg if world_cfg is not None else WorldConfig.from_config()
-    perception_cfg = perception_cfg if perception_cfg is not None else PerceptionConfig.from_config()
     if workers < 1:
         raise GenerationSetupError(f"workers must be >= 1, got {workers}")
     jobs = plan_jobs(num_scenes, motions_per_scene, seed, cfg, source)
+    setup = generation_setup(source, cfg, world_cfg, perception_cfg, generator)   # a bad source/prior fails here
     versions = _versions()              # of the code that starts the run
     pshape = (perception_cfg.L1, perception_cfg.L2, perception_cfg.M) if cfg.precompute_perception else None
-    init_args = (cfg, world_cfg, perception_cfg, source)
-    if workers == 1:
-        _init_worker(*init_args)        # this process does the work
-    else:
-        check_motion_source(source)     # fail here, not in every worker; workers build their own
-        load_prior(cfg)                 # a bad checkpoint fails here too
-    has_latent = bool(cfg.prior_checkpoint)
+    has_latent = setup.prior is not None
     writer = DatasetWriter(out_dir, cfg, has_latent=has_latent, perception_shape=pshape, overwrite=overwrite)
-    timings = Counter()
-    scan_points = []
-    try:
-        from tqdm import tqdm
-    except ImportError:  # pragma: no cover - tqdm is a dependency
-        tqdm = None
+    tally = WriteTally()
     bar = tqdm(total=len(jobs), desc="scenes", unit="scene", disable=not progress) if tqdm else None
-    n_written = 0
-
-    def consume(res: SceneResult) -> None:
-        nonlocal n_written
-        t0 = time.perf_counter()
-        si = writer.add_scene(res.scene_id, res.job.kind, res.job.seed, res.job.split, res.cloud, res.scene_json)
-        for rec, per in zip(res.records, res.perception):
-            n_written += writer.add_motion(si, rec, per)
-        for k, v in res.timings.items():
-            timings[k] += v
-        timings["write"] += time.perf_counter() - t0
-        scan_points.append(res.scan_points)
+    t_pool = time.perf_counter()
+    for res in run_scene_jobs(setup, jobs, workers):
+        write_scene(writer, res, tally)
         if bar is not None:
             bar.update(1)
-            bar.set_postfix(samples=n_written, rate=f"{n_written / (time.perf_counter() - t_start):.0f}/s")
+            bar.set_postfix(samples=tally.samples, rate=f"{tally.samples / (time.perf_counter() - t_start):.0f}/s")
         if on_scene is not None:
             on_scene(res)
-
-    t_pool = time.perf_counter()
-    if workers == 1:
-        for job in jobs:
-            consume(run_scene_job(job))
-    else:
-        ctx = mp.get_context("spawn")
-        with ctx.Pool(workers, initializer=_init_pool_worker, initargs=init_args) as pool:
-            for res in pool.imap(run_scene_job, jobs, chunksize=1):
-                consume(res)
     t_pool = time.perf_counter() - t_pool
     if bar is not None:
         bar.close()
     t0 = time.perf_counter()
     writer.close()
-    timings["write"] += time.perf_counter() - t0
+    tally.stage_s["write"] += time.perf_counter() - t0
     wall = time.perf_counter() - t_start
     counts = writer.counts()
     total = sum(c["samples"] for c in counts.values())
@@ -346,11 +455,11 @@ def generate_dataset(out_dir: str | Path, num_scenes: int, motions_per_scene: in
         "timings": {
             "wall_s": wall, "pool_s": t_pool,
             # summed over workers (CPU seconds of each stage), so they may exceed the wall time
-            "stage_s": {k: float(v) for k, v in sorted(timings.items())},
+            "stage_s": {k: float(v) for k, v in sorted(tally.stage_s.items())},
             "samples_per_s": total / wall if wall > 0 else None,
             "train_samples_per_s": counts["train"]["samples"] / wall if wall > 0 else None,
         },
-        "scan_points_mean": float(np.mean(scan_points)) if scan_points else 0.0,
+        "scan_points_mean": float(np.mean(tally.scan_points)) if tally.scan_points else 0.0,
         "cloud_points_mean": float(np.mean([s["points"] for s in writer.scenes])) if writer.scenes else 0.0,
         "argv": sys.argv,
     }

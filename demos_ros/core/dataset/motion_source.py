@@ -20,6 +20,8 @@ from demos_ros.core import rotations
 from demos_ros.core.dataset.config import DatasetConfig
 from demos_ros.core.dataset.record import MotionRecord
 from demos_ros.core.dataset.windows import phase_steps, segment_goal_frames
+from demos_ros.core.procedural.generator import MotionGenerationError, MotionGenerator, SceneContext
+from demos_ros.core.world.config import WorldConfig
 
 log = logging.getLogger(__name__)
 
@@ -50,46 +52,32 @@ def from_generator_record(rec) -> MotionRecord:
 
 
 class GeneratorMotionSource:
-    """Motions of one scene from ``demos_ros.core.procedural``."""
+    """Motions of one scene from ``demos_ros.core.procedural`` (the generator is built by the caller)."""
 
     name = "generator"
 
-    def __init__(self, make, world_cfg, ds_cfg: DatasetConfig) -> None:
-        #: callable (scene, count, rng) -> list of generator records
-        self.make = make
+    def __init__(self, generator: MotionGenerator, world_cfg: WorldConfig, ds_cfg: DatasetConfig) -> None:
+        self.generator = generator
         self.world_cfg = world_cfg
         self.ds_cfg = ds_cfg
 
-    @classmethod
-    def create(cls, world_cfg, ds_cfg: DatasetConfig) -> "GeneratorMotionSource":
-        from demos_ros.core.dataset.generate import GenerationSetupError
-
-        try:
-            from demos_ros.core.procedural.generator import MotionGenerationError, MotionGenerator, SceneContext
-        except ImportError as exc:
-            raise GenerationSetupError(
-                "the motion generator (demos_ros.core.procedural.generator.MotionGenerator) is not available "
-                f"({exc}); use --motions synthetic to exercise the dataset pipeline with "
-                "kinematic test walks") from exc
-        gen = MotionGenerator.from_config()
-
-        def make(scene, count, rng):
-            ctx = SceneContext.build(scene, world_cfg)              # semantics, planner, SDF: once per scene
-            out, failures = [], 0
-            while len(out) < count and failures < 3 * count + 3:
-                seed = int(rng.integers(2**31 - 1))
-                try:
-                    out.append(gen.generate(ctx, seed, program=ds_cfg.motion_program))
-                except MotionGenerationError as exc:
-                    failures += 1
-                    log.info("scene %s: motion seed %d skipped: %s", scene.scene_id, seed, exc)
-            return out
-
-        return cls(make, world_cfg, ds_cfg)
+    def generator_records(self, scene, count: int, rng: np.random.Generator) -> list:
+        """Up to ``count`` generator records in ``scene`` (a seed the generator cannot
+        realise is skipped, at most 3 * count + 3 of them)."""
+        ctx = SceneContext.build(scene, self.world_cfg)               # semantics, planner, SDF: once per scene
+        out, failures = [], 0
+        while len(out) < count and failures < 3 * count + 3:
+            seed = int(rng.integers(2**31 - 1))
+            try:
+                out.append(self.generator.generate(ctx, seed, program=self.ds_cfg.motion_program))
+            except MotionGenerationError as exc:
+                failures += 1
+                log.info("scene %s: motion seed %d skipped: %s", scene.scene_id, seed, exc)
+        return out
 
     def motions(self, scene, count: int, rng: np.random.Generator) -> list[MotionRecord]:
         out = []
-        for rec in self.make(scene, count, rng):
+        for rec in self.generator_records(scene, count, rng):
             if abs(float(rec.fps) - self.ds_cfg.fps) > 1e-6:
                 raise ValueError(f"the motion generator made {rec.fps} FPS motions; the dataset is "
                                  f"{self.ds_cfg.fps} FPS (config/dataset.yaml fps)")

@@ -1,6 +1,7 @@
 """PyTorch ``Dataset`` over a dataset directory (lazy, memory-mapped, DataLoader-safe).
 
-    ds = DemosDataset("/data/demos", split="train", crop_points=20000)
+    cfg = DatasetConfig.from_config()            # at the entry point (crop_points: 20000, paper K2)
+    ds = DemosDataset("/data/demos", split="train", crop_points=cfg.crop_points)
     loader = torch.utils.data.DataLoader(ds, batch_size=32, num_workers=2, shuffle=True)
     batch = next(iter(loader))     # dict of tensors, a leading B on every entry
 
@@ -18,8 +19,10 @@ cloud_mask     (P,)         bool     True for real points
 
 With ``perception="compute"`` the SAP/BEP maps (``sap``, ``sap_mask`` (L1, L2),
 ``bep``, ``bep_mask`` (M, M)) are computed on the fly from the stored cloud at
-t0 and the current heading with :func:`demos_ros.core.perception.perceive`;
-``"stored"`` returns the maps precomputed at generation time.
+t0 and the current body heading (:func:`demos_ros.core.rotations.body_heading`,
+defined while lying too) with :func:`demos_ros.core.perception.perceive` and
+``perception_cfg`` (the caller's typed config; the dataclass defaults when
+omitted); ``"stored"`` returns the maps precomputed at generation time.
 
 Nothing is opened in ``__init__`` beyond ``index.json``: shards and clouds are
 memory-mapped by whichever process reads them first, so the same object works
@@ -27,6 +30,7 @@ with ``num_workers = 0`` and with worker processes.
 """
 from __future__ import annotations
 
+import dataclasses
 from collections import OrderedDict
 from pathlib import Path
 from typing import Literal
@@ -38,6 +42,7 @@ from torch.utils.data import Dataset
 from demos_ros.core import rotations
 from demos_ros.core.dataset.format import DatasetFormatError
 from demos_ros.core.dataset.reader import DatasetReader
+from demos_ros.core.perception import PerceptionConfig, SceneCloud, perceive
 
 
 def nearest_points(cloud, root: np.ndarray, P: int) -> tuple[np.ndarray, np.ndarray]:
@@ -58,7 +63,7 @@ class DemosDataset(Dataset):
 
     def __init__(self, root: str | Path, split: str = "train", crop_points: int = 0,
                  perception: Literal["none", "stored", "compute"] = "none",
-                 perception_cfg=None, cloud_cache: int = 16) -> None:
+                 perception_cfg: PerceptionConfig = PerceptionConfig(), cloud_cache: int = 16) -> None:
         self.reader = DatasetReader(root)
         self.split = split
         self.rows = self.reader.split_index(split)                    # (S, 2) shard, row
@@ -84,14 +89,12 @@ class DemosDataset(Dataset):
         ``kind`` "crop": no second voxel pass (the stored cloud is down-sampled
         already); "perception": the perception configuration as it is.
         """
-        from demos_ros.core.perception import PerceptionConfig, SceneCloud
-
         key = (scene, kind)
         cloud = self._clouds.get(key)
         if cloud is None:
-            cfg = self.perception_cfg or PerceptionConfig.from_config()
+            cfg = self.perception_cfg
             if kind == "crop":
-                cfg = PerceptionConfig(**{**cfg.__dict__, "voxel_size": 0.0})
+                cfg = dataclasses.replace(cfg, voxel_size=0.0)
             cloud = SceneCloud.from_points(np.asarray(self.reader.scene_cloud(scene)), cfg)
             self._clouds[key] = cloud
             while len(self._clouds) > self.cloud_cache:
@@ -113,8 +116,6 @@ class DemosDataset(Dataset):
             crop = self._scene_cloud(int(s["scene"]), "crop")
             s["cloud"], s["cloud_mask"] = nearest_points(crop, root, self.crop_points)
         if self.perception == "compute":
-            from demos_ros.core.perception import perceive
-
             full = self._scene_cloud(int(s["scene"]), "perception")
             yaw = float(rotations.yaw_of_matrix(rotations.rot6d_to_matrix(s["r0"].astype(np.float64))))
             p = perceive(full, root, yaw)

@@ -11,18 +11,53 @@ and the stored motion of sample ``--sample`` of ``--split`` are drawn: the
 sample's window (current frame + 60 future frames), or the whole motion with
 ``--whole-motion``.  Frames go to ``OUT/frame_XXXX.png``, the video to
 ``OUT/motion.mp4`` (when ffmpeg is available, via imageio-ffmpeg).
+
+:func:`main` is the entry point: it reads the config files (``--config``,
+default the shipped ``config/*.yaml``) once, builds the body model (and the
+motion generator) and hands them to :func:`run_render` as a :class:`RenderSetup`.
 """
 from __future__ import annotations
 
 import argparse
 import logging
 import sys
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Optional
 
 import numpy as np
 
+from demos_ros.core import rotations
+from demos_ros.core.body.model import BodyModel
+from demos_ros.core.config import ConfigError
+from demos_ros.core.dataset.cli import generator_for
+from demos_ros.core.dataset.config import DatasetConfig
+from demos_ros.core.dataset.generate import MOTION_SOURCES, configure_process, downsample_cloud, make_motion_source
+from demos_ros.core.dataset.reader import DatasetReader
+from demos_ros.core.procedural.generator import MotionGenerator
+from demos_ros.core.render.draw import FrameRenderer, View, body_geometry, frame_indices
+from demos_ros.core.world.config import WorldConfig
+from demos_ros.core.world.layout import generate_scene
+from demos_ros.core.world.scan import sample_scan
+
 log = logging.getLogger("demos_ros.render")
+
+
+@dataclass(frozen=True)
+class RenderSetup:
+    """What :func:`run_render` draws with, built from the config files by :func:`main`."""
+
+    ds_cfg: DatasetConfig                  # cloud voxel, fps and motion settings of --scene-seed
+    world_cfg: WorldConfig                 # scene and scan of --scene-seed
+    body: BodyModel                        # poses the drawn body
+    generator: Optional[MotionGenerator] = None   # motions of --scene-seed with --motions generator
+
+    @classmethod
+    def from_config(cls, a: argparse.Namespace) -> "RenderSetup":
+        """Read the config files ``a.config`` (None: the shipped ones) for the command ``a``."""
+        generator = generator_for(a.motions, a.config) if a.scene_seed is not None else None
+        body = generator.model if generator is not None else BodyModel.from_config(a.config)
+        return cls(DatasetConfig.from_config(a.config), WorldConfig.from_config(a.config), body, generator)
 
 
 def add_render_arguments(ap: argparse.ArgumentParser) -> None:
@@ -31,7 +66,7 @@ def add_render_arguments(ap: argparse.ArgumentParser) -> None:
     src.add_argument("--dataset", type=Path, help="render a sample of this dataset directory")
     ap.add_argument("--out", type=Path, required=True, help="output directory for PNGs and the MP4")
     ap.add_argument("--kind", default="room", choices=("room", "hall", "street"), help="scene kind (--scene-seed)")
-    ap.add_argument("--motions", choices=("generator", "synthetic"), default="generator",
+    ap.add_argument("--motions", choices=MOTION_SOURCES, default="generator",
                     help="motion source for --scene-seed")
     ap.add_argument("--motion-index", type=int, default=0, help="which generated motion of the scene")
     ap.add_argument("--sample", type=int, default=0, help="sample index (--dataset)")
@@ -45,6 +80,7 @@ def add_render_arguments(ap: argparse.ArgumentParser) -> None:
     ap.add_argument("--skeleton", action="store_true", help="draw the skeleton over the body mesh")
     ap.add_argument("--png-colors", type=int, default=0,
                     help="write palette PNGs with this many colours (e.g. 128: ~3x smaller files); 0 = RGB")
+    ap.add_argument("--config", type=Path, nargs="*", default=None, help="YAML files (default: config/*.yaml)")
 
 
 def write_mp4(path: Path, frames: list[np.ndarray], fps: float) -> Optional[Path]:
@@ -75,19 +111,12 @@ def write_png(path: Path, img: np.ndarray, colors: int = 0) -> Path:
     return path
 
 
-def motion_from_scene_seed(a: argparse.Namespace):
-    """(scene points (N, 3), motion dict, title) for ``--scene-seed``."""
-    from demos_ros.core.dataset.config import DatasetConfig
-    from demos_ros.core.dataset.generate import downsample_cloud, make_motion_source
-    from demos_ros.core.world.config import WorldConfig
-    from demos_ros.core.world.layout import generate_scene
-    from demos_ros.core.world.scan import sample_scan
-
-    ds_cfg = DatasetConfig.from_config()
-    world_cfg = WorldConfig.from_config()
+def motion_from_scene_seed(a: argparse.Namespace, setup: RenderSetup):
+    """(scene points (N, 3), motion dict, title, first frame) for ``--scene-seed``."""
+    ds_cfg, world_cfg = setup.ds_cfg, setup.world_cfg
     scene = generate_scene(a.scene_seed, a.kind, world_cfg)
     points = downsample_cloud(sample_scan(scene, world_cfg.scan, seed=a.scene_seed).points, ds_cfg.cloud_voxel)
-    source = make_motion_source(a.motions, world_cfg, ds_cfg)
+    source = make_motion_source(a.motions, world_cfg, ds_cfg, setup.generator)
     rng = np.random.default_rng(np.random.SeedSequence([a.scene_seed, 0, 7]))
     recs = source.motions(scene, a.motion_index + 1, rng)
     if len(recs) <= a.motion_index:
@@ -100,8 +129,6 @@ def motion_from_scene_seed(a: argparse.Namespace):
 
 def motion_from_dataset(a: argparse.Namespace):
     """(scene points, motion dict, title, first frame) for ``--dataset``."""
-    from demos_ros.core.dataset.reader import DatasetReader
-
     r = DatasetReader(a.dataset)
     rows = r.split_index(a.split)
     if not 0 <= a.sample < len(rows):
@@ -119,32 +146,21 @@ def motion_from_dataset(a: argparse.Namespace):
     return np.asarray(r.scene_cloud(scene)), motion, title, (0 if a.whole_motion else start)
 
 
-def run_render(a: argparse.Namespace) -> int:
-    from demos_ros.core import rotations
-    from demos_ros.core.body.model import BodyModel
-    from demos_ros.core.render.draw import FrameRenderer, View, body_geometry, frame_indices
-
-    import warnings
-
-    # the body layer hands read-only pose arrays to torch (harmless: they are only read)
-    warnings.filterwarnings("ignore", message="The given NumPy array is not writable")
-    try:
-        import torch
-
-        torch.set_num_threads(1)
-    except ImportError:  # pragma: no cover
-        pass
+def run_render(a: argparse.Namespace, setup: RenderSetup) -> int:
+    """Draw the frames (and the MP4) the parsed command ``a`` asks for; 0 on success, 2 when
+    no motion can be had."""
+    configure_process()
     try:
         if a.dataset is not None:
             points, motion, title, first = motion_from_dataset(a)
         else:
-            points, motion, title, first = motion_from_scene_seed(a)
+            points, motion, title, first = motion_from_scene_seed(a, setup)
     except Exception as exc:  # noqa: BLE001 - report any source problem as a CLI error
         log.error("cannot get a motion to render: %s", exc)
         return 2
     T = len(motion["t"])
     idx = frame_indices(T, a.every, a.max_frames)
-    body = BodyModel.from_config()
+    body = setup.body
     sel = np.asarray(idx)
     verts, joints = body_geometry(body, motion["t"][sel], motion["r6"][sel], motion["betas"],
                                   motion["body_pose"][sel], motion["hand_pca"][sel])
@@ -176,7 +192,13 @@ def main(argv=None) -> int:
     logging.basicConfig(level=logging.INFO, format="%(levelname)s %(name)s: %(message)s")
     ap = argparse.ArgumentParser(prog="python -m demos_ros.core.render", description=__doc__.splitlines()[0])
     add_render_arguments(ap)
-    return run_render(ap.parse_args(argv))
+    a = ap.parse_args(argv)
+    try:
+        setup = RenderSetup.from_config(a)
+    except ConfigError as exc:
+        log.error("%s", exc)
+        return 2
+    return run_render(a, setup)
 
 
 if __name__ == "__main__":
