@@ -92,7 +92,8 @@ is slower than 0.1 m/s in an idle, sitting or lying state (a standing spot, a
 seat, a bed); the motion's last frame when no rest follows
 (``windows.rest_goal_frames``).  Perception maps follow ``demos_ros.core.perception`` (SAP bins
 [longitude from the heading, latitude], BEP bins [forward, left]) and are
-computed on the scene's stored cloud at the current pelvis and heading.
+computed on the scene's stored cloud at the current pelvis and body heading
+(``rotations.body_heading``: defined and continuous in every posture, lying included).
 """
 from __future__ import annotations
 

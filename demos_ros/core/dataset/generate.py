@@ -181,8 +181,9 @@ def downsample_cloud(points: np.ndarray, voxel: float) -> np.ndarray:
 
 
 def headings(r6: np.ndarray) -> np.ndarray:
-    """(S, 6) root orientations -> (S,) yaw of the body's forward (x) axis, rad."""
-    return np.asarray(rotations.yaw_of_matrix(rotations.rot6d_to_matrix(r6.astype(np.float64))))
+    """(S, 6) root orientations -> (S,) body heading, rad (:func:`rotations.body_heading`:
+    defined and continuous in every posture, lying included)."""
+    return np.asarray(rotations.body_heading(rotations.rot6d_to_matrix(r6.astype(np.float64))))
 
 
 def scene_perception(cloud: np.ndarray, records: Sequence[MotionRecord], ds_cfg: DatasetConfig,

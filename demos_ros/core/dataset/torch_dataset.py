@@ -117,7 +117,7 @@ class DemosDataset(Dataset):
             s["cloud"], s["cloud_mask"] = nearest_points(crop, root, self.crop_points)
         if self.perception == "compute":
             full = self._scene_cloud(int(s["scene"]), "perception")
-            yaw = float(rotations.yaw_of_matrix(rotations.rot6d_to_matrix(s["r0"].astype(np.float64))))
+            yaw = float(rotations.body_heading(rotations.rot6d_to_matrix(s["r0"].astype(np.float64))))
             p = perceive(full, root, yaw)
             s["sap"], s["sap_mask"], s["bep"], s["bep_mask"] = p.sap, p.sap_mask, p.bep, p.bep_mask
         return {k: torch.from_numpy(np.asarray(v)) for k, v in s.items()}

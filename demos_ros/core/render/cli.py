@@ -164,7 +164,8 @@ def run_render(a: argparse.Namespace, setup: RenderSetup) -> int:
     sel = np.asarray(idx)
     verts, joints = body_geometry(body, motion["t"][sel], motion["r6"][sel], motion["betas"],
                                   motion["body_pose"][sel], motion["hand_pca"][sel])
-    yaw = np.asarray(rotations.yaw_of_matrix(rotations.rot6d_to_matrix(motion["r6"].astype(np.float64))))
+    # (T,) body heading (defined while lying too) for the top-down arrow
+    yaw = np.asarray(rotations.body_heading(rotations.rot6d_to_matrix(motion["r6"].astype(np.float64))))
     out = Path(a.out)
     out.mkdir(parents=True, exist_ok=True)
     view = View(width=a.width, height=a.height)
