@@ -1,8 +1,12 @@
-"""The typed config loader: strict, with messages that name the file and the key."""
+"""The typed config loader: strict, with messages that name the file and the key; one
+``from_config`` signature; one source per threshold."""
+import ast
 from dataclasses import dataclass, field
+from pathlib import Path
 from typing import Optional
 
 import pytest
+import yaml
 
 from demos_ros.core.config import ConfigError, check_range, load_section, shipped_config_files
 
@@ -75,3 +79,64 @@ def test_check_range():
     check_range("speed", (0.5, 1.6), 0.1)
     with pytest.raises(ValueError, match="speed: expected 0.1 <= low <= high"):
         check_range("speed", (1.6, 0.5), 0.1)
+
+
+# ---------------------------------------------------------------- one from_config for all
+CORE = Path(__file__).resolve().parents[1] / "demos_ros" / "core"
+
+
+def _from_config_definitions():
+    """(file:line Class, ast.arguments) of every ``from_config`` defined in the core."""
+    for path in sorted(CORE.rglob("*.py")):
+        for cls in ast.walk(ast.parse(path.read_text())):
+            if isinstance(cls, ast.ClassDef):
+                for fn in cls.body:
+                    if isinstance(fn, ast.FunctionDef) and fn.name == "from_config":
+                        yield f"{path.relative_to(CORE)}:{fn.lineno} {cls.name}", fn
+
+
+def test_every_from_config_has_the_one_signature():
+    """from_config(cls, paths=None, **overrides), a classmethod, everywhere (core/config.py)."""
+    found = list(_from_config_definitions())
+    assert len(found) >= 9          # seven config classes, BodyModel, MotionGenerator
+    bad = []
+    for where, fn in found:
+        a = fn.args
+        ok = ([x.arg for x in a.args] == ["cls", "paths"] and len(a.defaults) == 1
+              and isinstance(a.defaults[0], ast.Constant) and a.defaults[0].value is None
+              and a.vararg is None and not a.kwonlyargs and a.kwarg is not None and a.kwarg.arg == "overrides"
+              and any(isinstance(d, ast.Name) and d.id == "classmethod" for d in fn.decorator_list))
+        if not ok:
+            bad.append(where)
+    assert bad == []
+
+
+def test_from_config_overrides_replace_keys_of_the_own_section(tmp_path):
+    from demos_ros.core.body.model import BodyModelConfig
+    from demos_ros.core.procedural.config import MotionConfig
+    from demos_ros.core.world.config import WorldConfig
+
+    p = write(tmp_path, "m.yaml", "motion:\n  fps: 15.0\n  step_width: 0.2\n")
+    cfg = MotionConfig.from_config([p], step_width=0.1)
+    assert (cfg.fps, cfg.step_width) == (15.0, 0.1)                       # file, then override
+    assert BodyModelConfig.from_config([], gender="female").gender == "female"
+    assert WorldConfig.from_config(grid={"resolution": 0.2}).grid.resolution == 0.2
+    with pytest.raises(ConfigError, match=r"unknown key\(s\) \['step_widht'\]"):
+        MotionConfig.from_config([p], step_widht=0.1)
+
+
+def test_contact_thresholds_have_one_source(tmp_path):
+    """contact_distance / contact_speed are annotation keys only; the generator uses them."""
+    from demos_ros.core.procedural.config import MotionConfig
+    from demos_ros.core.procedural.generator import MotionGenerator
+
+    sections = {f.stem: yaml.safe_load(f.read_text()) for f in shipped_config_files()}
+    holders = sorted(name for name, doc in sections.items() for sec in (doc or {}).values()
+                     if isinstance(sec, dict) and {"contact_distance", "contact_speed"} & set(sec))
+    assert holders == ["annotation"]
+    m = write(tmp_path, "m.yaml", "motion:\n  contact_distance: 0.03\n")
+    with pytest.raises(ConfigError, match="unknown key"):
+        MotionConfig.from_config([m])
+    a = write(tmp_path, "a.yaml", "annotation:\n  contact_distance: 0.03\n  contact_speed: 0.3\n")
+    gen = MotionGenerator.from_config([a])
+    assert (gen.contact.contact_distance, gen.contact.contact_speed) == (0.03, 0.3)

@@ -52,12 +52,13 @@ class RenderSetup:
     body: BodyModel                        # poses the drawn body
     generator: Optional[MotionGenerator] = None   # motions of --scene-seed with --motions generator
 
-    @classmethod
-    def from_config(cls, a: argparse.Namespace) -> "RenderSetup":
-        """Read the config files ``a.config`` (None: the shipped ones) for the command ``a``."""
-        generator = generator_for(a.motions, a.config) if a.scene_seed is not None else None
-        body = generator.model if generator is not None else BodyModel.from_config(a.config)
-        return cls(DatasetConfig.from_config(a.config), WorldConfig.from_config(a.config), body, generator)
+
+def load_render_setup(a: argparse.Namespace) -> RenderSetup:
+    """The :class:`RenderSetup` of the parsed command ``a``, from its config files ``a.config``
+    (None: the shipped ones); the generator only where ``--scene-seed`` needs one."""
+    generator = generator_for(a.motions, a.config) if a.scene_seed is not None else None
+    body = generator.model if generator is not None else BodyModel.from_config(a.config)
+    return RenderSetup(DatasetConfig.from_config(a.config), WorldConfig.from_config(a.config), body, generator)
 
 
 def add_render_arguments(ap: argparse.ArgumentParser) -> None:
@@ -195,7 +196,7 @@ def main(argv=None) -> int:
     add_render_arguments(ap)
     a = ap.parse_args(argv)
     try:
-        setup = RenderSetup.from_config(a)
+        setup = load_render_setup(a)
     except ConfigError as exc:
         log.error("%s", exc)
         return 2
