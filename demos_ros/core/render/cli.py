@@ -2,7 +2,6 @@
 
     python -m demos_ros.core.render --scene-seed 3 --out /tmp/render            # new scene + motion
     python -m demos_ros.core.render --dataset DIR --sample 12 --out /tmp/render # a dataset sample
-    (also: python -m demos_ros.core.dataset render ...)
 
 From ``--scene-seed`` the scene is generated (``--kind``), scanned, and one
 motion is made in it by ``--motions`` (the motion generator, or kinematic
