@@ -6,8 +6,9 @@ inflated by the body radius with a Euclidean distance transform.  Search:
 of a blocked cell.  Post-processing: greedy shortcutting (a vertex is
 dropped while the straight segment stays in free space), a few
 corner-cutting passes (Chaikin) kept only when still collision-free, and
-resampling at a fixed spacing.  Every segment of the result is checked
-against the inflated grid at a quarter-cell step.
+resampling at a fixed spacing (:func:`demos_ros.core.polyline.resample`).
+Every segment of the result is checked against the inflated grid at a
+quarter-cell step.
 """
 from __future__ import annotations
 
@@ -18,6 +19,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from demos_ros.core.polyline import resample
 from demos_ros.core.world.config import GridConfig, PlannerConfig
 from demos_ros.core.world.scene import Scene
 from demos_ros.core.world.semantics import FloorGrid, build_floor_grid, nearest_free_cell
@@ -132,17 +134,6 @@ def chaikin(pts: np.ndarray) -> np.ndarray:
     r = 0.25 * a + 0.75 * b
     mid = np.stack([q, r], axis=1).reshape(-1, 2)[1:-1]           # (2*(P-1)-2, 2)
     return np.vstack([pts[:1], mid, pts[-1:]])
-
-
-def resample(pts: np.ndarray, spacing: float) -> np.ndarray:
-    """Points (M, 2) at equal arc-length steps of at most ``spacing`` (ends included)."""
-    seg = np.linalg.norm(np.diff(pts, axis=0), axis=1)
-    s = np.concatenate([[0.0], np.cumsum(seg)])
-    if s[-1] <= 0:
-        return pts[:1].copy()
-    m = max(2, int(np.ceil(s[-1] / spacing)) + 1)
-    t = np.linspace(0.0, s[-1], m)
-    return np.stack([np.interp(t, s, pts[:, 0]), np.interp(t, s, pts[:, 1])], axis=1)
 
 
 def headings(pts: np.ndarray) -> np.ndarray:
