@@ -87,3 +87,13 @@ def test_non_standin_file_gets_the_smplx_table(tmp_path):
     np.testing.assert_array_equal(ids["left_toe"], seg["leftToeBase"])
     np.testing.assert_array_equal(ids["left_hand"], np.union1d(seg["leftHand"], seg["leftHandIndex1"]))
     assert set(ids["gluteus"]) <= set(seg["hips"])
+
+
+def test_the_table_comes_from_the_model_passed_in(bm):
+    # no module-level table read from config/body_model.yaml behind the caller's back
+    with pytest.raises(AttributeError):
+        P.PART_VERTEX_IDS
+    a, b = P.part_vertex_ids(bm), P.part_vertex_ids(bm)
+    assert a.keys() == b.keys() and a["gluteus"] is not b["gluteus"]    # fresh copies per call
+    a["gluteus"][:] = -1
+    assert (P.part_vertex_ids(bm)["gluteus"] >= 0).all()

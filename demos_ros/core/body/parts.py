@@ -9,8 +9,8 @@ the vertex ids of those parts:
                                'right_heel', 'right_toe', 'gluteus', 'back',
                                'left_hand', 'right_hand'} -> sorted int64 ids
 
-``PART_VERTEX_IDS`` (module attribute, computed on first access) is the
-table of the model configured in ``config/body_model.yaml``.
+The table belongs to one model: whoever holds the model (a generator, an
+entry point that loaded ``config/body_model.yaml``) builds it and passes it on.
 
 Which table applies to which model
 ----------------------------------
@@ -40,7 +40,6 @@ model's own rest template in SMPL-X's frame (y up, +z forward, +x left):
 from __future__ import annotations
 
 from functools import lru_cache
-from pathlib import Path
 
 import numpy as np
 
@@ -237,15 +236,3 @@ def part_vertex_ids(model) -> dict[str, np.ndarray]:
                             np.asarray(j, np.float64).tobytes(), bool(model.is_standin))
     return {k: a.copy() for k, a in parts.items()}
 
-
-def __getattr__(name: str):
-    """``PART_VERTEX_IDS``: the anchor table of the model configured in
-    ``config/body_model.yaml`` (built on first access; prefer
-    :func:`part_vertex_ids` with the model you actually use)."""
-    if name == "PART_VERTEX_IDS":
-        from .model import BodyModel  # deferred: torch and smplx are heavy imports
-
-        table = part_vertex_ids(BodyModel.from_config())
-        globals()["PART_VERTEX_IDS"] = table
-        return table
-    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")

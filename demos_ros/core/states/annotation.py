@@ -369,7 +369,7 @@ def _part_ids(parts: Mapping[str, np.ndarray], V: int) -> list[np.ndarray]:
         if name not in parts:
             raise AnnotationError(
                 f"annotate: parts has no '{name}' (it has {sorted(parts)}); pass vertex ids for "
-                f"{list(ANCHOR_PARTS)}, e.g. demos_ros.core.body.parts.PART_VERTEX_IDS"
+                f"{list(ANCHOR_PARTS)}, e.g. demos_ros.core.body.parts.part_vertex_ids(model)"
             )
         a = np.asarray(parts[name]).reshape(-1)
         if a.size == 0:
