@@ -18,7 +18,9 @@ from nav_msgs.msg import OccupancyGrid
 from rclpy.node import Node
 from sensor_msgs.msg import PointCloud2
 
+from demos_ros.core.body.model import BodyModel
 from demos_ros.core.perception.cloud import voxel_downsample_indices
+from demos_ros.core.procedural.pedestrian import Pedestrians
 from demos_ros.core.world.config import WorldConfig
 from demos_ros.core.world.scan import scan_points
 from demos_ros.core.world.scenarios import build_scenario
@@ -78,7 +80,7 @@ def test_scenario_stream_feeds_the_perception_node():
     assert len(grids) >= 5, f"no perception maps from the scenario stream:\n{perception_proc.log()}"
     assert codes == (0, 0), scenario_proc.log(1500) + perception_proc.log(1500)
 
-    scenario = build_scenario(SCENARIO, SEED, WorldConfig.from_config())
+    scenario = build_scenario(SCENARIO, SEED, WorldConfig.from_config(), Pedestrians(BodyModel.from_config()))
     # the reference body advances by body_speed / rate per frame along the planned path
     xy = np.array([[p.pose.position.x, p.pose.position.y] for p in poses])
     steps = np.linalg.norm(np.diff(xy, axis=0), axis=1)

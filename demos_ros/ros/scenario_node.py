@@ -32,7 +32,10 @@ from rclpy.node import Node
 from sensor_msgs.msg import PointCloud2
 from std_msgs.msg import Header
 
+from demos_ros.core.body.model import BodyModel
 from demos_ros.core.perception.cloud import voxel_downsample_indices
+from demos_ros.core.procedural.config import MotionConfig
+from demos_ros.core.procedural.pedestrian import Pedestrians
 from demos_ros.core.world.config import WorldConfig
 from demos_ros.core.world.scan import scan_points
 from demos_ros.core.world.scenarios import SCENARIOS, ScenarioError, build_scenario
@@ -78,7 +81,8 @@ class ScenarioNode(Node):
         self._pelvis_height = float(self.get_parameter("pelvis_height").value)
         self._start_time = float(self.get_parameter("start_time").value)
         cfg = WorldConfig.from_config()
-        self._scenario = build_scenario(name, seed, cfg)  # ValueError/ScenarioError reach main()
+        people = Pedestrians(BodyModel.from_config(), MotionConfig.from_config(), cfg.dynamic.density)
+        self._scenario = build_scenario(name, seed, cfg, people)  # ValueError/ScenarioError reach main()
         static = scan_points(self._scenario.scene, cfg.scan, seed)
         voxel = float(self.get_parameter("cloud_voxel").value)
         if voxel > 0:  # thin the stream once; moving obstacles keep their own density

@@ -13,6 +13,10 @@ from pathlib import Path
 
 import numpy as np
 
+from demos_ros.core import polyline
+from demos_ros.core.body.model import BodyModel
+from demos_ros.core.procedural.config import MotionConfig
+from demos_ros.core.procedural.pedestrian import Pedestrians
 from demos_ros.core.world.config import WorldConfig
 from demos_ros.core.world.layout import generate_scene
 from demos_ros.core.world.planner import Planner
@@ -103,8 +107,11 @@ def render(scene, cfg: WorldConfig, out: Path, occlusion: bool = True, seed: int
     return _save(fig, out, dpi=90)
 
 
-def render_scenario(name: str, seed: int, cfg: WorldConfig, out: Path, person: str = "capsule") -> Path:
-    """Top-down picture of a scenario: body path, obstacle tracks, cloud snapshots at three times."""
+def render_scenario(name: str, seed: int, cfg: WorldConfig, out: Path, people=None) -> Path:
+    """Top-down picture of a scenario: body path, obstacle tracks, cloud snapshots at three times.
+
+    ``people``: the factory of the scenario's people (see ``build_scenario``).
+    """
     import matplotlib
 
     matplotlib.use("Agg")
@@ -112,8 +119,7 @@ def render_scenario(name: str, seed: int, cfg: WorldConfig, out: Path, person: s
 
     from demos_ros.core.world.scenarios import build_scenario
 
-    kwargs = {"person": person} if name in ("person_crossing", "two_people_towards", "doorway_blocked") else {}
-    sc = build_scenario(name, seed, cfg, **kwargs)
+    sc = build_scenario(name, seed, cfg, people)
     static = sample_scan(sc.scene, cfg.scan, seed=seed).points
     ds = sc.dynamic(static, cfg.dynamic.rate)
     path = sc.reference_path
@@ -129,9 +135,7 @@ def render_scenario(name: str, seed: int, cfg: WorldConfig, out: Path, person: s
         if len(dynp):
             ax.scatter(dynp[:, 0], dynp[:, 1], s=0.6, c="tab:red")
         ax.plot(path.points[:, 0], path.points[:, 1], "-", color="tab:green", lw=1.5)
-        s_body = min(t * sc.body_speed, path.length)
-        k = int(np.argmin(np.abs(np.r_[0, np.cumsum(np.linalg.norm(np.diff(path.points, axis=0), axis=1))] - s_body)))
-        ax.plot(*path.points[k], "o", color="tab:green", ms=9)
+        ax.plot(*polyline.point_at(path.points, [t * sc.body_speed])[0], "o", color="tab:green", ms=9)
         for o in sc.obstacles:
             w = o.trajectory.waypoints
             ax.plot(w[:, 0], w[:, 1], "--", color="tab:red", lw=0.8)
@@ -149,12 +153,12 @@ def main(argv=None) -> int:
     ap.add_argument("--out", type=Path, required=True)
     ap.add_argument("--no-occlusion", action="store_true", help="scan all surfaces, not only visible ones")
     ap.add_argument("--scenario", default=None, help="draw a scenario preset instead (e.g. person_crossing)")
-    ap.add_argument("--person", default="capsule", choices=["capsule", "body"], help="people in scenarios")
     a = ap.parse_args(argv)
     logging.basicConfig(level=logging.INFO)
     cfg = WorldConfig.from_config()
     if a.scenario:
-        log.info("wrote %s", render_scenario(a.scenario, a.seed, cfg, a.out, a.person))
+        people = Pedestrians(BodyModel.from_config(), MotionConfig.from_config(), cfg.dynamic.density)
+        log.info("wrote %s", render_scenario(a.scenario, a.seed, cfg, a.out, people))
         return 0
     scene = generate_scene(a.seed, a.kind, cfg)
     path = render(scene, cfg, a.out, occlusion=not a.no_occlusion, seed=a.seed)

@@ -1,26 +1,28 @@
 """Moving obstacles sampled to points, merged with the static scene cloud per frame.
 
-An obstacle's points are sampled once in its own frame (+x = the way it
-moves, z = 0 its base) - one set for a rigid vehicle, or K poses of a gait
-cycle for a person - and per frame only picked and transformed:
-``x_world = R(yaw(t)) @ x_local + p(t)``.  ``DynamicScene.cloud_at(t)`` is
-the static scan plus every obstacle active at ``t``, float32 (N, 3), at a
-cost of one concatenation per frame.
+Every obstacle has a trajectory (a polyline walked at constant speed, or a
+single standing pose) and a *surface*: an object whose ``points_at(t)``
+gives its points in the world at time ``t`` (:class:`BodySurface`).
 
-People: :class:`CapsulePerson` is a person-shaped stand-in made of
-cylinders whose legs and arms swing with the gait phase;
-:class:`BodyModelPerson` poses the project's SMPL-X body model
-(``demos_ros.core.body.model``) over a walking cycle and samples points on
-its surface.  Both give ``(frames (K, M, 3), stride)``: frame ``k`` is used
-at gait phase ``k / K`` and one cycle covers ``stride`` metres.
+* Vehicles and boxes are rigid (:class:`RigidPoints`): their points are
+  sampled once in their own frame (+x = the way they move, z = 0 their base)
+  and per frame only transformed, ``x_world = R(yaw(t)) @ x_local + p(t)``.
+* People are bodies that walk: this module knows only where they go (their
+  trajectory) and takes their surface from a :class:`PersonFactory` passed in
+  by whoever builds the scenario (the procedural walk posed on the body model
+  is :class:`demos_ros.core.procedural.pedestrian.Pedestrians`).
+
+``DynamicScene.cloud_at(t)`` is the static scan plus every obstacle active
+at ``t``, float32 (N, 3), at a cost of one concatenation per frame.
 """
 from __future__ import annotations
 
 from dataclasses import dataclass, field
-from typing import Optional, Protocol, Sequence
+from typing import Protocol, Sequence
 
 import numpy as np
 
+from demos_ros.core import polyline
 from demos_ros.core.world import furniture as fb
 from demos_ros.core.world.scan import sample_primitives
 from demos_ros.core.world.scene import Primitive
@@ -53,8 +55,7 @@ class Trajectory:
         if len(w) > 1 and self.speed <= 0:
             raise TrajectoryError(f"speed must be > 0, got {self.speed}")
         object.__setattr__(self, "waypoints", w)
-        seg = np.linalg.norm(np.diff(w, axis=0), axis=1)
-        object.__setattr__(self, "_cum", np.concatenate([[0.0], np.cumsum(seg)]))
+        object.__setattr__(self, "_cum", polyline.arc_lengths(w))          # (P,)
 
     @property
     def length(self) -> float:
@@ -79,147 +80,73 @@ class Trajectory:
         if len(w) == 1 or self.length <= 0:
             return np.repeat(w[:1], len(t), axis=0), np.full(len(t), self.yaw), np.zeros(len(t))
         s = self.distance_at(t)
-        # travelled distance (not wrapped) drives the gait phase
+        # travelled distance (not wrapped)
         travelled = np.maximum(t - self.start_time, 0.0) * self.speed
         if not self.loop:
             travelled = np.minimum(travelled, self.length)
-        k = np.clip(np.searchsorted(self._cum, s, side="right") - 1, 0, len(w) - 2)   # (T,) segment
-        seg = w[k + 1] - w[k]                                                          # (T, 2)
-        seg_len = np.maximum(np.linalg.norm(seg, axis=1), 1e-12)
-        a = (s - self._cum[k]) / seg_len
-        pos = w[k] + a[:, None] * seg
-        return pos, np.arctan2(seg[:, 1], seg[:, 0]), travelled
+        pos = polyline.point_at(w, s, self._cum)                              # (T, 2)
+        tan = polyline.tangent_at(w, s, self._cum)                            # (T, 2)
+        return pos, np.arctan2(tan[:, 1], tan[:, 0]), travelled
 
 
-class PersonSampler(Protocol):
-    def frames(self, rng: np.random.Generator) -> tuple[np.ndarray, float]:
-        """Points (K, M, 3) of K gait poses in the person's frame, and the stride (m per cycle)."""
+class BodySurface(Protocol):
+    """The surface of a moving obstacle."""
+
+    def points_at(self, t: float) -> np.ndarray:
+        """World points (M, 3) float32 at time ``t`` (s); M is the same at every ``t``."""
+
+
+class PersonFactory(Protocol):
+    """Makes the body of a person who follows ``trajectory`` (draws from ``rng``)."""
+
+    def __call__(self, trajectory: Trajectory, rng: np.random.Generator) -> BodySurface: ...
 
 
 @dataclass(frozen=True)
-class CapsulePerson:
-    """Person-shaped stand-in: legs, torso, arms and head as cylinders; legs and
-    arms swing about hip and shoulder with the gait phase."""
+class RigidPoints:
+    """A rigid obstacle's points ``local (M, 3)`` in its own frame, carried along ``trajectory``."""
 
-    height: float = 1.72
-    density: float = 400.0
-    poses: int = 16
-    stride: float = 1.3                  # metres per gait cycle (two steps)
-    swing: float = 0.45                  # hip swing amplitude (rad)
+    local: np.ndarray
+    trajectory: Trajectory
 
-    def frames(self, rng: np.random.Generator) -> tuple[np.ndarray, float]:
-        s = self.height / 1.72
-        hip, shoulder = 0.9 * s, 1.42 * s
-        leg = [Primitive("cylinder", (0.0, side * 0.1 * s, hip / 2), (0.14 * s, 0.14 * s, hip)) for side in (1, -1)]
-        arm = [Primitive("cylinder", (0.0, side * 0.24 * s, shoulder - 0.3 * s), (0.09 * s, 0.09 * s, 0.6 * s))
-               for side in (1, -1)]
-        torso = Primitive("box", (0.0, 0.0, (hip + shoulder) / 2 + 0.02 * s), (0.22 * s, 0.38 * s, shoulder - hip + 0.1 * s))
-        head = Primitive("cylinder", (0.0, 0.0, 1.6 * s), (0.2 * s, 0.2 * s, 0.26 * s))
-        parts = [*leg, *arm, torso, head]
-        pts, labels = [], []
-        for k, p in enumerate(parts):
-            q = sample_primitives([p], self.density, rng)
-            pts.append(q)
-            labels.append(np.full(len(q), k))
-        P = np.vstack(pts).astype(np.float64)                                 # (M, 3)
-        lab = np.concatenate(labels)
-        phase = 2 * np.pi * np.arange(self.poses) / self.poses               # (K,)
-        out = np.repeat(P[None], self.poses, axis=0)                          # (K, M, 3)
-        for k, (pivot, sign, amp) in enumerate([(hip, 1, self.swing), (hip, -1, self.swing),
-                                                (shoulder, -1, 0.35), (shoulder, 1, 0.35)]):
-            m = lab == k
-            ang = sign * amp * np.sin(phase)[:, None]                       # (K, 1) forward swing
-            dz = P[m, 2] - pivot                                              # below the pivot: negative
-            out[:, m, 0] = P[m, 0] - np.sin(ang) * dz
-            out[:, m, 2] = pivot + np.cos(ang) * dz
-        return out.astype(np.float32), self.stride
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "local", np.ascontiguousarray(self.local, dtype=np.float32).reshape(-1, 3))
 
-
-@dataclass
-class BodyModelPerson:
-    """A walking SMPL-X body (stand-in or real model) sampled on its surface.
-
-    The gait is a simple phase-driven cycle (hip and knee flexion, arm
-    swing, arms lowered from the rest T-pose); it is a moving obstacle for
-    perception, not a motion-quality reference.
-    """
-
-    model: object = None                 # demos_ros.core.body.model.BodyModel; None = from config
-    betas: Optional[np.ndarray] = None   # (10,) shape; None = mean
-    density: float = 400.0
-    poses: int = 16
-    stride: float = 1.3
-
-    def frames(self, rng: np.random.Generator) -> tuple[np.ndarray, float]:
-        import torch
-
-        from demos_ros.core.body.model import BodyModel, BodyParams
-
-        model = self.model if self.model is not None else BodyModel.from_config()
-        K = self.poses
-        phase = 2 * np.pi * np.arange(K) / K
-        pose = np.zeros((K, 21, 3), dtype=np.float32)                        # joints 1..21 axis-angle
-        pose[:, 0, 0] = -0.4 * np.sin(phase)                                 # left hip flexion
-        pose[:, 1, 0] = 0.4 * np.sin(phase)                                  # right hip
-        pose[:, 3, 0] = 0.7 * np.clip(np.sin(phase - 1.0), 0, None)          # left knee (swing)
-        pose[:, 4, 0] = 0.7 * np.clip(-np.sin(phase - 1.0), 0, None)         # right knee
-        pose[:, 15, 2] = -1.35                                               # left shoulder down
-        pose[:, 16, 2] = 1.35                                                # right shoulder down
-        pose[:, 15, 1] = 0.3 * np.sin(phase)                                 # arm swing, opposite legs
-        pose[:, 16, 1] = 0.3 * np.sin(phase)
-        betas = None if self.betas is None else np.tile(np.asarray(self.betas, np.float32), (K, 1))
-        h = model.rest_pelvis_height(None if self.betas is None else np.asarray(self.betas, np.float32))
-        with torch.no_grad():
-            out = model(BodyParams(t=np.tile([0.0, 0.0, h], (K, 1)).astype(np.float32),
-                                   r=np.tile(np.eye(3, dtype=np.float32), (K, 1, 1)),
-                                   betas=betas, body_pose=pose))
-        V = out.vertices.numpy().astype(np.float64)                          # (K, Vn, 3)
-        V[..., 2] -= V[..., 2].min(axis=1, keepdims=True)                    # feet on z = 0
-        F = np.asarray(model.faces)
-        a, b, c = (V[0][F[:, i]] for i in range(3))
-        area = 0.5 * np.linalg.norm(np.cross(b - a, c - a), axis=1)
-        n = int(rng.poisson(area.sum() * self.density))
-        face = rng.choice(len(F), size=n, p=area / area.sum())
-        r1, r2 = np.sqrt(rng.random(n)), rng.random(n)
-        w = np.stack([1 - r1, r1 * (1 - r2), r1 * r2], axis=1)               # (M, 3) barycentric
-        tri = V[:, F[face]]                                                  # (K, M, 3 corners, 3)
-        pts = np.einsum("kmcd,mc->kmd", tri, w)                              # (K, M, 3)
-        return pts.astype(np.float32), self.stride
+    def points_at(self, t: float) -> np.ndarray:
+        pos, yaw, _ = self.trajectory.pose_at(t)
+        c, sn = np.cos(yaw[0]), np.sin(yaw[0])
+        R = np.array([[c, -sn, 0.0], [sn, c, 0.0], [0.0, 0.0, 1.0]], dtype=np.float32)
+        out = self.local @ R.T                                                # (M, 3)
+        out += np.array([pos[0, 0], pos[0, 1], self.trajectory.z], dtype=np.float32)
+        return out
 
 
 @dataclass
 class MovingObstacle:
-    """Points of one obstacle in its own frame, a trajectory, and when it exists."""
+    """One obstacle: its trajectory, its surface, and when it exists.
+
+    ``pose_at`` is the trajectory's nominal pose (for planners and timing); a
+    walking person's body follows it within a step (see its surface).
+    """
 
     name: str
     kind: str                                  # "person", "car", "forklift", "box"
-    frames: np.ndarray                         # (K, M, 3) float32 local points (K = 1 for rigid)
     trajectory: Trajectory
-    stride: float = 0.0                        # metres per pose cycle (people); 0 = rigid
+    surface: BodySurface
     active: tuple[float, float] = (-np.inf, np.inf)
     footprint: tuple[float, float] = (0.5, 0.5)   # (length, width) in its frame, for planners/tests
-
-    def __post_init__(self) -> None:
-        f = np.asarray(self.frames, dtype=np.float32)
-        self.frames = f[None] if f.ndim == 2 else f
 
     def is_active(self, t: float) -> bool:
         return self.active[0] <= t < self.active[1]
 
     def pose_at(self, t: float) -> tuple[np.ndarray, float, float]:
+        """Nominal position (2,), yaw and travelled distance at time ``t``."""
         pos, yaw, s = self.trajectory.pose_at(t)
         return pos[0], float(yaw[0]), float(s[0])
 
     def points_at(self, t: float) -> np.ndarray:
         """World points (M, 3) float32 at time ``t`` (regardless of ``active``)."""
-        pos, yaw, s = self.pose_at(t)
-        K = len(self.frames)
-        k = int(np.floor((s / self.stride) * K)) % K if (self.stride > 0 and K > 1) else 0
-        c, sn = np.cos(yaw), np.sin(yaw)
-        R = np.array([[c, -sn, 0.0], [sn, c, 0.0], [0.0, 0.0, 1.0]], dtype=np.float32)
-        out = self.frames[k] @ R.T                                            # (M, 3)
-        out += np.array([pos[0], pos[1], self.trajectory.z], dtype=np.float32)
-        return out
+        return self.surface.points_at(t)
 
 
 def rigid_obstacle(name: str, kind: str, parts: list, trajectory: Trajectory, density: float,
@@ -228,7 +155,7 @@ def rigid_obstacle(name: str, kind: str, parts: list, trajectory: Trajectory, de
     prims = [Primitive(sh, c, s) for sh, c, s in parts]
     pts = sample_primitives(prims, density, rng)
     fp = (float(size[0]), float(size[1])) if size is not None else (float(np.ptp(pts[:, 0])), float(np.ptp(pts[:, 1])))
-    return MovingObstacle(name, kind, pts, trajectory, 0.0, active, fp)
+    return MovingObstacle(name, kind, trajectory, RigidPoints(pts, trajectory), active, fp)
 
 
 def forklift(name: str, trajectory: Trajectory, density: float, rng, active=(-np.inf, np.inf)) -> MovingObstacle:
@@ -247,10 +174,10 @@ def box_obstacle(name: str, size, trajectory: Trajectory, density: float, rng,
     return rigid_obstacle(name, "box", parts, trajectory, density, rng, size, active)
 
 
-def person(name: str, trajectory: Trajectory, sampler: PersonSampler, rng,
+def person(name: str, trajectory: Trajectory, people: PersonFactory, rng: np.random.Generator,
            active=(-np.inf, np.inf)) -> MovingObstacle:
-    frames, stride = sampler.frames(rng)
-    return MovingObstacle(name, "person", frames, trajectory, stride, active, (0.35, 0.5))
+    """A person following ``trajectory``, with the body ``people`` makes for it."""
+    return MovingObstacle(name, "person", trajectory, people(trajectory, rng), active, (0.35, 0.5))
 
 
 @dataclass

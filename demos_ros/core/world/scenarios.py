@@ -17,6 +17,15 @@ its obstacles against a body walking that path at ``body_speed``:
 Start and goal are ``(x, y, yaw)``; ``goal_change`` gives the time and the
 new goal.  ``Scenario.dynamic(static_points)`` returns the per-frame cloud
 stream.
+
+The presets say where people go; their bodies come from the ``people``
+factory the caller passes (:data:`WITH_PEOPLE` names the presets that need
+one), e.g. the procedural walk on the body model::
+
+    people = Pedestrians(BodyModel.from_config(), MotionConfig.from_config(), cfg.dynamic.density)
+    scenario = build_scenario("person_crossing", seed, cfg, people=people)
+
+(``Pedestrians`` from :mod:`demos_ros.core.procedural.pedestrian`).
 """
 from __future__ import annotations
 
@@ -25,6 +34,7 @@ from typing import Callable, Optional
 
 import numpy as np
 
+from demos_ros.core import polyline
 from demos_ros.core.world import dynamic as dyn
 from demos_ros.core.world.config import WorldConfig
 from demos_ros.core.world.layout import generate_hall, generate_room, generate_street
@@ -35,7 +45,8 @@ BODY_SPEED = 1.2          # m/s, comfortable walking (MOTION_FACTS: 1.2-1.4)
 
 
 class ScenarioError(RuntimeError):
-    """A preset could not be built for this seed (e.g. no path); try another seed."""
+    """A scenario cannot be built: an unknown preset, a preset with people and no
+    ``people`` factory, or no path for this seed (try another seed)."""
 
 
 @dataclass(frozen=True)
@@ -78,13 +89,8 @@ def _plan(planner: Planner, a, b, what: str) -> PlannedPath:
 
 
 def _point_at(path: PlannedPath, s: float) -> tuple[np.ndarray, np.ndarray]:
-    """Point (2,) and unit tangent (2,) at arc length ``s``."""
-    seg = np.linalg.norm(np.diff(path.points, axis=0), axis=1)
-    cum = np.concatenate([[0.0], np.cumsum(seg)])
-    k = int(np.clip(np.searchsorted(cum, s) - 1, 0, len(seg) - 1))
-    tangent = (path.points[k + 1] - path.points[k]) / max(seg[k], 1e-9)
-    a = (s - cum[k]) / max(seg[k], 1e-9)
-    return path.points[k] + a * (path.points[k + 1] - path.points[k]), tangent
+    """Point (2,) and unit tangent (2,) at arc length ``s`` along ``path``."""
+    return polyline.point_at(path.points, [s])[0], polyline.tangent_at(path.points, [s])[0]
 
 
 def _ray_extent(planner: Planner, origin, direction, max_len: float) -> np.ndarray:
@@ -113,16 +119,8 @@ def _hall_crossing(seed: int, cfg: WorldConfig):
     return scene, planner, path, _pose(a, yaw_in + np.pi), _pose(b, yaw_out)
 
 
-def _person_sampler(person, cfg: WorldConfig) -> dyn.PersonSampler:
-    if person == "capsule":
-        return dyn.CapsulePerson(density=cfg.dynamic.density)
-    if person == "body":
-        return dyn.BodyModelPerson(density=cfg.dynamic.density)
-    return person
-
-
 # ---------------------------------------------------------------- presets
-def person_crossing(seed: int = 0, cfg: WorldConfig = WorldConfig(), person="body") -> Scenario:
+def person_crossing(seed: int = 0, cfg: WorldConfig = WorldConfig(), *, people: dyn.PersonFactory) -> Scenario:
     rng = np.random.default_rng(seed)
     scene, planner, path, start, goal = _hall_crossing(seed, cfg)
     m, tan = _point_at(path, 0.5 * path.length)
@@ -134,15 +132,14 @@ def person_crossing(seed: int = 0, cfg: WorldConfig = WorldConfig(), person="bod
     s_m = float(np.linalg.norm(m - p0))                          # straight crossing: m is |m - p0| along
     t_meet = 0.5 * path.length / BODY_SPEED
     traj = dyn.Trajectory(ppath.points, v, start_time=t_meet - s_m / v)
-    obs = [dyn.person("crossing_person", traj, _person_sampler(person, cfg), rng)]
+    obs = [dyn.person("crossing_person", traj, people, rng)]
     return Scenario("person_crossing", scene, start, goal, obs, None, path.length / BODY_SPEED + 3.0,
                     BODY_SPEED, path)
 
 
-def two_people_towards(seed: int = 0, cfg: WorldConfig = WorldConfig(), person="body") -> Scenario:
+def two_people_towards(seed: int = 0, cfg: WorldConfig = WorldConfig(), *, people: dyn.PersonFactory) -> Scenario:
     rng = np.random.default_rng(seed)
     scene, planner, path, start, goal = _hall_crossing(seed, cfg)
-    sampler = _person_sampler(person, cfg)
     obs = []
     rev = path.points[::-1]
     for k, side in enumerate((0.5, -0.5)):
@@ -152,7 +149,7 @@ def two_people_towards(seed: int = 0, cfg: WorldConfig = WorldConfig(), person="
         ok = planner.is_free(offset)
         pts = offset[ok] if ok.sum() >= 2 else rev
         traj = dyn.Trajectory(pts, cfg.dynamic.person_speed * (1.0 + 0.08 * k), start_time=0.0)
-        obs.append(dyn.person(f"oncoming_person_{k}", traj, sampler, rng))
+        obs.append(dyn.person(f"oncoming_person_{k}", traj, people, rng))
     return Scenario("two_people_towards", scene, start, goal, obs, None, path.length / BODY_SPEED + 3.0,
                     BODY_SPEED, path)
 
@@ -210,7 +207,7 @@ def _walk_out_of_room(seed: int, cfg: WorldConfig):
     return rng, scene, planner, start_xy, goal_xy, out_yaw, path
 
 
-def doorway_blocked(seed: int = 0, cfg: WorldConfig = WorldConfig(), person="body",
+def doorway_blocked(seed: int = 0, cfg: WorldConfig = WorldConfig(), *, people: dyn.PersonFactory,
                     block: tuple[float, float] | None = None) -> Scenario:
     """``block`` = (start, end) seconds the person stands in the door (default: from 0.5 s for 3-5 s)."""
     rng, scene, planner, start_xy, goal_xy, out_yaw, path = _walk_out_of_room(seed, cfg)
@@ -219,7 +216,7 @@ def doorway_blocked(seed: int = 0, cfg: WorldConfig = WorldConfig(), person="bod
         block = (t0, t0 + float(rng.uniform(3.0, 5.0)))
     door = scene.doors[0]
     stand = dyn.Trajectory(np.asarray(door.center)[None], yaw=door.yaw + np.pi)   # faces into the room
-    obs = [dyn.person("person_in_doorway", stand, _person_sampler(person, cfg), rng, active=block)]
+    obs = [dyn.person("person_in_doorway", stand, people, rng, active=block)]
     yaw0 = float(path.yaw[0])
     return Scenario("doorway_blocked", scene, _pose(start_xy, yaw0), _pose(goal_xy, out_yaw), obs, None,
                     path.length / BODY_SPEED + block[1] - block[0] + 3.0, BODY_SPEED, path)
@@ -268,8 +265,25 @@ SCENARIOS: dict[str, Callable[..., Scenario]] = {
 }
 
 
-def build_scenario(name: str, seed: int = 0, cfg: WorldConfig = WorldConfig(), **kwargs) -> Scenario:
-    """Build preset ``name`` (see :data:`SCENARIOS`)."""
+#: Presets with moving people: they need a ``people`` factory.
+WITH_PEOPLE = frozenset({"person_crossing", "two_people_towards", "doorway_blocked"})
+
+
+def build_scenario(name: str, seed: int = 0, cfg: WorldConfig = WorldConfig(),
+                   people: Optional[dyn.PersonFactory] = None, **kwargs) -> Scenario:
+    """Build preset ``name`` (see :data:`SCENARIOS`) for ``seed``.
+
+    ``people`` makes the bodies of the preset's people (required for the
+    presets in :data:`WITH_PEOPLE`, ignored by the others); ``kwargs`` go
+    to the preset.  Raises :class:`ScenarioError` for an unknown name, a
+    missing ``people`` factory, or a seed the preset cannot be built for.
+    """
     if name not in SCENARIOS:
-        raise ValueError(f"unknown scenario {name!r}; choose one of {sorted(SCENARIOS)}")
+        raise ScenarioError(f"unknown scenario {name!r}; choose one of {sorted(SCENARIOS)}")
+    if name in WITH_PEOPLE:
+        if people is None:
+            raise ScenarioError(
+                f"scenario {name!r} has moving people: pass people=, e.g. "
+                "demos_ros.core.procedural.pedestrian.Pedestrians(body_model)")
+        kwargs["people"] = people
     return SCENARIOS[name](seed, cfg, **kwargs)
