@@ -10,16 +10,18 @@ walking SMPL-X bodies.  For each trajectory, once:
    from a standing start at its first waypoint, at its speed (capped at
    :func:`~demos_ros.core.procedural.walk.max_speed`), the first foot drawn
    from ``rng``, and solve the legs by IK -- the motion of the training
-   data; a single-waypoint or zero-length trajectory is a standing body
-   facing its yaw;
+   data; a trajectory shorter than :data:`MIN_WALK` (a single waypoint
+   included) is a standing body facing its first direction (or ``yaw``);
 3. pose the body model on every frame and sample ``density`` points per m^2
    of its surface (faces drawn by area on the first frame, fixed barycentric
    coordinates, so each point stays on its spot of the skin).
 
 The result is a :class:`Pedestrian`: points ``(F, M, 3)`` at ``fps``.  The
-walk starts from rest and speeds up over its first steps, so its frames are
-shifted in time until the walker passes the middle of the path when the
-constant-speed trajectory does (the scenarios time their encounters there).
+walk starts from rest, speeds up over its first steps and slows down over
+its last ones (on a short path its mean speed stays below the trajectory's),
+so its frames are shifted in time (by whole frames) until the walker passes
+the middle of the path when the constant-speed trajectory does (the
+scenarios time their encounters there).
 Before its first frame the person stands at the start, after its last one at
 the end.  Per stream frame :meth:`Pedestrian.points_at` only blends two stored
 frames.
