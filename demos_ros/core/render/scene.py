@@ -21,6 +21,7 @@ from demos_ros.core.world.config import WorldConfig
 from demos_ros.core.world.layout import generate_scene
 from demos_ros.core.world.planner import Planner
 from demos_ros.core.world.scan import sample_scan
+from demos_ros.core.world.scenarios import build_scenario
 from demos_ros.core.world.semantics import build_semantics
 
 log = logging.getLogger(__name__)
@@ -116,8 +117,6 @@ def render_scenario(name: str, seed: int, cfg: WorldConfig, out: Path, people=No
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
-
-    from demos_ros.core.world.scenarios import build_scenario
 
     sc = build_scenario(name, seed, cfg, people)
     static = sample_scan(sc.scene, cfg.scan, seed=seed).points
