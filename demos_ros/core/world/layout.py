@@ -18,7 +18,7 @@ import numpy as np
 
 from demos_ros.core.world import furniture as fb
 from demos_ros.core.world.config import GridConfig, RoomConfig, StreetConfig, WorldConfig
-from demos_ros.core.world.geometry import footprint_sdf
+from demos_ros.core.world.geometry import footprint_sdf, primitive_aabb
 from demos_ros.core.world.scene import Door, Primitive, Scene, SceneObject
 from demos_ros.core.world.semantics import (
     bed_of, build_floor_grid, main_component, nearest_free_cell, seats_of,
@@ -272,8 +272,6 @@ def _platform_objects(ids: _Ids, xy, yaw, size, step):
 
 
 def _bounds_of(objs: list[SceneObject]) -> tuple[float, float, float, float]:
-    from demos_ros.core.world.geometry import primitive_aabb
-
     lo = np.full(2, np.inf)
     hi = np.full(2, -np.inf)
     for o in objs:
