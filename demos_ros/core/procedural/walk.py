@@ -1,55 +1,68 @@
 """Walking along a planned path: footsteps, phase-driven gait, planted stance feet.
 
-Plan (all vectorised over frames):
+Plan (all vectorised over frames).  :func:`walk_track` runs one small stage
+function per part below; the stages pass typed results (:class:`WalkPlan`,
+:class:`FootStances`, :class:`FootMotion`, :class:`PelvisPath`,
+:class:`WalkLabels`) from one to the next.
 
-1. **Footsteps.**  The path (world xy polyline, from the A* planner) is
-   parameterised by arc length ``s``.  Step lengths follow the cadence law
-   of :class:`MotionConfig` at the walking speed, ramped up over the first
-   ``accel_steps`` steps and down over the last ones; the last step closes
-   the feet side by side at the path end.  Footprint ``i`` (the ankle of a
-   flat foot) lies at ``s = x_i`` offset sideways by half the step width,
-   turned to the heading there.  The heading follows the path tangent and
-   blends into the start yaw (first metre) and the requested end yaw (last
-   metre), so a walker can turn to face away from a seat in its last steps.
-2. **Timing.**  Step ``i`` lasts ``tau_i = 60 / cadence``; its swing foot
-   lifts ``2 * double_support * tau_i`` after the previous heel strike and
-   lands at ``T_i``; a step whose foot would swing faster than
-   ``max_joint_step`` per frame (the outer foot of a tight turn) is slowed.
-   Phase: 0 at each left heel strike, 0.5 at each right one, linear in
-   between (one cycle per stride).
-3. **Feet.**  In stance a foot is fixed on its footprint; it rolls over the
-   heel after heel strike and over the toes before toe-off (the pivot
-   points stay on the floor, the toes stay flat), so stance feet do not
-   slide.  In swing the foot joint follows the path (beside it, as its
-   footprints do; in a turn it goes round the corner instead of cutting it)
-   with a smooth trapezoidal speed (flat top, so its peak speed is only
-   ``SWING_PEAK_FACTOR`` above the mean) from its toe-off to its heel-strike
-   position while the foot pitches back; the ankle follows, lifted by a
-   bump sized so that the knee
-   reaches ``knee_swing_peak_deg`` early in swing, and raised further where
-   the toe or heel would come closer than ``foot_clearance`` to the floor.
-4. **Pelvis.**  Arc length of the pelvis interpolated (monotone cubic)
-   through the midpoints of the feet at heel strikes; lateral sway towards
-   the stance foot, vertical bob (high in single support), obliquity and
-   axial rotation as keyframes of the step events; yaw = heading smoothed
-   in time.  The height is then lowered where a leg could not reach its
-   foot (stance knee kept >= 4 deg), with a filter that never raises it.
-5. **Legs** are solved by the caller with two-link IK (:mod:`.pose`).
+1. **Footsteps** (:func:`plan_walk`, :func:`plan_footsteps`).  The path
+   (world xy polyline, from the A* planner) is parameterised by arc length
+   ``s``.  Step lengths follow the cadence law of :class:`MotionConfig` at
+   the walking speed, ramped up over the first ``accel_steps`` steps and
+   down over the last ones; the last step closes the feet side by side at
+   the path end.  Footprint ``i`` (the ankle of a flat foot) lies at
+   ``s = x_i`` offset sideways by half the step width, turned to the
+   heading there.  The heading follows the path tangent and blends into the
+   start yaw (first 0.8 m) and the requested end yaw (last 1.2 m; on short
+   paths half and 0.6 of the path), so a walker can turn to face away from
+   a seat in its last steps.
+2. **Timing** (:func:`plan_footsteps`, :func:`walk_labels`).  Step ``i``
+   lasts ``tau_i = 60 / cadence``; its swing foot lifts
+   ``2 * double_support * tau_i`` after the previous heel strike and lands
+   at ``T_i``; a step whose foot would swing faster than ``max_joint_step``
+   per frame (the outer foot of a tight turn) is slowed.  Phase: 0 at each
+   left heel strike, 0.5 at each right one, linear in between (one cycle
+   per stride).
+3. **Feet** (:func:`foot_stances`, :func:`foot_trajectory`,
+   :func:`swing_ankles`).  In stance a foot is fixed on its footprint; it
+   rolls over the heel after heel strike and over the toes before toe-off
+   (the pivot points stay on the floor, the toes stay flat), so stance feet
+   do not slide.  In swing the foot joint follows the path (beside it, as
+   its footprints do; in a turn it goes round the corner instead of cutting
+   it) with a smooth trapezoidal speed (:func:`swing_profile`: flat top, so
+   its peak speed is only ``SWING_PEAK_FACTOR`` above the mean) from its
+   toe-off to its heel-strike position while the foot pitches back; the
+   ankle follows, lifted by a bump sized so that the knee reaches
+   ``knee_swing_peak_deg`` early in swing, and raised further where the toe
+   or heel would come closer than ``foot_clearance`` to the floor.
+4. **Pelvis** (:func:`pelvis_path`, :func:`pelvis_height`).  Arc length of
+   the pelvis interpolated (monotone cubic) through the midpoints of the
+   feet at heel strikes; lateral sway towards the stance foot, vertical bob
+   (high in single support), obliquity and axial rotation as keyframes of
+   the step events; yaw = heading smoothed in time.  The height is then
+   lowered where a leg could not reach its foot (stance knee kept >= 4
+   deg), with a filter that never raises it (:func:`pelvis_below`).
+5. **Arms** (:func:`arm_swing`) swing against the legs, less in narrow
+   passages.
+6. **Legs** are solved by the caller with two-link IK (:mod:`.pose`).
 """
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import Callable
 
 import numpy as np
 from scipy.interpolate import PchipInterpolator
 from scipy.ndimage import gaussian_filter1d, maximum_filter1d
 
+from demos_ros.core.polyline import arc_lengths
 from demos_ros.core.procedural.config import MotionConfig
 from demos_ros.core.procedural.ik import distance_for_knee_angle, knee_angle_for_distance
 from demos_ros.core.procedural.skeleton import ANKLES, HIPS, KNEES, L_ANKLE, TOES, Skeleton, rot_x, rot_y, rot_z
 from demos_ros.core.procedural.stand import ELBOW_REST, Stand, smoothstep, standing_height, wrap
 from demos_ros.core.procedural.track import Track
 from demos_ros.core.procedural.upper import upper_body
+from demos_ros.core.rotations import yaw_of_matrix
 from demos_ros.core.states.anchor_state import AnchorState
 
 SIDE = np.array([1.0, -1.0])    # lateral sign of the left / right foot
@@ -76,24 +89,33 @@ class Footsteps:
     foot: np.ndarray     # (n+1,) int: 0 left / 1 right (index 0 unused)
     T: np.ndarray        # (n+1,) s heel-strike times; T[0] = start of the first step
     tau: np.ndarray      # (n+1,) s step durations (tau[0] unused)
-    pos: np.ndarray      # (n+1, 3) ankle footprints (index 0 unused)
+    pos: np.ndarray      # (n+1, 3) world flat-foot ankle of each footprint (pos[0]: at s = 0)
     yaw: np.ndarray      # (n+1,) footprint yaws
     x: np.ndarray        # (n+1,) arc length of each footprint along the path (x[0] = 0)
-    ramp: np.ndarray     # (n+1,) step-length ramp factor in (0, 1]
+    ramp: np.ndarray     # (n+1,) step-length ramp factor in (0, 1] (ramp[0] = 0)
     lat: np.ndarray      # (n+1,) lateral offset of each footprint from the path (left +)
 
 
 class PathCurve:
-    """Arc-length parameterised polyline with floor heights and smoothed tangent yaw."""
+    """Arc-length parameterised polyline with floor heights and smoothed tangent yaw.
+
+    Arc lengths come from :func:`demos_ros.core.polyline.arc_lengths`; points
+    are interpolated with ``np.interp`` (``polyline.point_at`` rounds
+    differently in the last bit, and the generated motions are kept
+    bit-identical).
+    """
 
     def __init__(self, xy: np.ndarray, z: np.ndarray):
         xy = np.asarray(xy, dtype=np.float64)
+        z = np.asarray(z, dtype=np.float64)
         if xy.ndim != 2 or xy.shape[0] < 2 or xy.shape[1] != 2:
             raise WalkError(f"walk: the path must be (P >= 2, 2) points, got {xy.shape}")
+        if z.shape != xy.shape[:1]:
+            raise WalkError(f"walk: the path heights must be ({xy.shape[0]},), one per point, got {z.shape}")
         seg = np.linalg.norm(np.diff(xy, axis=0), axis=1)
         keep = np.concatenate([[True], seg > 1e-6])
-        self.xy, self.z = xy[keep], np.asarray(z, dtype=np.float64)[keep]
-        self.s = np.concatenate([[0.0], np.cumsum(seg[seg > 1e-6])])
+        self.xy, self.z = xy[keep], z[keep]                # (P', 2), (P',) without repeated points
+        self.s = arc_lengths(self.xy)                      # (P',)
         self.length = float(self.s[-1])
         n = max(2, int(np.ceil(self.length / 0.02)) + 1)
         sg = np.linspace(0.0, self.length, n)
@@ -109,9 +131,11 @@ class PathCurve:
         return np.stack([np.interp(s, self.s, self.xy[:, 0]), np.interp(s, self.s, self.xy[:, 1])], -1)
 
     def floor(self, s: np.ndarray) -> np.ndarray:
+        """(N,) floor height at arc lengths (N,)."""
         return np.interp(s, self.s, self.z)
 
     def tangent_yaw(self, s: np.ndarray) -> np.ndarray:
+        """(N,) unwrapped path tangent yaw, smoothed over ~0.1 m, at arc lengths (N,)."""
         return np.interp(s, self._sg, self._yaw)
 
 
@@ -344,30 +368,49 @@ def _pivot_pose(pos, yaw, pitch, pivot):
     return pw - np.einsum("nij,nj->ni", Rf, pivot), Rf
 
 
-def foot_trajectory(sk: Skeleton, cfg: MotionConfig, stances: list[tuple], times: np.ndarray,
-                    side: int, path: FootJointPath):
-    """One foot (``side`` 0 left, 1 right) over ``times (T,)``.
+@dataclass(frozen=True)
+class FootStances:
+    """The stances of one foot in time order: stance k stands on footprint ``pos[k]``
+    from heel strike ``land[k]`` to toe-off ``lift[k]``; the foot swings in between."""
 
-    ``stances``: list of ``(land, lift, pos (3,), yaw, tau_land, tau_lift, x,
-    lat)`` in time order (``land = -inf`` for a foot already standing, ``lift =
-    inf`` for one that stays; ``x``, ``lat``: where the footprint lies along and
-    beside the path).  In swing the foot joint follows ``path``.  Returns
-    ``ankle (T, 3), foot_R (T, 3, 3), toe (T,), swing_u (T,) (NaN in stance),
-    swing_k (T,) int (-1 in stance), contact (T,) bool``.
+    land: np.ndarray      # (K,) s heel strike (-inf for a foot already standing)
+    lift: np.ndarray      # (K,) s toe-off (inf for a foot that stays)
+    pos: np.ndarray       # (K, 3) world flat-foot ankle on the footprint
+    yaw: np.ndarray       # (K,) footprint yaw
+    tau_land: np.ndarray  # (K,) s duration of the step that lands here (0 for the standing start)
+    tau_lift: np.ndarray  # (K,) s duration of the step that lifts off here (1 where none does)
+    x: np.ndarray         # (K,) arc length of the footprint along the path
+    lat: np.ndarray       # (K,) lateral offset of the footprint from the path (left +)
+
+
+@dataclass(frozen=True)
+class FootMotion:
+    """One foot over the frames of a walk (:func:`foot_trajectory`)."""
+
+    ankle: np.ndarray     # (F, 3) world ankle (before the swing lift of :func:`swing_ankles`)
+    foot_R: np.ndarray    # (F, 3, 3) world foot orientation
+    toe: np.ndarray       # (F,) toe-joint pitch (rad, negative = toes bent up)
+    swing_u: np.ndarray   # (F,) share of the swing done, in [0, 1] (NaN in stance)
+    swing_k: np.ndarray   # (F,) int stance the swing leaves (-1 in stance)
+    contact: np.ndarray   # (F,) bool foot in stance (on its footprint)
+
+
+def foot_trajectory(sk: Skeleton, cfg: MotionConfig, stances: FootStances, times: np.ndarray,
+                    side: int, path: FootJointPath) -> FootMotion:
+    """One foot (``side`` 0 left, 1 right) over ``times (F,)``, from its ``stances``.
+
+    In stance the foot rolls over the heel after ``land`` and over the toes
+    before ``lift``; in swing its foot joint follows ``path``.
     """
     Tn = len(times)
     joint = sk.rest[TOES[side]] - sk.rest[ANKLES[side]]         # (3,) foot joint from the ankle, foot frame
-    land = np.array([s[0] for s in stances])
-    lift = np.array([s[1] for s in stances])
-    pos = np.array([s[2] for s in stances])
-    yaw = np.array([s[3] for s in stances])
-    xs = np.array([s[6] for s in stances])
-    lats = np.array([s[7] for s in stances])
-    hr = 0.12 * np.array([s[4] for s in stances])             # heel-rocker durations
-    tr = np.minimum(0.45 * np.array([s[5] for s in stances]), 0.45 * (lift - land))
+    land, lift, pos, yaw = stances.land, stances.lift, stances.pos, stances.yaw
+    xs, lats = stances.x, stances.lat
+    hr = 0.12 * stances.tau_land                                # (K,) heel-rocker durations
+    tr = np.minimum(0.45 * stances.tau_lift, 0.45 * (lift - land))  # (K,) toe-rocker durations
     psi_to = np.deg2rad(cfg.toe_off_pitch_deg)
     psi_hs = np.deg2rad(cfg.heel_strike_pitch_deg)
-    k = np.clip(np.searchsorted(land, times, side="right") - 1, 0, len(stances) - 1)
+    k = np.clip(np.searchsorted(land, times, side="right") - 1, 0, len(land) - 1)
     in_stance = times <= lift[k]
     ankle = np.empty((Tn, 3))
     foot_R = np.empty((Tn, 3, 3))
@@ -394,7 +437,7 @@ def foot_trajectory(sk: Skeleton, cfg: MotionConfig, stances: list[tuple], times
     swing_k = np.full(Tn, -1)
     if sw.any():
         tw, kw = times[sw], k[sw]
-        kn = np.minimum(kw + 1, len(stances) - 1)
+        kn = np.minimum(kw + 1, len(land) - 1)
         u = np.clip((tw - lift[kw]) / (land[kn] - lift[kw]), 0.0, 1.0)
         a0, R0 = _pivot_pose(pos[kw], yaw[kw], np.full(len(tw), psi_to), toep[:len(tw)])
         a1, R1 = _pivot_pose(pos[kn], yaw[kn], np.full(len(tw), -psi_hs), heel[:len(tw)])
@@ -419,7 +462,7 @@ def foot_trajectory(sk: Skeleton, cfg: MotionConfig, stances: list[tuple], times
         foot_R[sw] = Rf
         toe[sw] = -psi_to * (1.0 - smoothstep(u / 0.3))
         swing_u[sw], swing_k[sw] = u, kw
-    return ankle, foot_R, toe, swing_u, swing_k, in_stance
+    return FootMotion(ankle, foot_R, toe, swing_u, swing_k, in_stance)
 
 
 def pelvis_below(z_nom: np.ndarray, feasible: np.ndarray, width: int = 5,
@@ -448,67 +491,95 @@ def _keys(times, key_t, key_v):
     return out, f
 
 
-def walk_track(sk: Skeleton, cfg: MotionConfig, start: Stand, path_xy: np.ndarray,
-               path_z: np.ndarray, speed: float, end_yaw: float | None = None,
-               first_foot: int = 0, floor_fn=None, clearance_fn=None) -> tuple[Track, Stand]:
-    """Walk from ``start`` along ``path_xy (P, 2)`` (floor heights ``path_z (P,)``).
+@dataclass(frozen=True)
+class WalkPlan:
+    """Where and when a walk steps, on the frame clock (the first stage of :func:`walk_track`)."""
 
-    The path should start at the pelvis of ``start``.  Returns the track
-    (frames at ``(k + 1) / fps``) and the standing state at its end, facing
-    ``end_yaw`` (default: the path's end tangent).  ``floor_fn`` maps xy
-    points (N, 2) to the floor height under them (NaN where unknown; default:
-    the path's height), used for the swing-foot clearance over steps.
-    ``clearance_fn`` maps xy points (N, 2) to the free distance around them
-    (m); in passages narrower than a swinging arm the arm swing is damped.
-    """
-    fps = cfg.fps
-    curve = PathCurve(path_xy, path_z)
-    L = curve.length
-    if L < 0.05:
-        raise WalkError(f"walk: the path is only {L:.3f} m long; stand or turn instead")
+    curve: PathCurve
+    heading: Callable[[np.ndarray], np.ndarray]  # h(s): (N,) arc lengths -> (N,) body yaw
+    speed: float            # m/s, the requested speed clamped to :func:`max_speed`
+    steps: Footsteps        # n steps (:func:`plan_footsteps`)
+    ds: np.ndarray          # (n+1,) s from the heel strike before step i to its toe-off
+    T_end: float            # s, end of the walk: last heel strike + SETTLE
+    times: np.ndarray       # (F,) s frame times (k + 1) / fps
+
+    @property
+    def n(self) -> int:
+        """Number of steps."""
+        return len(self.steps.T) - 1
+
+
+@dataclass(frozen=True)
+class PelvisPath:
+    """The pelvis along the walk before its height is fitted to the legs (:func:`pelvis_path`)."""
+
+    s: np.ndarray       # (F,) arc length along the path
+    xy: np.ndarray      # (F, 2) world position, swaying towards the stance foot
+    z_nom: np.ndarray   # (F,) nominal height: floor + standing height - crouch + bob
+    R: np.ndarray       # (F, 3, 3) world orientation (yaw + axial rotation, obliquity, tilt)
+    yaw: np.ndarray     # (F,) heading, smoothed in time
+    rot: np.ndarray     # (F,) rad, axial rotation (left +)
+    amp: np.ndarray     # (F,) gait intensity: 1 at 1.3 m/s, clipped to [0, 1.25]
+
+
+@dataclass(frozen=True)
+class WalkLabels:
+    """Ground-truth labels of a walk (:func:`walk_labels`)."""
+
+    states: np.ndarray   # (F,) int8 AnchorState: LOCOMOTION while stepping, IDLE otherwise
+    phase: np.ndarray    # (F,) float32 locomotion phase in [0, 1), 0 outside locomotion
+    cycles: np.ndarray   # (F,) unwrapped phase (gait cycles), which also drives the arm swing
+    contact: np.ndarray  # (F, 4) bool planned anchors: left foot, right foot, gluteus, back
+
+
+def plan_walk(sk: Skeleton, cfg: MotionConfig, start: Stand, curve: PathCurve, speed: float,
+              end_yaw: float | None, first_foot: int, floor_fn=None) -> WalkPlan:
+    """Stage 1: heading profile, footsteps (:func:`plan_footsteps`) and the frame clock."""
     heading = heading_profile(curve, start.yaw, end_yaw)
     speed = min(float(speed), max_speed(cfg))
     fs = plan_footsteps(sk, cfg, curve, heading, speed, first_foot, floor_fn, start.feet)
-    n = len(fs.T) - 1
-    ds = 2.0 * double_support(cfg, speed) * fs.tau                   # (n+1,) double-support durations
-    T_end = fs.T[n] + SETTLE
-    F = int(np.ceil(T_end * fps))
-    times = (np.arange(F) + 1) / fps                          # (F,)
+    ds = 2.0 * double_support(cfg, speed) * fs.tau                   # (n+1,)
+    T_end = fs.T[-1] + SETTLE
+    F = int(np.ceil(T_end * cfg.fps))
+    times = (np.arange(F) + 1) / cfg.fps                            # (F,)
+    return WalkPlan(curve, heading, speed, fs, ds, T_end, times)
 
-    # ---- feet
-    stances = {0: [], 1: []}
-    h0 = float(heading(np.array([0.0]))[0])
-    for f in (0, 1):
-        steps = [i for i in range(1, n + 1) if fs.foot[i] == f]
-        first_lift = (fs.T[steps[0] - 1] + ds[steps[0]]) if steps else np.inf
-        rel = start.feet[f, :2] - curve.at(np.array([0.0]))[0]
-        lat0 = float(-np.sin(h0) * rel[0] + np.cos(h0) * rel[1])     # the start foot beside the path
-        stances[f].append((-np.inf, first_lift, start.feet[f], start.feet_yaw[f], 0.0,
-                           fs.tau[steps[0]] if steps else 1.0, 0.0, lat0))
-        for a, i in enumerate(steps):
-            nxt = steps[a + 1] if a + 1 < len(steps) else None
-            lift = fs.T[nxt - 1] + ds[nxt] if nxt is not None else np.inf
-            stances[f].append((fs.T[i], lift, fs.pos[i], fs.yaw[i], fs.tau[i],
-                               fs.tau[nxt] if nxt is not None else 1.0, fs.x[i], fs.lat[i]))
-    feet = [foot_trajectory(sk, cfg, stances[f], times, f, FootJointPath(sk, curve, heading, f))
-            for f in (0, 1)]
-    ankle = np.stack([feet[0][0], feet[1][0]], axis=1)        # (F, 2, 3)
-    foot_R = np.stack([feet[0][1], feet[1][1]], axis=1)       # (F, 2, 3, 3)
-    toe = np.stack([feet[0][2], feet[1][2]], axis=1)          # (F, 2)
 
-    # ---- pelvis keyframes
+def foot_stances(plan: WalkPlan, start: Stand, side: int) -> FootStances:
+    """Stage 2a: the stances of foot ``side``: the standing start, then each of its footprints."""
+    fs, ds, n = plan.steps, plan.ds, plan.n
+    steps = [i for i in range(1, n + 1) if fs.foot[i] == side]
+    h0 = float(plan.heading(np.array([0.0]))[0])
+    first_lift = (fs.T[steps[0] - 1] + ds[steps[0]]) if steps else np.inf
+    rel = start.feet[side, :2] - plan.curve.at(np.array([0.0]))[0]
+    lat0 = float(-np.sin(h0) * rel[0] + np.cos(h0) * rel[1])          # the start foot beside the path
+    rows = [(-np.inf, first_lift, start.feet[side], start.feet_yaw[side], 0.0,
+             fs.tau[steps[0]] if steps else 1.0, 0.0, lat0)]
+    for a, i in enumerate(steps):
+        nxt = steps[a + 1] if a + 1 < len(steps) else None
+        lift = fs.T[nxt - 1] + ds[nxt] if nxt is not None else np.inf
+        rows.append((fs.T[i], lift, fs.pos[i], fs.yaw[i], fs.tau[i],
+                     fs.tau[nxt] if nxt is not None else 1.0, fs.x[i], fs.lat[i]))
+    land, lift, pos, yaw, tau_land, tau_lift, x, lat = (np.array(col) for col in zip(*rows))
+    return FootStances(land, lift, pos, yaw, tau_land, tau_lift, x, lat)
+
+
+def pelvis_path(sk: Skeleton, cfg: MotionConfig, plan: WalkPlan) -> PelvisPath:
+    """Stage 3: the pelvis keyframed on the step events (see the module doc, 4.)."""
+    fs, ds, n, times, curve = plan.steps, plan.ds, plan.n, plan.times, plan.curve
+    L, T_end, F = curve.length, plan.T_end, len(plan.times)
     x = fs.x
     kt = [0.0, fs.T[0]] + [fs.T[i] for i in range(1, n)] + [fs.T[n], T_end]
     kv = [0.0, 0.0] + [0.5 * (x[i - 1] + x[i]) for i in range(1, n)] + [L, L]
     s_t, s_f = _keys(times, kt, kv)
-    v_t = np.nan_to_num(s_f.derivative()(np.clip(times, kt[0], kt[-1])))
-    mid = np.array([fs.T[i - 1] + 0.5 * (ds[i] + fs.tau[i]) for i in range(1, n + 1)])
+    v_t = np.nan_to_num(s_f.derivative()(np.clip(times, kt[0], kt[-1])))     # (F,) m/s
+    mid = np.array([fs.T[i - 1] + 0.5 * (ds[i] + fs.tau[i]) for i in range(1, n + 1)])  # (n,) mid-swing
     stance_side = SIDE[1 - fs.foot[1:]]                       # (n,) the foot that stays down
     r = fs.ramp[1:]
     edge_t = [0.0, fs.T[0], fs.T[n], T_end]
     zeros4 = [0.0] * 4
     sway, _ = _keys(times, edge_t + list(mid), zeros4 + list(cfg.pelvis_sway * stance_side * r))
-    strikes = np.array([fs.T[i] for i in range(1, n)])
+    strikes = np.array([fs.T[i] for i in range(1, n)])       # (n-1,)
     bob, _ = _keys(times, edge_t + list(mid) + list(strikes),
                    zeros4 + list(cfg.pelvis_bob * r) + list(-cfg.pelvis_bob * r[:-1]))
     obl, _ = _keys(times, edge_t + list(mid),
@@ -516,46 +587,64 @@ def walk_track(sk: Skeleton, cfg: MotionConfig, start: Stand, path_xy: np.ndarra
     rot, _ = _keys(times, edge_t + list(strikes),
                    zeros4 + list(-np.deg2rad(cfg.pelvis_rotation_deg) * SIDE[fs.foot[1:n]] * r[:-1]))
     amp = np.clip(v_t / 1.3, 0.0, 1.25)                       # (F,) gait intensity
-    yaw = heading(s_t)
-    yaw = gaussian_filter1d(np.concatenate([[yaw[0]] * 8, yaw]), cfg.yaw_smoothing * fps,
+    yaw = plan.heading(s_t)
+    yaw = gaussian_filter1d(np.concatenate([[yaw[0]] * 8, yaw]), cfg.yaw_smoothing * cfg.fps,
                             mode="nearest")[8:]
     tilt = np.deg2rad(3.0) * np.minimum(amp, 1.0)
     R = rot_z(yaw + rot) @ rot_x(obl) @ rot_y(tilt)           # (F, 3, 3)
-    p = curve.at(s_t)
+    p = curve.at(s_t)                                         # (F, 2)
     c, sn = np.cos(yaw), np.sin(yaw)
-    t = np.empty((F, 3))
-    t[:, 0] = p[:, 0] - sn * sway
-    t[:, 1] = p[:, 1] + c * sway
+    xy = np.empty((F, 2))
+    xy[:, 0] = p[:, 0] - sn * sway
+    xy[:, 1] = p[:, 1] + c * sway
     z_nom = curve.floor(s_t) + standing_height(sk, cfg) - WALK_CROUCH * np.minimum(amp, 1.0) + bob
+    return PelvisPath(s_t, xy, z_nom, R, yaw, rot, amp)
 
-    # ---- pelvis height: lower where a leg cannot reach its foot
-    d_max = np.array([distance_for_knee_angle(sk.rest[KNEES[f]] - sk.rest[HIPS[f]],
-                                              sk.rest[ANKLES[f]] - sk.rest[KNEES[f]],
-                                              np.array([MIN_KNEE_STANCE]))[0] for f in (0, 1)])
-    feasible = np.full(F, np.inf)
+
+def pelvis_height(sk: Skeleton, pelvis: PelvisPath, feet: tuple[FootMotion, FootMotion]) -> np.ndarray:
+    """Stage 4: (F,) pelvis height, lowered (:func:`pelvis_below`) where a leg cannot reach its foot.
+
+    A foot on the ground, or reaching for it in late swing (the knee
+    extends), holds the pelvis down to where its leg, knee bent
+    ``MIN_KNEE_STANCE``, reaches the ankle; in early swing the knee flexes
+    and lifts the foot to its leg instead (:func:`swing_ankles`).
+    """
+    feasible = np.full(len(pelvis.z_nom), np.inf)             # (F,)
     for f in (0, 1):
-        o = np.einsum("tij,j->ti", R, sk.rest[HIPS[f]])       # (F, 3) hip offset, world
-        hxy = t[:, :2] + o[:, :2] - ankle[:, f, :2]
-        rad = np.sqrt(np.maximum(d_max[f] ** 2 - np.sum(hxy ** 2, -1), 1e-6))
-        # a foot on the ground, or reaching for it in late swing (the knee extends),
-        # holds the pelvis down; in early swing the knee flexes and lifts the foot
-        # to its leg instead (see the swing height below)
-        holds = feet[f][5] | (np.nan_to_num(feet[f][3], nan=0.0) > LATE_SWING)
-        feasible = np.minimum(feasible, np.where(holds, ankle[:, f, 2] - o[:, 2] + rad, np.inf))
-    t[:, 2] = pelvis_below(z_nom, feasible)
+        d_max = distance_for_knee_angle(sk.rest[KNEES[f]] - sk.rest[HIPS[f]],
+                                        sk.rest[ANKLES[f]] - sk.rest[KNEES[f]],
+                                        np.array([MIN_KNEE_STANCE]))[0]
+        o = np.einsum("tij,j->ti", pelvis.R, sk.rest[HIPS[f]])   # (F, 3) hip offset, world
+        hxy = pelvis.xy + o[:, :2] - feet[f].ankle[:, :2]          # (F, 2) hip over the ankle
+        rad = np.sqrt(np.maximum(d_max ** 2 - np.sum(hxy ** 2, -1), 1e-6))
+        holds = feet[f].contact | (np.nan_to_num(feet[f].swing_u, nan=0.0) > LATE_SWING)
+        feasible = np.minimum(feasible, np.where(holds, feet[f].ankle[:, 2] - o[:, 2] + rad, np.inf))
+    return pelvis_below(pelvis.z_nom, feasible)
 
-    # ---- swing height: the knee follows a flexion curve peaking at knee_swing_peak_deg
+
+def swing_ankles(sk: Skeleton, cfg: MotionConfig, plan: WalkPlan, pelvis: PelvisPath, t: np.ndarray,
+                 feet: tuple[FootMotion, FootMotion], floor_fn=None) -> np.ndarray:
+    """Stage 5: (F, 2, 3) ankles with the swinging feet lifted.
+
+    The swing knee follows a flexion curve from its toe-off angle up to
+    ``knee_swing_peak_deg`` (at ``swing_peak_at`` of the swing) and down to
+    its heel-strike angle; the ankle is raised to where the leg of the pelvis
+    at ``t (F, 3)`` puts it, then further where the heel, toe, toe tip or
+    points just ahead of / behind the foot would come closer than
+    ``foot_clearance`` to the floor (``floor_fn``, else the path's height).
+    """
+    ankle = np.stack([feet[0].ankle, feet[1].ankle], axis=1)   # (F, 2, 3)
     k_pk = np.deg2rad(cfg.knee_swing_peak_deg)
     up = cfg.swing_peak_at
     for f in (0, 1):
-        su, sid = feet[f][3], feet[f][4]
+        su, sid = feet[f].swing_u, feet[f].swing_k
         sw = sid >= 0
         if not sw.any():
             continue
         u1 = sk.rest[KNEES[f]] - sk.rest[HIPS[f]]
         u2 = sk.rest[ANKLES[f]] - sk.rest[KNEES[f]]
-        hip = t[sw] + np.einsum("tij,j->ti", R[sw], sk.rest[HIPS[f]])     # (S, 3)
-        a = ankle[sw, f]
+        hip = t[sw] + np.einsum("tij,j->ti", pelvis.R[sw], sk.rest[HIPS[f]])     # (S, 3)
+        a = ankle[sw, f]                                                          # (S, 3)
         horiz2 = np.sum((hip[:, :2] - a[:, :2]) ** 2, -1)
         k_base = knee_angle_for_distance(u1, u2, np.linalg.norm(hip - a, axis=-1))
         ids = sid[sw]
@@ -571,64 +660,113 @@ def walk_track(sk: Skeleton, cfg: MotionConfig, start: Stand, path_xy: np.ndarra
         ok = d_want ** 2 > horiz2 + 1e-4
         z_want = hip[:, 2] - np.sqrt(np.where(ok, d_want ** 2 - horiz2, 1.0))
         a[:, 2] = np.where(ok, np.maximum(z_want, a[:, 2]), a[:, 2])
-        # clearance of heel, toe and toe tip above the floor
-        # heel, toe, toe tip and points just ahead of / behind the foot (a kerb's face
-        # must be cleared before the toes are over it)
+        # clearance of heel, toe, toe tip and points just ahead of / behind the foot
+        # (a kerb's face must be cleared before the toes are over it)
         pts = np.stack([sk.heel, sk.toe, sk.toe_tip, sk.toe_tip + np.array([LOOK_AHEAD, 0.0, 0.0]),
                         sk.heel - np.array([0.5 * LOOK_AHEAD, 0.0, 0.0])])  # (5, 3) foot frame
-        wpts = a[:, None] + np.einsum("tij,kj->tki", foot_R[sw, f], pts)  # (S, 3, 3)
-        floor = np.broadcast_to(curve.floor(s_t[sw])[:, None], wpts.shape[:2])
+        wpts = a[:, None] + np.einsum("tij,kj->tki", feet[f].foot_R[sw], pts)  # (S, 5, 3)
+        floor = np.broadcast_to(plan.curve.floor(pelvis.s[sw])[:, None], wpts.shape[:2])  # (S, 5)
         if floor_fn is not None:
             under = np.asarray(floor_fn(wpts[..., :2].reshape(-1, 2)), dtype=np.float64).reshape(wpts.shape[:2])
             floor = np.where(np.isfinite(under), np.maximum(under, floor), floor)
-        gap = (wpts[..., 2] - floor).min(1)
+        gap = (wpts[..., 2] - floor).min(1)                                      # (S,)
         win = smoothstep(u / 0.15) * smoothstep((1.0 - u) / 0.15)
         a[:, 2] += gaussian_filter1d(np.maximum(cfg.foot_clearance - gap, 0.0) * win, 1.0)
         ankle[sw, f] = a
+    return ankle
 
-    # ---- labels
-    # locomotion: from the first heel rise (toe rocker before the first lift) to
-    # the end of the last heel rocker, while some foot is off its flat anchor
+
+def walk_labels(plan: WalkPlan, feet: tuple[FootMotion, FootMotion]) -> WalkLabels:
+    """Stage 6: anchor states, locomotion phase and planned foot contacts.
+
+    Locomotion lasts from the first heel rise (toe rocker before the first
+    lift) to the end of the last heel rocker.  The phase is 0 at each left
+    heel strike and 0.5 at each right one, linear in between, and runs on
+    (at the first / last step's rate) before the first and after the last
+    heel strike.
+    """
+    fs, ds, n, times = plan.steps, plan.ds, plan.n, plan.times
     t_lo = max(0.0, fs.T[0] + ds[1] - 0.45 * fs.tau[1])
     t_hi = fs.T[n] + 0.12 * fs.tau[n]
     loco = (times >= t_lo) & (times < t_hi)
     states = np.where(loco, AnchorState.LOCOMOTION, AnchorState.IDLE).astype(np.int8)
-    u_keys = np.concatenate([[0.0], np.cumsum(np.full(n, 0.5))])  # unwrapped phase at T[0..n]
+    u_keys = np.concatenate([[0.0], np.cumsum(np.full(n, 0.5))])  # (n+1,) unwrapped phase at T[0..n]
     u_keys += (0.0 if fs.foot[1] == 0 else 0.5) - 0.5
     u = np.interp(times, fs.T, u_keys)
-    # the phase runs on (at the first / last step's rate) from the first heel rise
-    # before T[0] and through the last heel rocker after T[n]
     u = u + np.minimum(times - fs.T[0], 0.0) * 0.5 / fs.tau[1] + np.maximum(times - fs.T[n], 0.0) * 0.5 / fs.tau[n]
     phase = np.where(loco, np.mod(u, 1.0), 0.0).astype(np.float32)
     phase[phase >= 1.0] = 0.0
-    contact = np.zeros((F, 4), bool)
-    contact[:, 0], contact[:, 1] = feet[0][5], feet[1][5]
+    contact = np.zeros((len(times), 4), bool)
+    contact[:, 0], contact[:, 1] = feet[0].contact, feet[1].contact
+    return WalkLabels(states, phase, u, contact)
 
-    # ---- upper body: arms swing against the legs
-    A = np.deg2rad(cfg.arm_swing_deg) * amp
+
+def arm_swing(cfg: MotionConfig, pelvis: PelvisPath, cycles: np.ndarray, t: np.ndarray,
+              clearance_fn=None) -> np.ndarray:
+    """Stage 7: (F, 22, 3, 3) upper-body local rotations; the arms swing against the legs.
+
+    The swing grows with the gait intensity and, with ``clearance_fn``, is
+    damped where the free space around the pelvis at ``t (F, 3)`` is below
+    ``ARM_CLEAR_MIN + ARM_CLEAR_RANGE``.
+    """
+    F = len(t)
+    A = np.deg2rad(cfg.arm_swing_deg) * pelvis.amp            # (F,) rad shoulder swing amplitude
     if clearance_fn is not None:
         clear = np.asarray(clearance_fn(t[:, :2]), dtype=np.float64)
         clear = np.where(np.isfinite(clear), clear, 1.0)
         A = A * gaussian_filter1d(smoothstep((clear - ARM_CLEAR_MIN) / ARM_CLEAR_RANGE), 3.0)
-    sh_l = -A * np.cos(2 * np.pi * u)
+    sh_l = -A * np.cos(2 * np.pi * cycles)
     sh_r = -sh_l
     e_walk = np.deg2rad(cfg.elbow_flexion_deg)
-    a1 = np.minimum(amp, 1.0)
+    a1 = np.minimum(pelvis.amp, 1.0)
     el_l = ELBOW_REST + (e_walk - ELBOW_REST) * a1 + 0.5 * np.maximum(sh_l, 0.0)
     el_r = ELBOW_REST + (e_walk - ELBOW_REST) * a1 + 0.5 * np.maximum(sh_r, 0.0)
-    local = upper_body(F, sh_l, sh_r, el_l, el_r, trunk_pitch=np.deg2rad(2.0) * a1,
-                       trunk_yaw=-0.7 * rot)
+    return upper_body(F, sh_l, sh_r, el_l, el_r, trunk_pitch=np.deg2rad(2.0) * a1,
+                      trunk_yaw=-0.7 * pelvis.rot)
+
+
+def end_stand(plan: WalkPlan) -> Stand:
+    """The standing state after the closing step: the last two footprints, facing the end heading."""
+    fs, n, L = plan.steps, plan.n, plan.curve.length
+    left_last = fs.foot[n - 1] == 0                           # step n-1 is the left foot's
+    return Stand(np.stack([fs.pos[n - 1] if left_last else fs.pos[n],
+                           fs.pos[n] if fs.foot[n] == 1 else fs.pos[n - 1]]),
+                 np.array([fs.yaw[n - 1], fs.yaw[n]])[[0, 1] if left_last else [1, 0]],
+                 float(plan.heading(np.array([L]))[0]), float(plan.curve.floor(L)))
+
+
+def walk_track(sk: Skeleton, cfg: MotionConfig, start: Stand, path_xy: np.ndarray,
+               path_z: np.ndarray, speed: float, end_yaw: float | None = None,
+               first_foot: int = 0, floor_fn=None, clearance_fn=None) -> tuple[Track, Stand]:
+    """Walk from ``start`` along ``path_xy (P, 2)`` (floor heights ``path_z (P,)``).
+
+    The path should start at the pelvis of ``start``.  Returns the track
+    (frames at ``(k + 1) / fps``) and the standing state at its end, facing
+    ``end_yaw`` (default: the path's end tangent).  ``floor_fn`` maps xy
+    points (N, 2) to the floor height under them (NaN where unknown; default:
+    the path's height), used for the footprints and the swing-foot clearance
+    over steps.  ``clearance_fn`` maps xy points (N, 2) to the free distance
+    around them (m); in passages narrower than a swinging arm the arm swing
+    is damped.  The stages: :func:`plan_walk`, :func:`foot_stances` and
+    :func:`foot_trajectory`, :func:`pelvis_path`, :func:`pelvis_height`,
+    :func:`swing_ankles`, :func:`walk_labels`, :func:`arm_swing`.
+    """
+    curve = PathCurve(path_xy, path_z)
+    if curve.length < 0.05:
+        raise WalkError(f"walk: the path is only {curve.length:.3f} m long; stand or turn instead")
+    plan = plan_walk(sk, cfg, start, curve, speed, end_yaw, first_foot, floor_fn)
+    feet = tuple(foot_trajectory(sk, cfg, foot_stances(plan, start, f), plan.times, f,
+                                 FootJointPath(sk, curve, plan.heading, f)) for f in (0, 1))
+    pelvis = pelvis_path(sk, cfg, plan)
+    t = np.concatenate([pelvis.xy, pelvis_height(sk, pelvis, feet)[:, None]], axis=1)   # (F, 3)
+    ankle = swing_ankles(sk, cfg, plan, pelvis, t, feet, floor_fn)                       # (F, 2, 3)
+    labels = walk_labels(plan, feet)
+    local = arm_swing(cfg, pelvis, labels.cycles, t, clearance_fn)
+    foot_R = np.stack([feet[0].foot_R, feet[1].foot_R], axis=1)                         # (F, 2, 3, 3)
+    F = len(t)
     pole = np.stack([np.stack([np.cos(y), np.sin(y), np.zeros(F)], -1)
-                     for y in (yaw_of(foot_R[:, 0]), yaw_of(foot_R[:, 1]))], axis=1)
-    track = Track(t=t, R=R, ankle=ankle, foot_R=foot_R, toe=toe, pole=pole, local=local,
-                  ik_weight=np.ones(F), states=states, phase=phase, contact=contact)
-    end = Stand(np.stack([fs.pos[n - 1] if fs.foot[n - 1] == 0 else fs.pos[n],
-                          fs.pos[n] if fs.foot[n] == 1 else fs.pos[n - 1]]),
-                np.array([fs.yaw[n - 1], fs.yaw[n]])[[0, 1] if fs.foot[n - 1] == 0 else [1, 0]],
-                float(heading(np.array([L]))[0]), float(curve.floor(L)))
-    return track, end
-
-
-def yaw_of(R: np.ndarray) -> np.ndarray:
-    """(T, 3, 3) -> (T,) heading of the x axis."""
-    return np.arctan2(R[:, 1, 0], R[:, 0, 0])
+                     for y in (yaw_of_matrix(foot_R[:, 0]), yaw_of_matrix(foot_R[:, 1]))], axis=1)  # (F, 2, 3)
+    track = Track(t=t, R=pelvis.R, ankle=ankle, foot_R=foot_R,
+                  toe=np.stack([feet[0].toe, feet[1].toe], axis=1), pole=pole, local=local,
+                  ik_weight=np.ones(F), states=labels.states, phase=labels.phase, contact=labels.contact)
+    return track, end_stand(plan)
