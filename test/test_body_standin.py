@@ -68,6 +68,21 @@ def test_regressor_reproduces_rest_joints(st):
     assert Jr.min() >= 0
 
 
+def test_every_joint_is_regressed_from_one_part_of_its_own_limb(st):
+    """Each joint comes from the rings of one part, driven by the joint itself or its parent
+    (the forearm carries the wrist, the shin the ankle)."""
+    Jr = st.arrays["J_regressor"]
+    W = st.arrays["weights"]
+    for j, name in enumerate(J.JOINT_NAMES):
+        parts = np.unique(st.part_of_vertex[Jr[j] > 0])
+        assert len(parts) == 1, (name, [st.part_names[p] for p in parts])
+        on_part = st.part_of_vertex == parts[0]
+        bone = np.bincount(W[on_part].argmax(1), minlength=J.NUM_JOINTS).argmax()   # the part's own bone
+        assert bone in (j, J.PARENTS[j]), (name, st.part_names[parts[0]], J.JOINT_NAMES[bone])
+        side = st.part_names[parts[0]][0]
+        assert side == ("L" if name.startswith("left") else "R" if name.startswith("right") else "C"), name
+
+
 def test_regressed_joints_follow_shape(st):
     Jr = st.arrays["J_regressor"].astype(np.float64)
     v = st.arrays["v_template"].astype(np.float64)

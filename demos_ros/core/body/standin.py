@@ -307,101 +307,204 @@ def _signed_volume(v: np.ndarray, f: np.ndarray) -> float:
     return float(np.einsum("ij,ij->i", a, np.cross(b, c)).sum() / 6.0)
 
 
-def _part_specs(prop: Proportions, joints: np.ndarray, tips: np.ndarray,
-                floor_y: float, fill: tuple[int, int, int, int]) -> list[_Part]:
-    """Every part of the left side and the middle; ``fill`` sets chest/head resolution."""
-    s = prop.stature / 1.70
-    g = prop.girth * s
-    jp = lambda name: joints[J.JOINT_INDEX[name]]  # noqa: E731
-    X, Y, Z = (1.0, 0.0, 0.0), (0.0, 1.0, 0.0), (0.0, 0.0, 1.0)
-    up = np.array(Y)
-    parts: list[_Part] = []
-    add = parts.append
-    chest_r, chest_s, head_r, head_s = fill
+@dataclass(frozen=True)
+class _Size:
+    """One cross-section semi-axis of the table below: ``coef`` times the
+    variant's ``unit``, then times each of ``then``, in order (resolved by
+    :func:`_part_specs`).
 
-    # --- torso (central; e1 = z so that x-mirror symmetry holds for any segs)
-    pel = jp("pelvis")
-    hw = prop.hip_scale
-    add(_Part("pelvis", "C", 0, pel - up * 0.12 * s, pel + up * 0.08 * s,
-              (0.11 * g, 0.165 * g * hw), (0.105 * g, 0.15 * g * hw), 20, 28, Z, p=0.55,
-              girth="torso", regress=(0,)))
-    add(_Part("abdomen", "C", 3, jp("spine1"), jp("spine2"), (0.105 * g, 0.145 * g),
-              (0.11 * g, 0.145 * g), 16, 28, Z, 0.04 * s, 0.04 * s, blend=0.05 * s,
-              girth="torso", regress=(3,)))
-    add(_Part("lower_chest", "C", 6, jp("spine2"), jp("spine3"), (0.11 * g, 0.15 * g),
-              (0.115 * g, 0.155 * g), 16, 28, Z, 0.04 * s, 0.04 * s, blend=0.05 * s,
-              girth="torso", regress=(6,)))
-    add(_Part("chest", "C", 9, jp("spine3"), jp("neck"), (0.115 * g, 0.16 * g),
-              (0.10 * g, 0.15 * g), chest_r, chest_s, Z, 0.04 * s, 0.05 * s, blend=0.05 * s,
-              girth="torso", regress=(9,)))
-    add(_Part("neck", "C", 12, jp("neck"), jp("head"), (0.05 * g, 0.055 * g),
-              (0.048 * g, 0.052 * g), 10, 20, Z, 0.04 * s, 0.03 * s, blend=0.03 * s,
-              girth="torso", regress=(12,)))
+    Units: ``"s"`` the stature scale (stature / 1.70 m), ``"g"`` girth x
+    stature scale, ``"gh"`` ``"g"`` then the hip scale, ``"head_x"`` /
+    ``"head_z"`` the head ellipsoid's semi-axis along x / z, ``"eye"`` the
+    eyeball radius.
+    """
+
+    coef: float
+    unit: str
+    then: tuple[float, ...] = ()
+
+
+def _s(c: float) -> _Size:
+    return _Size(c, "s")
+
+
+def _g(c: float) -> _Size:
+    return _Size(c, "g")
+
+
+def _gh(c: float) -> _Size:
+    return _Size(c, "gh")
+
+
+_Y, _Z = (0.0, 1.0, 0.0), (0.0, 0.0, 1.0)
+
+
+@dataclass(frozen=True)
+class _PartRow:
+    """One row of :data:`_PART_TABLE`: a part of the left side or the middle.
+
+    Joints are named as in :mod:`demos_ros.core.body.joints`; the axis ends
+    are joint names or landmarks of :func:`_axis_points`; lengths are in
+    metres of the neutral 1.70 m body (scaled with the stature).
+    """
+
+    name: str
+    side: str                          # "C" central, "L" left (mirrored into "R")
+    bone: str                          # joint whose rotation drives the part
+    axis: tuple[str, str]              # axis start and end: joint names or landmarks
+    w_a: tuple[_Size, _Size]           # cross-section semi-axes (along e1, e2) at the start
+    w_b: tuple[_Size, _Size]           # ... at the end
+    rings: int | None                  # None: from the chest/head fill resolution
+    segs: int | None
+    e1_ref: tuple[float, float, float]  # reference for the first cross-section axis
+    ext: tuple[float, float] = (0.0, 0.0)  # extension of the tube beyond its start and end
+    p: float = 0.6                     # profile exponent: 1 = ellipsoid, < 1 = blunter ends
+    blend: float = 0.0                 # half-width of the band blending into the parent bone
+    blend_axis: tuple[float, float, float] | None = None  # default: the tube axis
+    girth: str = "limb"                # girth shape direction: torso/limb/extremity/head
+    regress: tuple[str, ...] = ()      # joints regressed from this part's rings
+
+
+def _finger_rows(finger: str) -> tuple[_PartRow, ...]:
+    """The three phalanges of one left finger, knuckle outwards, tapering towards the tip."""
+    radius = _FINGERS[finger][3]
+    joint = [f"left_{finger}{k + 1}" for k in range(J.JOINTS_PER_FINGER)]
+    ends = joint[1:] + [f"left_{finger}_tip"]
+    return tuple(
+        _PartRow(f"{finger}{k + 1}", "L", joint[k], (joint[k], ends[k]),
+                 (_Size(radius, "g", (1.0 - 0.08 * k, 0.9)), _Size(radius, "g", (1.0 - 0.08 * k,))),
+                 (_Size(radius, "g", (0.92 - 0.08 * k, 0.9)), _Size(radius, "g", (0.92 - 0.08 * k,))),
+                 6, 8, _Y, (0.006, 0.0 if k == 2 else 0.004), p=0.7, blend=0.008,
+                 girth="extremity", regress=(joint[k],))
+        for k in range(J.JOINTS_PER_FINGER))
+
+
+#: Every part of the left side and the middle, in vertex order (torso
+#: central parts take e1 = z so that the x-mirror symmetry holds for any
+#: number of segments).  The right side mirrors the "L" rows.
+_PART_TABLE: tuple[_PartRow, ...] = (
+    # --- torso and head (central)
+    _PartRow("pelvis", "C", "pelvis", ("pelvis_bottom", "pelvis_top"), (_g(0.11), _gh(0.165)),
+             (_g(0.105), _gh(0.15)), 20, 28, _Z, p=0.55, girth="torso", regress=("pelvis",)),
+    _PartRow("abdomen", "C", "spine1", ("spine1", "spine2"), (_g(0.105), _g(0.145)),
+             (_g(0.11), _g(0.145)), 16, 28, _Z, (0.04, 0.04), blend=0.05, girth="torso",
+             regress=("spine1",)),
+    _PartRow("lower_chest", "C", "spine2", ("spine2", "spine3"), (_g(0.11), _g(0.15)),
+             (_g(0.115), _g(0.155)), 16, 28, _Z, (0.04, 0.04), blend=0.05, girth="torso",
+             regress=("spine2",)),
+    _PartRow("chest", "C", "spine3", ("spine3", "neck"), (_g(0.115), _g(0.16)),
+             (_g(0.10), _g(0.15)), None, None, _Z, (0.04, 0.05), blend=0.05, girth="torso",
+             regress=("spine3",)),
+    _PartRow("neck", "C", "neck", ("neck", "head"), (_g(0.05), _g(0.055)),
+             (_g(0.048), _g(0.052)), 10, 20, _Z, (0.04, 0.03), blend=0.03, girth="torso",
+             regress=("neck",)),
+    _PartRow("head", "C", "head", ("head_bottom", "head_top"), (_Size(1.0, "head_z"), _Size(1.0, "head_x")),
+             (_Size(1.0, "head_z"), _Size(1.0, "head_x")), None, None, _Z, p=1.0, blend=0.03,
+             blend_axis=_Y, girth="head", regress=("head",)),
+    _PartRow("nose", "C", "head", ("nose_root", "nose_tip"), (_s(0.012), _s(0.011)),
+             (_s(0.006), _s(0.007)), 6, 9, _Y, p=0.8, girth="head"),
+    _PartRow("jaw", "C", "jaw", ("jaw", "chin"), (_s(0.03), _s(0.045)), (_s(0.022), _s(0.03)),
+             8, 16, _Y, (0.015, 0.012), p=0.8, girth="head", regress=("jaw",)),
+    # --- left side
+    _PartRow("eye", "L", "left_eye_smplhf", ("left_eye_back", "left_eye_front"),
+             (_Size(1.0, "eye"), _Size(1.0, "eye")), (_Size(1.0, "eye"), _Size(1.0, "eye")), 7, 8, _Y,
+             p=1.0, girth="head", regress=("left_eye_smplhf",)),
+    _PartRow("ear", "L", "head", ("left_ear_root", "left_ear_tip"), (_s(0.028), _s(0.012)),
+             (_s(0.026), _s(0.008)), 6, 8, _Y, p=0.7, girth="head"),
+    _PartRow("collar", "L", "left_collar", ("left_collar", "left_shoulder"), (_g(0.055), _g(0.06)),
+             (_g(0.055), _g(0.055)), 10, 16, _Y, (0.02, 0.03), blend=0.04, girth="torso",
+             regress=("left_collar",)),
+    _PartRow("upper_arm", "L", "left_shoulder", ("left_shoulder", "left_elbow"),
+             (_g(0.052), _g(0.05)), (_g(0.04), _g(0.04)), 24, 20, _Y, (0.04, 0.03), blend=0.05,
+             regress=("left_shoulder",)),
+    _PartRow("forearm", "L", "left_elbow", ("left_elbow", "left_wrist"), (_g(0.04), _g(0.042)),
+             (_g(0.026), _g(0.033)), 24, 20, _Y, (0.03, 0.02), blend=0.04,
+             regress=("left_elbow", "left_wrist")),
+    _PartRow("palm", "L", "left_wrist", ("left_wrist", "left_knuckles"), (_g(0.017), _g(0.042)),
+             (_g(0.014), _g(0.046)), 10, 14, _Y, (0.015, 0.008), blend=0.025, girth="extremity"),
+    *(row for finger in J.FINGER_NAMES for row in _finger_rows(finger)),
+    _PartRow("thigh", "L", "left_hip", ("left_hip", "left_knee"), (_g(0.085), _gh(0.085)),
+             (_g(0.058), _g(0.06)), 26, 22, _Z, (0.06, 0.04), blend=0.06, regress=("left_hip",)),
+    _PartRow("shin", "L", "left_knee", ("left_knee", "left_ankle"), (_g(0.058), _g(0.056)),
+             (_g(0.038), _g(0.036)), 26, 22, _Z, (0.04, 0.035), blend=0.05,
+             regress=("left_knee", "left_ankle")),
+    _PartRow("foot", "L", "left_ankle", ("left_heel", "left_ball"), (_s(0.04), _g(0.034)),
+             (_s(0.038), _g(0.046)), 14, 16, _Y, (0.0, 0.01), p=0.6, blend=0.025,
+             blend_axis=(0.0, -1.0, 0.0), girth="extremity"),
+    _PartRow("toes", "L", "left_foot", ("left_toe_base", "left_toe_tip"), (_s(0.025), _g(0.046)),
+             (_s(0.02), _g(0.04)), 8, 12, _Y, (0.01, 0.0), p=0.6, blend=0.015,
+             girth="extremity", regress=("left_foot",)),
+)
+
+
+def _axis_points(prop: Proportions, joints: np.ndarray, tips: np.ndarray,
+                 floor_y: float) -> dict[str, np.ndarray]:
+    """Every joint (by name) and the landmarks the part axes of :data:`_PART_TABLE` end at, (3,) each."""
+    s = prop.stature / 1.70
+    up = np.array(_Y)
+    pts = {name: joints[i] for i, name in enumerate(J.JOINT_NAMES)}
+    pel = pts["pelvis"]
+    pts["pelvis_bottom"], pts["pelvis_top"] = pel - up * 0.12 * s, pel + up * 0.08 * s
     hc, hr = _head_geometry(prop)
     hc = hc + np.array([0.0, floor_y, 0.0])
-    add(_Part("head", "C", 15, hc - up * hr[1], hc + up * hr[1], (hr[2], hr[0]), (hr[2], hr[0]),
-              head_r, head_s, Z, p=1.0, blend=0.03 * s, blend_axis=Y, girth="head",
-              regress=(15,)))
+    pts["head_bottom"], pts["head_top"] = hc - up * hr[1], hc + up * hr[1]
     ny = 1.585 * s + floor_y
     nz = _head_front_z(prop, 0.0, 1.585 * s)
-    add(_Part("nose", "C", 15, np.array([0.0, ny + 0.01 * s, nz - 0.012 * s]),
-              np.array([0.0, ny - 0.012 * s, nz + 0.02 * s]), (0.012 * s, 0.011 * s),
-              (0.006 * s, 0.007 * s), 6, 9, Y, p=0.8, girth="head"))
-    jaw = jp("jaw")
-    chin = np.array([0.0, 1.495 * s + floor_y, 0.095 * s])
-    add(_Part("jaw", "C", 22, jaw, chin, (0.03 * s, 0.045 * s), (0.022 * s, 0.03 * s),
-              8, 16, Y, 0.015 * s, 0.012 * s, p=0.8, girth="head", regress=(22,)))
-
-    # --- left side
+    pts["nose_root"] = np.array([0.0, ny + 0.01 * s, nz - 0.012 * s])
+    pts["nose_tip"] = np.array([0.0, ny - 0.012 * s, nz + 0.02 * s])
+    pts["chin"] = np.array([0.0, 1.495 * s + floor_y, 0.095 * s])
     eye_c, eye_r = _eye_geometry(prop)
     eye_c = eye_c + np.array([0.0, floor_y, 0.0])
-    add(_Part("eye", "L", J.LEFT_EYE, eye_c - np.array(Z) * eye_r, eye_c + np.array(Z) * eye_r,
-              (eye_r, eye_r), (eye_r, eye_r), 7, 8, Y, p=1.0, girth="head",
-              regress=(J.LEFT_EYE,)))
+    pts["left_eye_back"] = eye_c - np.array(_Z) * eye_r
+    pts["left_eye_front"] = eye_c + np.array(_Z) * eye_r
     ear_y = 1.60 * s + floor_y
     ear_x = hr[0] * 0.98
-    add(_Part("ear", "L", 15, np.array([ear_x - 0.01 * s, ear_y, hc[2] - 0.005 * s]),
-              np.array([ear_x + 0.014 * s, ear_y, hc[2] - 0.01 * s]), (0.028 * s, 0.012 * s),
-              (0.026 * s, 0.008 * s), 6, 8, Y, p=0.7, girth="head"))
-    add(_Part("collar", "L", 13, jp("left_collar"), jp("left_shoulder"), (0.055 * g, 0.06 * g),
-              (0.055 * g, 0.055 * g), 10, 16, Y, 0.02 * s, 0.03 * s, blend=0.04 * s,
-              girth="torso", regress=(13,)))
-    add(_Part("upper_arm", "L", 16, jp("left_shoulder"), jp("left_elbow"),
-              (0.052 * g, 0.05 * g), (0.04 * g, 0.04 * g), 24, 20, Y, 0.04 * s, 0.03 * s,
-              blend=0.05 * s, regress=(16,)))
-    add(_Part("forearm", "L", 18, jp("left_elbow"), jp("left_wrist"), (0.04 * g, 0.042 * g),
-              (0.026 * g, 0.033 * g), 24, 20, Y, 0.03 * s, 0.02 * s, blend=0.04 * s,
-              regress=(18, 20)))
-    wrist = jp("left_wrist")
-    knuckles = 0.5 * (jp("left_middle1") + jp("left_index1"))
-    add(_Part("palm", "L", 20, wrist, np.array([knuckles[0], wrist[1], wrist[2]]),
-              (0.017 * g, 0.042 * g), (0.014 * g, 0.046 * g), 10, 14, Y, 0.015 * s, 0.008 * s,
-              blend=0.025 * s, girth="extremity"))
+    pts["left_ear_root"] = np.array([ear_x - 0.01 * s, ear_y, hc[2] - 0.005 * s])
+    pts["left_ear_tip"] = np.array([ear_x + 0.014 * s, ear_y, hc[2] - 0.01 * s])
+    wrist = pts["left_wrist"]
+    knuckles = 0.5 * (pts["left_middle1"] + pts["left_index1"])
+    pts["left_knuckles"] = np.array([knuckles[0], wrist[1], wrist[2]])     # the palm's end, level with the wrist
     for f, finger in enumerate(J.FINGER_NAMES):
-        radius = _FINGERS[finger][3] * g
-        base = J.LEFT_HAND_START + f * J.JOINTS_PER_FINGER
-        for k in range(J.JOINTS_PER_FINGER):
-            a = joints[base + k]
-            b = joints[base + k + 1] if k + 1 < J.JOINTS_PER_FINGER else tips[0, f]
-            r0, r1 = radius * (1.0 - 0.08 * k), radius * (0.92 - 0.08 * k)
-            add(_Part(f"{finger}{k + 1}", "L", base + k, a, b, (r0 * 0.9, r0), (r1 * 0.9, r1),
-                      6, 8, Y, 0.006 * s, 0.0 if k == 2 else 0.004 * s, p=0.7,
-                      blend=0.008 * s, girth="extremity", regress=(base + k,)))
-    add(_Part("thigh", "L", 1, jp("left_hip"), jp("left_knee"), (0.085 * g, 0.085 * g * hw),
-              (0.058 * g, 0.06 * g), 26, 22, Z, 0.06 * s, 0.04 * s, blend=0.06 * s,
-              regress=(1,)))
-    add(_Part("shin", "L", 4, jp("left_knee"), jp("left_ankle"), (0.058 * g, 0.056 * g),
-              (0.038 * g, 0.036 * g), 26, 22, Z, 0.04 * s, 0.035 * s, blend=0.05 * s,
-              regress=(4, 7)))
-    ankle, ball = jp("left_ankle"), jp("left_foot")
-    heel = np.array([ankle[0], floor_y + 0.04 * s, ankle[2] - 0.06 * s])
-    add(_Part("foot", "L", 7, heel, np.array([ball[0], floor_y + 0.04 * s, ball[2]]),
-              (0.04 * s, 0.034 * g), (0.038 * s, 0.046 * g), 14, 16, Y, 0.0, 0.01 * s, p=0.6,
-              blend=0.025 * s, blend_axis=(0.0, -1.0, 0.0), girth="extremity"))
-    toe_tip = np.array([ball[0] + 0.005 * s, floor_y + 0.025 * s, ball[2] + 0.09 * s])
-    add(_Part("toes", "L", 10, np.array([ball[0], floor_y + 0.025 * s, ball[2]]), toe_tip,
-              (0.025 * s, 0.046 * g), (0.02 * s, 0.04 * g), 8, 12, Y, 0.01 * s, 0.0, p=0.6,
-              blend=0.015 * s, girth="extremity", regress=(10,)))
+        pts[f"left_{finger}_tip"] = tips[0, f]
+    ankle, ball = pts["left_ankle"], pts["left_foot"]
+    pts["left_heel"] = np.array([ankle[0], floor_y + 0.04 * s, ankle[2] - 0.06 * s])
+    pts["left_ball"] = np.array([ball[0], floor_y + 0.04 * s, ball[2]])
+    pts["left_toe_base"] = np.array([ball[0], floor_y + 0.025 * s, ball[2]])
+    pts["left_toe_tip"] = np.array([ball[0] + 0.005 * s, floor_y + 0.025 * s, ball[2] + 0.09 * s])
+    return pts
+
+
+def _part_specs(prop: Proportions, joints: np.ndarray, tips: np.ndarray,
+                floor_y: float, fill: tuple[int, int, int, int]) -> list[_Part]:
+    """Every part of the left side and the middle (:data:`_PART_TABLE`) for one variant.
+
+    ``fill`` = (chest rings, chest segments, head rings, head segments).
+    """
+    s = prop.stature / 1.70
+    g = prop.girth * s
+    hw = prop.hip_scale
+    _, head_r = _head_geometry(prop)
+    _, eye_r = _eye_geometry(prop)
+    units = {"s": (s,), "g": (g,), "gh": (g, hw), "head_x": (head_r[0],), "head_z": (head_r[2],),
+             "eye": (eye_r,)}
+    pts = _axis_points(prop, joints, tips, floor_y)
+    resolution = {"chest": fill[:2], "head": fill[2:]}
+
+    def size(w: _Size) -> float:
+        v = w.coef
+        for factor in units[w.unit] + w.then:
+            v = v * factor
+        return v
+
+    parts = []
+    for row in _PART_TABLE:
+        rings, segs = (row.rings, row.segs) if row.rings is not None else resolution[row.name]
+        parts.append(_Part(
+            row.name, row.side, J.JOINT_INDEX[row.bone], pts[row.axis[0]], pts[row.axis[1]],
+            (size(row.w_a[0]), size(row.w_a[1])), (size(row.w_b[0]), size(row.w_b[1])),
+            rings, segs, row.e1_ref, row.ext[0] * s, row.ext[1] * s, p=row.p,
+            blend=row.blend * s, blend_axis=row.blend_axis, girth=row.girth,
+            regress=tuple(J.JOINT_INDEX[j] for j in row.regress)))
     return parts
 
 
