@@ -98,7 +98,8 @@ def test_mirror_pairs_are_named_left_and_right():
         if J.PARENTS[i] >= 0:
             assert J.PARENTS[m] == J.MIRROR[J.PARENTS[i]], name
     left = [n for n in J.JOINT_NAMES if n.startswith("left_")]
-    assert len(left) == len([n for n in J.JOINT_NAMES if n.startswith("right_")]) == 8 + 1 + C.NUM_HAND_JOINTS   # leg 4, arm 4, eye, hand
+    right = [n for n in J.JOINT_NAMES if n.startswith("right_")]
+    assert len(left) == len(right) == 4 + 4 + 1 + C.NUM_HAND_JOINTS     # leg, arm, eye, hand
 
 
 def test_kintree_table_is_smplx_file_layout():

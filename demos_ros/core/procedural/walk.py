@@ -139,8 +139,9 @@ class PathCurve:
         return np.interp(s, self._sg, self._yaw)
 
 
-def heading_profile(curve: PathCurve, yaw0: float, yaw1: float | None):
-    """Heading h(s): path tangent, blended into ``yaw0`` at the start and ``yaw1`` at the end."""
+def heading_profile(curve: PathCurve, yaw0: float, yaw1: float | None) -> Callable[[np.ndarray], np.ndarray]:
+    """Heading h(s) ((N,) arc lengths -> (N,) yaw): path tangent, blended into ``yaw0`` at the
+    start and ``yaw1`` at the end (none: the tangent)."""
     L = curve.length
     D0 = min(0.8, 0.5 * L)
     D1 = min(1.2, 0.6 * L)
@@ -178,8 +179,8 @@ def level_footprints(sk: Skeleton, curve: PathCurve, heading, x: np.ndarray, lat
     xs = np.clip(x[:, None] + shifts[None], 0.0, curve.length)                      # (n+1, K)
     yaw = heading(xs)
     c, s = np.cos(yaw)[..., None], np.sin(yaw)[..., None]
-    p = curve.at(xs.ravel()).reshape(*xs.shape, 2)
-    px = p[..., :1] + c * along - s * lat[:, None, None]
+    p = curve.at(xs.ravel()).reshape(*xs.shape, 2)                                  # (n+1, K, 2)
+    px = p[..., :1] + c * along - s * lat[:, None, None]                            # (n+1, K, 6) sole points
     py = p[..., 1:] + s * along + c * lat[:, None, None]
     under = np.asarray(floor_fn(np.stack([px, py], -1).reshape(-1, 2)), dtype=np.float64).reshape(px.shape)
     spread = np.nanmax(under, -1) - np.nanmin(under, -1)                             # (n+1, K)
@@ -243,22 +244,24 @@ def plan_footsteps(sk: Skeleton, cfg: MotionConfig, curve: PathCurve, heading, s
                    first_foot: int, floor_fn=None, start_feet=None) -> Footsteps:
     """Footstep positions and heel-strike times along ``curve`` (see the module doc).
 
-    ``start_feet (2, 3)``: the ankles of the standing start (left, right).
+    ``heading``: h(s) of :func:`heading_profile`; ``first_foot``: the foot of
+    step 1 (0 left, 1 right); ``floor_fn`` maps xy points (N, 2) to floor
+    heights (N,) (NaN where unknown): footprints are moved off floor edges
+    and rest on the highest floor under them; ``start_feet (2, 3)``: the
+    ankles of the standing start (left, right), from which the first steps
+    up or down are measured.
     """
     L = curve.length
     # dynamic similarity: lengths scale with the leg, times with its square root
     leg = sk.leg_length / cfg.reference_leg_length
     ell = leg * float(cfg.step_length(speed / np.sqrt(leg)))
     A = cfg.accel_steps
-    best = None
     for n in range(2, 400):                                   # fewest steps not longer than ell
         i = np.arange(1, n)                                   # moving steps 1..n-1
-        r = np.minimum(1.0, np.minimum(i + 0.5, n - i + 0.5) / (A + 1))
+        r = np.minimum(1.0, np.minimum(i + 0.5, n - i + 0.5) / (A + 1))   # (n-1,) ramp
         tot = ell * r.sum()
-        best = (0.0, n, r, tot)
         if tot >= L:
             break
-    _, n, r, tot = best
     ells = r * ell * (L / tot)                                # (n-1,)
     x = np.concatenate([[0.0], np.cumsum(ells), [L]])         # (n+1,) footprint arc lengths
     x[n - 1] = L
