@@ -55,7 +55,7 @@ import numpy as np
 from scipy.interpolate import PchipInterpolator
 from scipy.ndimage import gaussian_filter1d, maximum_filter1d
 
-from demos_ros.core.polyline import arc_lengths
+from demos_ros.core.polyline import arc_lengths, point_at
 from demos_ros.core.procedural.config import MotionConfig
 from demos_ros.core.procedural.ik import distance_for_knee_angle, knee_angle_for_distance
 from demos_ros.core.procedural.skeleton import ANKLES, HIPS, KNEES, L_ANKLE, TOES, Skeleton, rot_x, rot_y, rot_z
@@ -99,10 +99,8 @@ class Footsteps:
 class PathCurve:
     """Arc-length parameterised polyline with floor heights and smoothed tangent yaw.
 
-    Arc lengths come from :func:`demos_ros.core.polyline.arc_lengths`; points
-    are interpolated with ``np.interp`` (``polyline.point_at`` rounds
-    differently in the last bit, and the generated motions are kept
-    bit-identical).
+    Arc lengths, points and floor heights come from
+    :mod:`demos_ros.core.polyline` (``np.interp`` between the vertices).
     """
 
     def __init__(self, xy: np.ndarray, z: np.ndarray):
@@ -127,12 +125,11 @@ class PathCurve:
 
     def at(self, s: np.ndarray) -> np.ndarray:
         """(N, 2) xy at arc lengths (N,)."""
-        s = np.asarray(s, dtype=np.float64)
-        return np.stack([np.interp(s, self.s, self.xy[:, 0]), np.interp(s, self.s, self.xy[:, 1])], -1)
+        return point_at(self.xy, s, self.s)
 
     def floor(self, s: np.ndarray) -> np.ndarray:
         """(N,) floor height at arc lengths (N,)."""
-        return np.interp(s, self.s, self.z)
+        return point_at(self.z[:, None], s, self.s)[:, 0]
 
     def tangent_yaw(self, s: np.ndarray) -> np.ndarray:
         """(N,) unwrapped path tangent yaw, smoothed over ~0.1 m, at arc lengths (N,)."""
@@ -735,7 +732,7 @@ def end_stand(plan: WalkPlan) -> Stand:
     return Stand(np.stack([fs.pos[n - 1] if left_last else fs.pos[n],
                            fs.pos[n] if fs.foot[n] == 1 else fs.pos[n - 1]]),
                  np.array([fs.yaw[n - 1], fs.yaw[n]])[[0, 1] if left_last else [1, 0]],
-                 float(plan.heading(np.array([L]))[0]), float(plan.curve.floor(L)))
+                 float(plan.heading(np.array([L]))[0]), float(plan.curve.floor(np.array([L]))[0]))
 
 
 def walk_track(sk: Skeleton, cfg: MotionConfig, start: Stand, path_xy: np.ndarray,
