@@ -23,6 +23,7 @@ import torch
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
+from demos_ros.core.body.sequence import forward_record  # noqa: E402
 from demos_ros.core.procedural.generator import MotionGenerationError, MotionGenerator, SceneContext  # noqa: E402
 from demos_ros.core.procedural.quality import measure, summarize  # noqa: E402
 from demos_ros.core.world.layout import generate_scene  # noqa: E402
@@ -58,7 +59,7 @@ def main(argv=None) -> int:
                 rows.append({"scene": ctx.scene.scene_id, "program": program, "error": str(exc)})
                 continue
             t1 = time.perf_counter()
-            fw = rec.forward(gen.model)
+            fw = forward_record(gen.model, rec)
             t2 = time.perf_counter()
             q = measure(rec, fw["joints"], fw["vertices"], ctx.distance, gen.parts)
             t3 = time.perf_counter()

@@ -18,7 +18,8 @@ from rosbags.typesys import Stores, get_types_from_msg, get_typestore
 from std_msgs.msg import Header
 
 from demos_ros.core import rotations
-from demos_ros.core.frames import FrameState, Motion, MotionKind
+from demos_ros.core.constants import AnchorState
+from demos_ros.core.record import Motion, MotionKind
 from demos_ros.msg import BodyFrame, Motion as MotionMsg
 from demos_ros.ros.body_msgs import frames_to_msgs, motion_to_msg, msg_to_motion, msgs_to_frames
 from demos_ros.ros.pointcloud2 import create_cloud, read_points
@@ -59,7 +60,7 @@ def test_bag_round_trip_cloud_and_body_messages(tmp_path, typestore, storage):
     body_msgs = frames_to_msgs(frames, Time(sec=10), "map", "demos_0")
     goal_r6 = rotations.matrix_to_rot6d(rotations.matrix_from_yaw(np.array(-1.2)))
     motion = Motion(random_frames(60, seed=2, with_joints=False), goal_t=np.array([1.0, 2.0, 0.9]),
-                    goal_r6=goal_r6, goal_state=FrameState.LYING, kind=MotionKind.LATENT)
+                    goal_r6=goal_r6, goal_state=AnchorState.LYING, kind=MotionKind.LATENT)
     motion_msg = motion_to_msg(motion, Time(sec=10), "map", "demos_0")
 
     bag = tmp_path / "bag"
@@ -110,4 +111,4 @@ def test_bag_round_trip_cloud_and_body_messages(tmp_path, typestore, storage):
     back = msg_to_motion(deserialize_message(raw, MotionMsg))
     assert_frames_equal(motion.frames, back.frames)
     np.testing.assert_allclose(back.goal_t, motion.goal_t)
-    assert back.goal_state == FrameState.LYING and len(typestore.deserialize_cdr(raw, mt).frames) == 60
+    assert back.goal_state == AnchorState.LYING and len(typestore.deserialize_cdr(raw, mt).frames) == 60

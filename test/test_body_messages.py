@@ -1,19 +1,22 @@
 """BodyFrame / Motion messages: CDR round trips and conversion to core arrays."""
+import dataclasses
+
 import numpy as np
 import pytest
 from builtin_interfaces.msg import Time
 from rclpy.serialization import deserialize_message, serialize_message
 
 from demos_ros.core import rotations
-from demos_ros.core.frames import BodyFrameError, BodyFrames, FrameState, Motion, MotionKind
+from demos_ros.core.constants import AnchorState
+from demos_ros.core.record import Motion, MotionKind, MotionRecord, RecordError
 from demos_ros.msg import BodyFrame, Motion as MotionMsg
 from demos_ros.ros.body_msgs import add_time, frames_to_msgs, motion_to_msg, msg_to_motion, msgs_to_frames
 
 
-def random_frames(T: int, seed: int = 0, with_joints: bool = True) -> BodyFrames:
+def random_frames(T: int, seed: int = 0, with_joints: bool = True) -> MotionRecord:
     rng = np.random.default_rng(seed)
     R = rotations.axis_angle_to_matrix(rng.normal(size=(T, 3)))
-    return BodyFrames(
+    return MotionRecord(
         t=rng.normal(size=(T, 3)),
         r6=rotations.matrix_to_rot6d(R),
         betas=rng.normal(size=10),
@@ -23,17 +26,18 @@ def random_frames(T: int, seed: int = 0, with_joints: bool = True) -> BodyFrames
         hand_pose=rng.normal(scale=0.2, size=(T, 2, 15, 3)),
         state=rng.integers(0, 4, size=T),
         phase=rng.uniform(0, 1, size=T),
-        phase_step=rng.uniform(0, 0.05, size=T),
+        omega=rng.uniform(0, 0.05, size=T),
         frame_index=np.arange(100, 100 + T),
         joints=rng.normal(size=(T, 55, 3)) if with_joints else None,
     )
 
 
-def assert_frames_equal(a: BodyFrames, b: BodyFrames, atol=1e-6):
-    for name in ("t", "r6", "betas", "body_latent", "body_pose", "hand_pca", "hand_pose", "phase", "phase_step"):
+def assert_frames_equal(a: MotionRecord, b: MotionRecord, atol=1e-6):
+    for name in ("t", "r6", "betas", "body_latent", "body_pose", "hand_pca", "hand_pose", "phase", "omega"):
         np.testing.assert_allclose(getattr(a, name), getattr(b, name), atol=atol, err_msg=name)
     np.testing.assert_array_equal(a.state, b.state)
-    np.testing.assert_array_equal(a.frame_index, b.frame_index)
+    np.testing.assert_array_equal(a.frame_indices(), b.frame_indices())
+    assert a.fps == b.fps
     if a.joints is None:
         assert b.joints is None
     else:
@@ -41,8 +45,9 @@ def assert_frames_equal(a: BodyFrames, b: BodyFrames, atol=1e-6):
 
 
 def test_state_constants_match_core_enum():
-    for state in FrameState:
-        assert getattr(BodyFrame, f"STATE_{state.name}") == state.value
+    for state in AnchorState:
+        if state != AnchorState.INVALID:          # a message never carries an invalid frame
+            assert getattr(BodyFrame, f"STATE_{state.name}") == state.value
     for kind in MotionKind:
         assert getattr(MotionMsg, f"KIND_{kind.name}") == kind.value
 
@@ -50,7 +55,7 @@ def test_state_constants_match_core_enum():
 def test_body_frame_cdr_round_trip_field_by_field():
     frames = random_frames(3)
     stamp = Time(sec=1700000000, nanosec=999_000_000)
-    msgs = frames_to_msgs(frames, stamp, "map", "demos_0", frame_rate=30.0)
+    msgs = frames_to_msgs(frames, stamp, "map", "demos_0")
     back = [deserialize_message(serialize_message(m), BodyFrame) for m in msgs]
     for m, b in zip(msgs, back):
         assert b.header.frame_id == "map" and b.body_id == "demos_0"
@@ -81,14 +86,14 @@ def test_motion_cdr_round_trip():
     frames = random_frames(60, seed=1, with_joints=False)
     goal_r6 = rotations.matrix_to_rot6d(rotations.matrix_from_yaw(np.array(0.7)))
     motion = Motion(frames, goal_t=np.array([2.0, -1.0, 0.95]), goal_r6=goal_r6,
-                    goal_state=FrameState.SITTING, kind=MotionKind.HYPOTHESIS)
+                    goal_state=AnchorState.SITTING, kind=MotionKind.HYPOTHESIS)
     msg = motion_to_msg(motion, Time(sec=5), "map", "demos_0")
     assert len(msg.frames) == 60 and msg.kind == MotionMsg.KIND_HYPOTHESIS
     back = msg_to_motion(deserialize_message(serialize_message(msg), MotionMsg))
     assert_frames_equal(frames, back.frames)
     np.testing.assert_allclose(back.goal_t, motion.goal_t, atol=1e-9)
     np.testing.assert_allclose(back.goal_r6, goal_r6, atol=1e-6)
-    assert back.goal_state == FrameState.SITTING and back.frame_rate == 30.0
+    assert back.goal_state == AnchorState.SITTING and back.frame_rate == 30.0
     last = msg.frames[-1].header.stamp
     assert add_time(Time(sec=5), 59 / 30.0) == last
 
@@ -106,10 +111,37 @@ def test_bad_frames_are_rejected_with_the_field_named(field, value, message):
     good = random_frames(2)
     kw = {f: getattr(good, f) for f in good.__dataclass_fields__}
     kw[field] = value
-    with pytest.raises(BodyFrameError, match=message.replace("(", r"\(").replace(")", r"\)")):
-        BodyFrames(**kw)
+    with pytest.raises(RecordError, match=message.replace("(", r"\(").replace(")", r"\)")):
+        MotionRecord(**kw)
 
 
 def test_nan_goal_is_rejected():
-    with pytest.raises(BodyFrameError, match="goal_t"):
+    with pytest.raises(RecordError, match="goal_t"):
         Motion(random_frames(1), goal_t=np.array([np.nan, 0, 0]), goal_r6=np.array([1, 0, 0, 0, 1, 0]))
+
+
+def test_invalid_goal_state_is_rejected():
+    with pytest.raises(RecordError, match="goal_state"):
+        Motion(random_frames(1), goal_t=np.zeros(3), goal_r6=np.array([1, 0, 0, 0, 1, 0]),
+               goal_state=AnchorState.INVALID)
+
+
+def test_records_the_message_cannot_carry_are_rejected():
+    frames = random_frames(3)
+    state = frames.state.copy()
+    state[1] = AnchorState.INVALID
+    with pytest.raises(RecordError, match="state: frame 1 is INVALID"):
+        frames_to_msgs(dataclasses.replace(frames, state=state), Time(), "map", "b")
+    with pytest.raises(RecordError, match="hand_pose"):
+        frames_to_msgs(dataclasses.replace(frames, hand_pose=None), Time(), "map", "b")
+    with pytest.raises(RecordError, match="body_latent"):
+        frames_to_msgs(dataclasses.replace(frames, body_latent=None), Time(), "map", "b")
+
+
+def test_record_frame_rate_sets_the_stamps_and_the_motion_rate():
+    frames = dataclasses.replace(random_frames(3), fps=10.0)
+    msgs = frames_to_msgs(frames, Time(sec=1), "map", "b")
+    assert (msgs[2].header.stamp.sec, msgs[2].header.stamp.nanosec) == (1, 200_000_000)
+    motion = Motion(frames, goal_t=np.zeros(3), goal_r6=np.array([1, 0, 0, 0, 1, 0]))
+    msg = motion_to_msg(motion, Time(), "map", "b")
+    assert msg.frame_rate == 10.0 and msg_to_motion(msg).frames.fps == 10.0

@@ -7,10 +7,11 @@ import pytest
 from demos_ros.core.dataset import format as fmt
 from demos_ros.core.dataset.config import DatasetConfig
 from demos_ros.core.dataset.reader import DatasetReader
-from demos_ros.core.dataset.record import MotionRecord
 from demos_ros.core.dataset.synthetic import idle_record, straight_walk_record
 from demos_ros.core.dataset.windows import split_scenes, window_starts
 from demos_ros.core.dataset.writer import DatasetWriter
+from demos_ros.core.motion_labels import phase_steps, rest_goal_frames, segment_goal_frames
+from demos_ros.core.record import MotionRecord, RecordError
 
 K = 60
 STRIDE = 5
@@ -182,15 +183,88 @@ def test_truncated_shard_array_is_reported(written):
 
 def test_motion_record_validates_fields():
     rec = idle_record(10)
-    with pytest.raises(fmt.DatasetFormatError, match="body_pose"):
+    with pytest.raises(RecordError, match="body_pose: expected shape"):
         MotionRecord(t=rec.t, r6=rec.r6, betas=rec.betas, body_pose=np.zeros((10, 22, 3)), hand_pca=rec.hand_pca,
                      state=rec.state, phase=rec.phase, omega=rec.omega)
-    with pytest.raises(fmt.DatasetFormatError, match="NaN"):
+    with pytest.raises(RecordError, match="t: non-finite"):
         MotionRecord(t=rec.t * np.nan, r6=rec.r6, betas=rec.betas, body_pose=rec.body_pose,
                      hand_pca=rec.hand_pca, state=rec.state, phase=rec.phase, omega=rec.omega)
-    with pytest.raises(fmt.DatasetFormatError, match="state"):
+    with pytest.raises(RecordError, match="state: value 7"):
         MotionRecord(t=rec.t, r6=rec.r6, betas=rec.betas, body_pose=rec.body_pose, hand_pca=rec.hand_pca,
                      state=np.full(10, 7), phase=rec.phase, omega=rec.omega)
+    with pytest.raises(RecordError, match="goal_frame: values must lie in"):
+        MotionRecord(t=rec.t, r6=rec.r6, betas=rec.betas, body_pose=rec.body_pose, hand_pca=rec.hand_pca,
+                     state=rec.state, phase=rec.phase, omega=rec.omega, goal_frame=np.full(10, 10))
+    with pytest.raises(RecordError, match="kind"):
+        MotionRecord(t=rec.t, r6=rec.r6, betas=rec.betas, body_pose=rec.body_pose, hand_pca=rec.hand_pca,
+                     state=rec.state, phase=rec.phase, omega=rec.omega, kind="dance")
+
+
+def test_phase_is_in_zero_one_exclusive():
+    """float64 phase mod 1 cast to float32 can round to exactly 1.0; the record wraps it to 0."""
+    rec = straight_walk_record((0, 0), (5, 0))
+    assert rec.phase.dtype == np.float32
+    assert rec.phase.min() >= 0.0 and rec.phase.max() < 1.0
+    phase = np.array([0.0, 0.25, 1.0 - 1e-9, 1.0, 1.25, -1e-9], np.float64)
+    wrapped = MotionRecord(t=np.zeros((6, 3)), r6=np.tile([1, 0, 0, 0, 1, 0], (6, 1)), betas=np.zeros(10),
+                           body_pose=np.zeros((6, 21, 3)), hand_pca=np.zeros((6, 2, 12)), state=np.ones(6),
+                           phase=phase, omega=np.zeros(6)).phase
+    np.testing.assert_array_equal(wrapped, np.float32([0.0, 0.25, 0.0, 0.0, 0.25, 0.0]))
+
+
+def test_goal_on_trailing_invalid_frames_falls_back_to_the_last_valid_frame(tmp_path):
+    """A motion that ends in invalid frames with no rest after them: goals stay on valid frames."""
+    walk = straight_walk_record((0, 0), (4, 0), idle_before=10, idle_after=0)    # ends walking, no rest
+    T = len(walk)
+    state = walk.state.copy()
+    state[-5:] = -1
+    rec = MotionRecord(t=walk.t, r6=walk.r6, betas=walk.betas, body_pose=walk.body_pose, hand_pca=walk.hand_pca,
+                       state=state, phase=walk.phase, omega=walk.omega, kind="walk")
+    goals = rec.goals()
+    assert (rec.state[goals] >= 0).all()
+    assert goals.max() == T - 6                                  # the last valid frame
+    named = MotionRecord(**{**{k: getattr(rec, k) for k in ("t", "r6", "betas", "body_pose", "hand_pca", "state",
+                                                           "phase", "omega")}, "goal_frame": np.full(T, T - 1)})
+    assert (named.goals() == T - 6).all()
+    w = DatasetWriter(tmp_path / "ds", DatasetConfig())
+    si = w.add_scene("s", "room", 0, "train", np.zeros((4, 3), np.float32))
+    assert w.add_motion(si, rec) > 0
+    w.close()
+    r = DatasetReader(tmp_path / "ds")
+    for i in range(len(r.split_index("train"))):
+        s = r.sample("train", i)
+        assert s["goal_state"] >= 0
+        np.testing.assert_array_equal(s["goal_t"], rec.t[T - 6])
+
+
+def test_reader_returns_the_stored_motion_as_a_record(written):
+    root, stored, _ = written
+    r = DatasetReader(root)
+    rec = r.motion(0, 0)
+    si, src, _ = stored[0]
+    assert isinstance(rec, MotionRecord) and r.motion_scene(0, 0) == si and rec.kind == src.kind
+    for name in ("t", "r6", "betas", "body_pose", "hand_pca", "state", "phase", "omega", "body_latent"):
+        np.testing.assert_array_equal(getattr(rec, name), getattr(src, name), err_msg=name)
+
+
+def test_record_cut_and_batch():
+    from demos_ros.core.record import RecordBatch
+
+    rec = straight_walk_record((0, 0), (3, 0))
+    goal = np.full(len(rec), len(rec) - 1)
+    rec = MotionRecord(**{**{k: getattr(rec, k) for k in ("t", "r6", "betas", "body_pose", "hand_pca", "state",
+                                                         "phase", "omega", "kind")}, "goal_frame": goal})
+    part = rec.cut(10, 71)
+    assert len(part) == 61 and (part.goal_frame == 60).all()
+    np.testing.assert_array_equal(part.t, rec.t[10:71])
+    batch = RecordBatch.stack([part, rec.cut(20, 81)])
+    assert batch.t.shape == (2, 61, 3) and batch.betas.shape == (2, 10) and batch.state.dtype == np.int8
+    np.testing.assert_array_equal(batch[1].phase, rec.phase[20:81])
+    with pytest.raises(RecordError, match="differ in length"):
+        RecordBatch.stack([part, rec])
+    with pytest.raises(RecordError, match="RecordBatch.body_pose: expected shape"):
+        RecordBatch(**{**{k: getattr(batch, k) for k in ("t", "r6", "betas", "hand_pca", "state", "phase",
+                                                        "omega")}, "body_pose": np.zeros((2, 61, 21))})
 
 
 def test_writer_refuses_to_overwrite(written):
@@ -200,8 +274,6 @@ def test_writer_refuses_to_overwrite(written):
 
 
 def test_default_goal_is_the_arrival_at_the_next_rest():
-    from demos_ros.core.dataset.windows import rest_goal_frames
-
     rec = straight_walk_record((0, 0), (3, 0), speed=1.0, idle_before=20, idle_after=40)
     goals = rest_goal_frames(rec.t, rec.state, 30.0)
     walk = np.flatnonzero(rec.state == 1)
@@ -216,8 +288,6 @@ def test_default_goal_is_the_arrival_at_the_next_rest():
 
 
 def test_phase_steps_match_the_phase_rate():
-    from demos_ros.core.dataset.windows import phase_steps
-
     rec = straight_walk_record((0, 0), (3, 0), speed=1.0)
     omega = phase_steps(rec.phase, rec.state)
     loco = rec.state == 1
@@ -225,37 +295,17 @@ def test_phase_steps_match_the_phase_rate():
     assert np.all(omega[~loco] == 0)
 
 
-def test_generator_record_conversion():
-    """The motion generator's record (R matrices, hand_pose, states, segments) maps onto the stored fields."""
-    from types import SimpleNamespace
+def test_motion_kind_is_the_most_involved_activity():
+    from demos_ros.core.motion_labels import motion_kind
 
-    from demos_ros.core import rotations
-    from demos_ros.core.dataset.motion_source import from_generator_record, motion_kind
-
-    src = straight_walk_record((0, 0), (2, 1))
-    T = len(src)
-    R = rotations.rot6d_to_matrix(src.r6.astype(np.float64))
-    states = src.state.copy()
-    states[-20:] = 2                                           # ends seated
-    gen = SimpleNamespace(fps=30.0, betas=np.arange(10.0), t=src.t, R=R, body_pose=src.body_pose,
-                          hand_pose=np.full((T, 2, 12), 0.1), states=states, phase=src.phase,
-                          segments=[("idle", 0, 15), ("walk", 15, T - 35), ("sit_down", T - 20, 20)])
-    rec = from_generator_record(gen)
-    np.testing.assert_allclose(rec.r6, src.r6, atol=1e-6)
-    np.testing.assert_array_equal(rec.hand_pca, gen.hand_pose.astype(np.float32))
-    np.testing.assert_array_equal(rec.state, states)
-    assert rec.kind == "sit" and rec.betas[3] == 3.0
-    loco = states == 1
-    np.testing.assert_allclose(rec.omega[loco], src.omega[loco], atol=1e-6)
-    # no rest segment of >= 1 s follows: every goal is the last frame
-    assert np.all(rec.goal_frame == T - 1)
     assert motion_kind(np.zeros(5, np.int8)) == "idle"
+    assert motion_kind(np.array([0, 1, 0], np.int8)) == "walk"
+    assert motion_kind(np.array([0, 1, 2], np.int8)) == "sit"
     assert motion_kind(np.array([0, 1, 3], np.int8)) == "lie"
+    assert motion_kind(np.zeros(5, np.int8), [("idle", 0, 2), ("sit_down", 2, 3)]) == "sit"
 
 
 def test_segment_goals_skip_short_pauses():
-    from demos_ros.core.dataset.windows import segment_goal_frames
-
     segs = [("idle", 0, 40), ("walk", 40, 100), ("sit_down", 140, 60), ("sit_idle", 200, 15),
             ("lie_down", 215, 120), ("lie_idle", 335, 90), ("get_up", 425, 100)]
     T = 525

@@ -191,9 +191,9 @@ def test_motion_generator_source(tmp_path):
     assert m["motion_source"] == "generator" and m["counts"]["train"]["motions"] == 1
     r = DatasetReader(out)
     mo = r.motion(0, 0)
-    assert mo["kind"] == "walk" and (mo["state"] == 1).any()
-    loco = mo["state"] == 1
-    assert np.all(mo["omega"][loco] > 0) and np.all(mo["omega"][~loco] == 0)
+    assert mo.kind == "walk" and (mo.state == 1).any()
+    loco = mo.state == 1
+    assert np.all(mo.omega[loco] > 0) and np.all(mo.omega[~loco] == 0)
     n = len(r.split_index("train"))
     assert n == m["counts"]["train"]["samples"] > 0
     s = r.sample("train", 0)

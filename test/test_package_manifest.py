@@ -41,7 +41,7 @@ def test_setup_py_builds_the_core_wheel(tmp_path):
     assert result.returncode == 0, result.stderr[-3000:]
     wheel, = tmp_path.glob("demos_ros_core-*.whl")
     names = zipfile.ZipFile(wheel).namelist()
-    assert "demos_ros/core/config.py" in names and "demos_ros/core/frames.py" in names
+    assert "demos_ros/core/config.py" in names and "demos_ros/core/record.py" in names
     assert not any(n.startswith("demos_ros/msg/") for n in names)  # messages need the ROS build
     assert any(n.endswith("data/share/demos_ros/config/perception.yaml") for n in names)
     requires = [n for n in names if n.endswith("METADATA")]

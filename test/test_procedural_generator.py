@@ -5,12 +5,12 @@ import numpy as np
 import pytest
 import torch
 
+from demos_ros.core.body.sequence import forward_frames, forward_record
 from demos_ros.core.procedural.config import MotionConfig
 from demos_ros.core.procedural.generator import MotionGenerator, SceneContext
 from demos_ros.core.procedural.ik import leg_ik
 from demos_ros.core.procedural.pose import solve_track, to_smplx_body_pose
 from demos_ros.core.procedural.quality import measure
-from demos_ros.core.procedural.record import MotionRecord
 from demos_ros.core.procedural.skeleton import Skeleton, rot_z
 from demos_ros.core.procedural.stand import idle_track, stand_at
 from demos_ros.core.procedural.track import Track
@@ -36,7 +36,7 @@ def motions(gen, ctx):
     out = {}
     for program, seed in (("walk", 1), ("sit", 1), ("lie", 1)):
         rec = gen.generate(ctx, seed, program)
-        fw = rec.forward(gen.model)
+        fw = forward_record(gen.model, rec)
         out[program] = (rec, fw, measure(rec, fw["joints"], fw["vertices"], ctx.distance, gen.parts))
     return out
 
@@ -49,17 +49,17 @@ def test_motion_quality_bounds(motions, program):
     assert q.penetration_p99 < 0.02, f"penetration p99 {q.penetration_p99:.4f} m"
     assert q.max_joint_step < 0.15, f"frame-to-frame joint jump {q.max_joint_step:.3f} m"
     assert q.agreement >= 0.95, f"annotator agreement {q.agreement:.3f}"
-    assert (rec.states != AnchorState.INVALID).all()
+    assert (rec.state != AnchorState.INVALID).all()
 
 
 def test_phase_labels(motions):
     rec = motions["walk"][0]
-    loco = rec.states == AnchorState.LOCOMOTION
-    assert loco.any() and (rec.states == AnchorState.IDLE).any()
+    loco = rec.state == AnchorState.LOCOMOTION
+    assert loco.any() and (rec.state == AnchorState.IDLE).any()
     assert np.all(rec.phase[~loco] == 0.0)
     assert np.all((rec.phase >= 0.0) & (rec.phase < 1.0))
     # phase 0 at left heel strikes: the left foot lands (contact rises) where the phase wraps
-    rise = np.flatnonzero(rec.contact[1:, 0] & ~rec.contact[:-1, 0]) + 1
+    rise = np.flatnonzero(rec.labels.contact[1:, 0] & ~rec.labels.contact[:-1, 0]) + 1
     rise = rise[loco[rise]]
     assert len(rise) >= 2
     near = np.minimum(rec.phase[rise], 1.0 - rec.phase[rise])
@@ -68,8 +68,8 @@ def test_phase_labels(motions):
 
 def test_sitting_ends_on_the_seat(gen, ctx, motions):
     rec, fw, _ = motions["sit"]
-    name, a, k = next(s for s in rec.segments if s[0] == "sit_idle")
-    assert np.all(rec.states[a:a + k] == AnchorState.SITTING)
+    name, a, k = next(s for s in rec.labels.segments if s[0] == "sit_idle")
+    assert np.all(rec.state[a:a + k] == AnchorState.SITTING)
     glute = fw["vertices"][a:a + k][:, gen.parts["gluteus"]]
     seat_h = min((s.height for s in ctx.semantics.seats),
                  key=lambda h: abs(h - glute[..., 2].min()))
@@ -77,36 +77,51 @@ def test_sitting_ends_on_the_seat(gen, ctx, motions):
     d = ctx.distance(glute.reshape(-1, 3).astype(np.float64))
     assert (d < 0.05).mean() > 0.1          # the gluteus touches the seat
     # the feet stay planted while sitting down
-    down = next(s for s in rec.segments if s[0] == "sit_down")
+    down = next(s for s in rec.labels.segments if s[0] == "sit_down")
     ank = fw["joints"][down[1]:down[1] + down[2], 7:9]
     assert np.ptp(ank, axis=0).max() < 0.005
 
 
 def test_lying_rests_the_back_on_the_bed(gen, ctx, motions):
     rec, fw, _ = motions["lie"]
-    names = [s[0] for s in rec.segments]
+    names = [s[0] for s in rec.labels.segments]
     assert names.index("sit_down") < names.index("lie_down") < names.index("lie_idle") < names.index("get_up")
-    name, a, k = next(s for s in rec.segments if s[0] == "lie_idle")
-    assert np.all(rec.states[a:a + k] == AnchorState.LYING)
+    name, a, k = next(s for s in rec.labels.segments if s[0] == "lie_idle")
+    assert np.all(rec.state[a:a + k] == AnchorState.LYING)
     bed = ctx.semantics.beds[0]
     back = fw["vertices"][a:a + k][:, gen.parts["back"]]
     d = ctx.distance(back.reshape(-1, 3).astype(np.float64))
     assert (d < 0.05).mean() > 0.1                       # the back touches the mattress
     assert abs(back[..., 2].min() - bed.height) < 0.02
     # supine: the chest faces up, the head points along the bed
-    R = rec.R[a]
+    R = rec.root_matrix()[a]
     assert R[2, 0] > 0.95
     # lying down takes 3-5 s and ends where lying starts, continuously
-    down = next(s for s in rec.segments if s[0] == "lie_down")
+    down = next(s for s in rec.labels.segments if s[0] == "lie_down")
     assert 3.0 <= down[2] / rec.fps <= 5.0
     assert np.linalg.norm(fw["joints"][a] - fw["joints"][a - 1], axis=-1).max() < 0.02
+
+
+def test_generator_record_fields(motions):
+    """The generator's record carries the stored fields (ω, kind, goals) and its procedural labels."""
+    for program, (rec, _, _) in motions.items():
+        T = len(rec)
+        assert rec.kind == program and rec.fps == 30.0 and rec.labels is not None
+        assert rec.labels.contact.shape == (T, 4) and rec.labels.knee.shape == (T, 2)
+        assert sum(k for _, _, k in rec.labels.segments) == T
+        loco = rec.state == AnchorState.LOCOMOTION
+        assert np.all(rec.omega[loco] > 0) and np.all(rec.omega[~loco] == 0)
+        goals = rec.goals()
+        last = goals == T - 1
+        assert np.all(goals[~last] > np.arange(T)[~last])          # a goal lies ahead ...
+        assert np.all(rec.state[goals[~last]] != AnchorState.LOCOMOTION)   # ... at a rest
 
 
 def test_generation_is_deterministic(gen, ctx):
     a = gen.generate(ctx, 7, "walk", fix_penetration=False)
     b = gen.generate(ctx, 7, "walk", fix_penetration=False)
     c = gen.generate(ctx, 8, "walk", fix_penetration=False)
-    for f in ("t", "R", "body_pose", "states", "phase", "betas"):
+    for f in ("t", "r6", "body_pose", "hand_pca", "state", "phase", "omega", "goal_frame", "betas"):
         np.testing.assert_array_equal(getattr(a, f), getattr(b, f))
     assert len(a) != len(c) or not np.array_equal(a.t, c.t)
 
@@ -182,9 +197,7 @@ def test_idle_keeps_feet_planted(gen):
     tr = idle_track(sk, cfg, st, 2.0, np.random.default_rng(0))
     local, _ = solve_track(tr, sk)
     T = len(tr)
-    rec = MotionRecord(cfg.fps, sk.betas, tr.t, tr.R, to_smplx_body_pose(local), np.zeros((T, 2, 12)),
-                       tr.states, tr.phase, tr.contact, np.zeros((T, 2)))
-    fw = rec.forward(gen.model, vertices=True)
+    fw = forward_frames(gen.model, tr.t, tr.R, sk.betas, to_smplx_body_pose(local), np.zeros((T, 2, 12)))
     feet = fw["vertices"][:, np.concatenate([gen.parts["left_foot"], gen.parts["right_foot"]])]
     assert np.ptp(feet, axis=0).max() < 1e-3
     assert abs(feet[..., 2].min()) < 0.005
@@ -216,9 +229,8 @@ def _walk_joints(gen, cfg, sk, path, speed):
     tr, _ = walk_track(sk, cfg, st, path, np.zeros(len(path)), speed)
     local, _ = solve_track(tr, sk)
     T = len(tr)
-    rec = MotionRecord(cfg.fps, sk.betas, tr.t, tr.R, to_smplx_body_pose(local), np.zeros((T, 2, 12)),
-                       tr.states, tr.phase, tr.contact, np.zeros((T, 2)))
-    return tr, rec.forward(gen.model, vertices=False)["joints"]
+    return tr, forward_frames(gen.model, tr.t, tr.R, sk.betas, to_smplx_body_pose(local), np.zeros((T, 2, 12)),
+                              vertices=False)["joints"]
 
 
 @pytest.mark.parametrize("shape", ["straight", "turn"])

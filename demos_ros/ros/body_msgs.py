@@ -1,9 +1,13 @@
-"""``demos_ros/msg/BodyFrame`` and ``Motion`` <-> core arrays.
+"""``demos_ros/msg/BodyFrame`` and ``Motion`` <-> :class:`~demos_ros.core.record.MotionRecord`.
 
 Read/write pairs around the two message types: ``frames_to_msgs`` /
-``msgs_to_frames`` and ``motion_to_msg`` / ``msg_to_motion``.  Rotations are
-converted once per call for all frames (batched); only the per-message field
-assignment loops over frames, which the message API requires.
+``msgs_to_frames`` (one message per record frame) and ``motion_to_msg`` /
+``msg_to_motion``.  A record to publish needs the pose latent θp, the decoded
+hand pose (``record.hand_pose``; :func:`demos_ros.core.body.sequence.with_decoded`
+adds it) and no invalid frame (``BodyFrame`` has no invalid state); ``joints``
+are sent when the record has them.  Rotations are converted once per call for
+all frames (batched); only the per-message field assignment loops over
+frames, which the message API requires.
 
 ROS quaternions are ``(x, y, z, w)``; ``demos_ros.core.rotations`` uses
 ``(w, x, y, z)``: the reordering happens here and nowhere else.
@@ -17,7 +21,8 @@ from builtin_interfaces.msg import Time
 from geometry_msgs.msg import Pose
 
 from demos_ros.core import rotations
-from demos_ros.core.frames import BodyFrames, Motion
+from demos_ros.core.constants import BODY_POSE_DIM, FPS, NUM_BODY_JOINTS, NUM_HAND_JOINTS, NUM_JOINTS, AnchorState
+from demos_ros.core.record import Motion, MotionRecord, RecordError
 from demos_ros.msg import BodyFrame as BodyFrameMsg
 from demos_ros.msg import Motion as MotionMsg
 
@@ -51,28 +56,42 @@ def add_time(stamp: Time, seconds: float) -> Time:
 
 
 def frames_to_msgs(
-    frames: BodyFrames,
+    frames: MotionRecord,
     stamp: Time,
     frame_id: str,
     body_id: str,
-    frame_rate: float = 30.0,
 ) -> list[BodyFrameMsg]:
-    """One ``BodyFrame`` message per frame; frame i is stamped ``stamp + i / frame_rate``."""
+    """One ``BodyFrame`` message per frame; frame i is stamped ``stamp + i / frames.fps``.
+
+    Raises :class:`~demos_ros.core.record.RecordError` (a ``ValueError``) when
+    the record has no pose latent, no decoded hand pose or an invalid frame.
+    """
+    if frames.body_latent is None:
+        raise RecordError("MotionRecord.body_latent: BodyFrame carries the pose-prior latent θp; encode "
+                          "body_pose with the pose prior first")
+    if frames.hand_pose is None:
+        raise RecordError("MotionRecord.hand_pose: BodyFrame carries the decoded hand pose; add it with "
+                          "demos_ros.core.body.sequence.with_decoded(model, record)")
+    invalid = np.flatnonzero(frames.state == AnchorState.INVALID)
+    if len(invalid):
+        raise RecordError(f"MotionRecord.state: frame {int(invalid[0])} is INVALID (-1); BodyFrame carries "
+                          "STATE_IDLE..STATE_LYING only")
     T = len(frames)
-    R = rotations.rot6d_to_matrix(frames.r6.astype(np.float64))       # (T, 3, 3)
+    R = frames.root_matrix()                                           # (T, 3, 3)
     aa = rotations.matrix_to_axis_angle(R).astype(np.float32)         # (T, 3)
     q = rotations.matrix_to_quaternion(R)                              # (T, 4) wxyz
     r6 = rotations.matrix_to_rot6d(R).astype(np.float32)              # (T, 6) orthonormalised
-    body_pose = frames.body_pose.reshape(T, 63)                        # (T, 21*3)
-    hand_pose = frames.hand_pose.reshape(T, 2, 45)                     # (T, 2, 15*3)
-    joints = None if frames.joints is None else frames.joints.reshape(T, -1)  # (T, 165)
+    body_pose = frames.body_pose.reshape(T, BODY_POSE_DIM)             # (T, 21*3)
+    hand_pose = frames.hand_pose.reshape(T, 2, NUM_HAND_JOINTS * 3)    # (T, 2, 15*3)
+    joints = None if frames.joints is None else frames.joints.reshape(T, -1)  # (T, 55*3)
+    index = frames.frame_indices()                                     # (T,)
     msgs = []
     for i in range(T):
         m = BodyFrameMsg()
-        m.header.stamp = add_time(stamp, i / frame_rate)
+        m.header.stamp = add_time(stamp, i / frames.fps)
         m.header.frame_id = frame_id
         m.body_id = body_id
-        m.frame_index = int(frames.frame_index[i])
+        m.frame_index = int(index[i])
         m.betas = frames.betas
         m.root_pose = _pose(frames.t[i], q[i])
         m.root_orient_6d = r6[i]
@@ -87,39 +106,41 @@ def frames_to_msgs(
             m.joints = joints[i].tolist()
         m.state = int(frames.state[i])
         m.phase = float(frames.phase[i])
-        m.phase_step = float(frames.phase_step[i])
+        m.phase_step = float(frames.omega[i])
         msgs.append(m)
     return msgs
 
 
-def msgs_to_frames(msgs: Sequence[BodyFrameMsg]) -> BodyFrames:
-    """Stack ``BodyFrame`` messages of one body into :class:`BodyFrames`.
+def msgs_to_frames(msgs: Sequence[BodyFrameMsg], frame_rate: float = FPS) -> MotionRecord:
+    """Stack ``BodyFrame`` messages of one body into a :class:`MotionRecord`.
 
     Root position comes from ``root_pose.position`` and orientation from
-    ``root_orient_6d`` (the native representation).  ``joints`` is kept only
-    when every message carries all 55 joints.  Raises ``ValueError`` (a
-    :class:`~demos_ros.core.frames.BodyFrameError`) on empty input or bad values.
+    ``root_orient_6d`` (the native representation); ``phase_step`` is ω.
+    ``joints`` is kept only when every message carries all 55 joints; the
+    record's frame rate is ``frame_rate`` (Hz).  Raises ``ValueError`` (a
+    :class:`~demos_ros.core.record.RecordError`) on empty input or bad values.
     """
     if len(msgs) == 0:
         raise ValueError("msgs_to_frames: no BodyFrame messages given")
     T = len(msgs)
     stack = lambda get: np.stack([np.asarray(get(m), np.float32) for m in msgs])  # noqa: E731
     joints = None
-    if all(len(m.joints) == 55 * 3 for m in msgs):
-        joints = stack(lambda m: m.joints).reshape(T, 55, 3)
-    return BodyFrames(
+    if all(len(m.joints) == NUM_JOINTS * 3 for m in msgs):
+        joints = stack(lambda m: m.joints).reshape(T, NUM_JOINTS, 3)
+    return MotionRecord(
         t=stack(lambda m: (m.root_pose.position.x, m.root_pose.position.y, m.root_pose.position.z)),
         r6=stack(lambda m: m.root_orient_6d),
         betas=np.asarray(msgs[0].betas, np.float32),
         body_latent=stack(lambda m: m.body_pose_latent),
-        body_pose=stack(lambda m: m.body_pose).reshape(T, 21, 3),
+        body_pose=stack(lambda m: m.body_pose).reshape(T, NUM_BODY_JOINTS, 3),
         hand_pca=stack(lambda m: (m.left_hand_pca, m.right_hand_pca)),
-        hand_pose=stack(lambda m: (m.left_hand_pose, m.right_hand_pose)).reshape(T, 2, 15, 3),
+        hand_pose=stack(lambda m: (m.left_hand_pose, m.right_hand_pose)).reshape(T, 2, NUM_HAND_JOINTS, 3),
         state=np.array([m.state for m in msgs]),
         phase=np.array([m.phase for m in msgs], np.float32),
-        phase_step=np.array([m.phase_step for m in msgs], np.float32),
+        omega=np.array([m.phase_step for m in msgs], np.float32),
         frame_index=np.array([m.frame_index for m in msgs]),
         joints=joints,
+        fps=frame_rate,
     )
 
 
@@ -131,7 +152,7 @@ def motion_to_msg(motion: Motion, stamp: Time, frame_id: str, body_id: str) -> M
     msg.body_id = body_id
     msg.kind = int(motion.kind)
     msg.frame_rate = float(motion.frame_rate)
-    msg.frames = frames_to_msgs(motion.frames, stamp, frame_id, body_id, motion.frame_rate)
+    msg.frames = frames_to_msgs(motion.frames, stamp, frame_id, body_id)
     R_goal = rotations.rot6d_to_matrix(motion.goal_r6.astype(np.float64))
     msg.goal = _pose(motion.goal_t, rotations.matrix_to_quaternion(R_goal))
     msg.goal_state = int(motion.goal_state)
@@ -142,10 +163,9 @@ def msg_to_motion(msg: MotionMsg) -> Motion:
     """The core :class:`Motion` of a ``Motion`` message."""
     goal_t, goal_r6 = _pose_arrays(msg.goal)
     return Motion(
-        frames=msgs_to_frames(msg.frames),
+        frames=msgs_to_frames(msg.frames, frame_rate=msg.frame_rate),
         goal_t=goal_t,
         goal_r6=goal_r6,
         goal_state=msg.goal_state,
         kind=msg.kind,
-        frame_rate=msg.frame_rate,
     )

@@ -82,23 +82,28 @@ sample_bep_mask           (S, 41, 41)  bool     True where a point fell in the b
 ========================  ===========  =======  ===========================================
 
 The goal of a sample is the body at the frame the motion record names as the
-goal of the current frame.  For the motion generator's records that is the
-first frame of the next rest segment (idle, sit_idle, lie_idle) of at least
-1 s that starts after the current frame: standing before a walk aims at where
-the walk ends, walking towards a bed aims at lying on it
-(``windows.segment_goal_frames``).  Records without named segments use the
-arrival at the next rest after it: the first frame of the next run of >= 10 frames in which the pelvis
-is slower than 0.1 m/s in an idle, sitting or lying state (a standing spot, a
-seat, a bed); the motion's last frame when no rest follows
-(``windows.rest_goal_frames``).  Perception maps follow ``demos_ros.core.perception`` (SAP bins
-[longitude from the heading, latitude], BEP bins [forward, left]) and are
-computed on the scene's stored cloud at the current pelvis and heading.
+goal of the current frame (``MotionRecord.goals``).  For the motion generator's
+records that is the first frame of the next rest segment (idle, sit_idle,
+lie_idle) of at least 1 s that starts after the current frame: standing before
+a walk aims at where the walk ends, walking towards a bed aims at lying on it
+(``motion_labels.segment_goal_frames``).  Records without named segments use
+the arrival at the next rest after it: the first frame of the next run of >= 10
+frames in which the pelvis is slower than 0.1 m/s in an idle, sitting or lying
+state (a standing spot, a seat, a bed); the motion's last frame when no rest
+follows (``motion_labels.rest_goal_frames``).  A goal never lies on an invalid
+frame: it falls back to the last valid frame before it.  Perception maps
+follow ``demos_ros.core.perception`` (SAP bins [longitude from the heading,
+latitude], BEP bins [forward, left]) and are computed on the scene's stored
+cloud at the current pelvis and heading.
 """
 from __future__ import annotations
 
 from dataclasses import dataclass
 
 import numpy as np
+
+from demos_ros.core.constants import BODY_LATENT_DIM, NUM_BETAS, NUM_BODY_JOINTS, NUM_HAND_PCA, ROT6D_DIM
+from demos_ros.core.motion_labels import MOTION_KINDS  # noqa: F401  (index = motion_kind code)
 
 FORMAT_NAME = "demos_ros.dataset"
 FORMAT_VERSION = 1
@@ -107,8 +112,6 @@ MANIFEST_FILE = "manifest.json"
 SCENES_DIR = "scenes"
 SPLITS = ("train", "test")
 
-#: Motion kinds a generator may label a motion with (index = motion_kind code).
-MOTION_KINDS = ("idle", "walk", "sit", "lie", "mixed")
 
 
 class DatasetFormatError(ValueError):
@@ -128,10 +131,10 @@ class ArraySpec:
 
 FRAME_ARRAYS = (
     ArraySpec("frame_t", (3,), "float32", doc="world pelvis position, m"),
-    ArraySpec("frame_r6", (6,), "float32", doc="world root orientation, 6-D"),
-    ArraySpec("frame_body_pose", (21, 3), "float32", doc="body pose, axis-angle, rad"),
-    ArraySpec("frame_body_latent", (32,), "float32", "has_latent", "theta_p pose-prior latent"),
-    ArraySpec("frame_hand_pca", (2, 12), "float32", doc="theta_h hand PCA [left, right]"),
+    ArraySpec("frame_r6", (ROT6D_DIM,), "float32", doc="world root orientation, 6-D"),
+    ArraySpec("frame_body_pose", (NUM_BODY_JOINTS, 3), "float32", doc="body pose, axis-angle, rad"),
+    ArraySpec("frame_body_latent", (BODY_LATENT_DIM,), "float32", "has_latent", "theta_p pose-prior latent"),
+    ArraySpec("frame_hand_pca", (2, NUM_HAND_PCA), "float32", doc="theta_h hand PCA [left, right]"),
     ArraySpec("frame_state", (), "int8", doc="anchor state (AnchorState)"),
     ArraySpec("frame_phase", (), "float32", doc="locomotion phase in [0, 1)"),
     ArraySpec("frame_omega", (), "float32", doc="phase step per frame"),
@@ -140,7 +143,7 @@ MOTION_ARRAYS = (
     ArraySpec("motion_scene", (), "int32", doc="scene index"),
     ArraySpec("motion_first_frame", (), "int64", doc="first frame row"),
     ArraySpec("motion_num_frames", (), "int32", doc="frame count"),
-    ArraySpec("motion_betas", (10,), "float32", doc="body shape beta"),
+    ArraySpec("motion_betas", (NUM_BETAS,), "float32", doc="body shape beta"),
     ArraySpec("motion_kind", (), "int8", doc="motion kind code"),
 )
 SAMPLE_ARRAYS = (
@@ -148,7 +151,7 @@ SAMPLE_ARRAYS = (
     ArraySpec("sample_frame", (), "int64", doc="frame row of the current frame"),
     ArraySpec("sample_start", (), "int32", doc="current frame number in its motion"),
     ArraySpec("sample_goal_t", (3,), "float32", doc="goal pelvis position, m"),
-    ArraySpec("sample_goal_r6", (6,), "float32", doc="goal root orientation, 6-D"),
+    ArraySpec("sample_goal_r6", (ROT6D_DIM,), "float32", doc="goal root orientation, 6-D"),
     ArraySpec("sample_goal_state", (), "int8", doc="goal anchor state"),
     ArraySpec("sample_sap", (36, 18), "float32", "has_perception", "SAP angular depth, m"),
     ArraySpec("sample_sap_mask", (36, 18), "bool", "has_perception", "SAP bin seen"),

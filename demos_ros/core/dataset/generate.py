@@ -31,7 +31,7 @@ import numpy as np
 
 from demos_ros.core.dataset import format as fmt
 from demos_ros.core.dataset.config import DatasetConfig
-from demos_ros.core.dataset.record import MotionRecord
+from demos_ros.core.record import MotionRecord
 from demos_ros.core.dataset.windows import split_scenes, window_starts
 from demos_ros.core.dataset.writer import DatasetWriter
 

@@ -1,14 +1,9 @@
-"""Adapter from the project's motion generator (``demos_ros.core.procedural``) to
-:class:`demos_ros.core.dataset.record.MotionRecord`.
+"""The project's motion generator (``demos_ros.core.procedural``) as a dataset motion source.
 
-The generator's record carries ``t``, ``R`` (T, 3, 3), ``betas``,
-``body_pose`` (T, 21, 3), ``hand_pose`` (T, 2, 12) PCA, ``states``,
-``phase`` and ``segments`` [(name, first frame, frame count)]; the dataset
-stores ``r6`` (the 6-D form of ``R``), ``omega`` (phase step per frame,
-:func:`demos_ros.core.dataset.windows.phase_steps`) and a motion kind named
-after the most involved activity in it (lie > sit > walk > idle); the goal
-of every frame is the start of the next rest segment of at least 1 s
-(:func:`demos_ros.core.dataset.windows.segment_goal_frames`).
+The generator makes :class:`demos_ros.core.record.MotionRecord` s directly
+(``r6``, ``omega``, the motion kind and the goal frames of its named rest
+segments included, see :mod:`demos_ros.core.motion_labels`); this source only
+draws motion seeds and skips seeds whose program does not fit the scene.
 """
 from __future__ import annotations
 
@@ -16,37 +11,10 @@ import logging
 
 import numpy as np
 
-from demos_ros.core import rotations
 from demos_ros.core.dataset.config import DatasetConfig
-from demos_ros.core.dataset.record import MotionRecord
-from demos_ros.core.dataset.windows import phase_steps, segment_goal_frames
+from demos_ros.core.record import MotionRecord
 
 log = logging.getLogger(__name__)
-
-
-def motion_kind(states: np.ndarray, segments=()) -> str:
-    """Kind of a motion: lie / sit / walk / idle, from its states (and segment names)."""
-    names = " ".join(str(s[0]) for s in segments).lower()
-    if (states == 3).any() or "lie" in names or "lying" in names:
-        return "lie"
-    if (states == 2).any() or "sit" in names:
-        return "sit"
-    if (states == 1).any() or "walk" in names:
-        return "walk"
-    return "idle"
-
-
-def from_generator_record(rec) -> MotionRecord:
-    """Convert one ``demos_ros.core.procedural`` record into the dataset's record."""
-    states = np.asarray(rec.states, np.int8)
-    phase = np.asarray(rec.phase, np.float32)
-    R = np.asarray(rec.R, np.float64)
-    segments = list(getattr(rec, "segments", ()) or ())
-    goal = segment_goal_frames(segments, len(states)) if segments else None
-    return MotionRecord(
-        t=rec.t, r6=rotations.matrix_to_rot6d(R), betas=np.asarray(rec.betas)[:10],
-        body_pose=rec.body_pose, hand_pca=rec.hand_pose, state=states, phase=phase,
-        omega=phase_steps(phase, states), kind=motion_kind(states, segments), goal_frame=goal)
 
 
 class GeneratorMotionSource:
@@ -55,7 +23,7 @@ class GeneratorMotionSource:
     name = "generator"
 
     def __init__(self, make, world_cfg, ds_cfg: DatasetConfig) -> None:
-        #: callable (scene, count, rng) -> list of generator records
+        #: callable (scene, count, rng) -> list of MotionRecord
         self.make = make
         self.world_cfg = world_cfg
         self.ds_cfg = ds_cfg
@@ -88,10 +56,4 @@ class GeneratorMotionSource:
         return cls(make, world_cfg, ds_cfg)
 
     def motions(self, scene, count: int, rng: np.random.Generator) -> list[MotionRecord]:
-        out = []
-        for rec in self.make(scene, count, rng):
-            if abs(float(rec.fps) - self.ds_cfg.fps) > 1e-6:
-                raise ValueError(f"the motion generator made {rec.fps} FPS motions; the dataset is "
-                                 f"{self.ds_cfg.fps} FPS (config/dataset.yaml fps)")
-            out.append(from_generator_record(rec))
-        return out
+        return self.make(scene, count, rng)

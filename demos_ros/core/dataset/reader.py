@@ -4,6 +4,7 @@
     len(ds.split_index("train"))
     s = ds.sample("train", 0)      # dict of numpy arrays, see Sample below
     cloud = ds.scene_cloud(s["scene"])
+    rec = ds.motion(0, 0)          # a whole stored motion: demos_ros.core.record.MotionRecord
 
 Arrays are memory-mapped (``np.load(mmap_mode="r")``) on first use, in the
 process that uses them, so a reader can be handed to DataLoader workers
@@ -49,6 +50,7 @@ from typing import Optional
 import numpy as np
 
 from demos_ros.core.dataset import format as fmt
+from demos_ros.core.record import MotionRecord
 
 
 class _Shard:
@@ -181,19 +183,21 @@ class DatasetReader:
         shard, row = self.split_index(split)[i]
         return self.sample_at(int(shard), int(row))
 
-    def motion(self, shard: int, motion: int) -> dict[str, np.ndarray]:
-        """Every frame of one stored motion: t, r6, body_pose, hand_pca, state, phase, omega, betas."""
+    def motion(self, shard: int, motion: int) -> MotionRecord:
+        """Every frame of one stored motion of shard number ``shard`` as a record
+        (its scene: :meth:`motion_scene`)."""
         sh = self.shards[shard]
         a = int(sh["motion_first_frame"][motion])
         w = slice(a, a + int(sh["motion_num_frames"][motion]))
-        out = {k: np.array(sh[f"frame_{k}"][w]) for k in ("t", "r6", "body_pose", "hand_pca", "state",
-                                                           "phase", "omega")}
-        if self.has_latent:
-            out["body_latent"] = np.array(sh["frame_body_latent"][w])
-        out["betas"] = np.array(sh["motion_betas"][motion])
-        out["scene"] = int(sh["motion_scene"][motion])
-        out["kind"] = fmt.MOTION_KINDS[int(sh["motion_kind"][motion])]
-        return out
+        frames = {k: np.array(sh[f"frame_{k}"][w]) for k in ("t", "r6", "body_pose", "hand_pca", "state",
+                                                              "phase", "omega")}
+        latent = np.array(sh["frame_body_latent"][w]) if self.has_latent else None
+        return MotionRecord(**frames, betas=np.array(sh["motion_betas"][motion]), body_latent=latent,
+                            fps=self.fps, kind=fmt.MOTION_KINDS[int(sh["motion_kind"][motion])])
+
+    def motion_scene(self, shard: int, motion: int) -> int:
+        """Scene index (``reader.scenes[i]``) of one stored motion."""
+        return int(self.shards[shard]["motion_scene"][motion])
 
     def __getstate__(self):
         return {**self.__dict__, "_clouds": {}}

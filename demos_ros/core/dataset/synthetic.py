@@ -12,8 +12,8 @@ from __future__ import annotations
 import numpy as np
 
 from demos_ros.core import rotations
-from demos_ros.core.dataset.record import MotionRecord
-from demos_ros.core.states import AnchorState
+from demos_ros.core.constants import FPS, NUM_BETAS, NUM_BODY_JOINTS, NUM_HAND_PCA, AnchorState
+from demos_ros.core.record import MotionRecord
 
 #: Pelvis height of the stand-in mean body standing on the floor (m).
 PELVIS_HEIGHT = 0.95
@@ -32,12 +32,12 @@ def idle_record(T: int, xy=(0.0, 0.0), yaw: float = 0.0, floor_z: float = 0.0,
     t[:, :2] = xy
     t[:, 2] = floor_z + PELVIS_HEIGHT
     return MotionRecord(
-        t=t, r6=_r6_from_yaw(np.full(T, yaw)), betas=np.zeros(10) if betas is None else betas,
-        body_pose=np.zeros((T, 21, 3)), hand_pca=np.zeros((T, 2, 12)),
+        t=t, r6=_r6_from_yaw(np.full(T, yaw)), betas=np.zeros(NUM_BETAS) if betas is None else betas,
+        body_pose=np.zeros((T, NUM_BODY_JOINTS, 3)), hand_pca=np.zeros((T, 2, NUM_HAND_PCA)),
         state=np.full(T, AnchorState.IDLE, np.int8), phase=np.zeros(T), omega=np.zeros(T), kind=kind)
 
 
-def path_record(points: np.ndarray, floor_z, speed: float = 1.2, fps: float = 30.0, idle_before: int = 15,
+def path_record(points: np.ndarray, floor_z, speed: float = 1.2, fps: float = FPS, idle_before: int = 15,
                 idle_after: int = 30, betas=None) -> MotionRecord:
     """Walk along a polyline ``points (P, 2)`` (floor heights ``floor_z`` (P,) or a scalar)
     at ``speed`` m/s, standing idle before and after (the default goal is the arrival)."""
@@ -58,7 +58,7 @@ def path_record(points: np.ndarray, floor_z, speed: float = 1.2, fps: float = 30
     walking[idle_before:idle_before + n_walk] = True
     omega = np.where(walking, 1.0 / (2 * STEP_TIME * fps), 0.0)      # (T,) cycles per frame
     phase = np.where(walking, np.mod(np.cumsum(omega) - omega[idle_before], 1.0), 0.0)
-    pose = np.zeros((T, 21, 3))
+    pose = np.zeros((T, NUM_BODY_JOINTS, 3))
     swing = np.sin(2 * np.pi * phase) * walking                       # (T,)
     pose[:, HIP, 0] = -0.35 * swing                                   # left hip flexion
     pose[:, HIP + 1, 0] = 0.35 * swing                                # right hip, opposite
@@ -66,12 +66,12 @@ def path_record(points: np.ndarray, floor_z, speed: float = 1.2, fps: float = 30
     pose[:, KNEE_R, 0] = 0.5 * np.clip(-swing, 0, None)
     t = np.concatenate([xy, (z + PELVIS_HEIGHT)[:, None]], 1)
     state = np.where(walking, AnchorState.LOCOMOTION, AnchorState.IDLE).astype(np.int8)
-    return MotionRecord(t=t, r6=_r6_from_yaw(yaw), betas=np.zeros(10) if betas is None else betas,
-                        body_pose=pose, hand_pca=np.zeros((T, 2, 12)), state=state, phase=phase,
-                        omega=omega, kind="walk")
+    return MotionRecord(t=t, r6=_r6_from_yaw(yaw), betas=np.zeros(NUM_BETAS) if betas is None else betas,
+                        body_pose=pose, hand_pca=np.zeros((T, 2, NUM_HAND_PCA)), state=state, phase=phase,
+                        omega=omega, fps=fps, kind="walk")
 
 
-def straight_walk_record(start, end, speed: float = 1.2, fps: float = 30.0, floor_z: float = 0.0,
+def straight_walk_record(start, end, speed: float = 1.2, fps: float = FPS, floor_z: float = 0.0,
                          idle_before: int = 15, idle_after: int = 30, betas=None) -> MotionRecord:
     """Walk on a straight line from ``start`` to ``end`` (xy)."""
     return path_record(np.array([start, end], np.float64), floor_z, speed, fps, idle_before, idle_after, betas)
@@ -83,7 +83,7 @@ class SyntheticMotionSource:
 
     name = "synthetic"
 
-    def __init__(self, world_cfg, fps: float = 30.0, seconds: float = 10.0) -> None:
+    def __init__(self, world_cfg, fps: float = FPS, seconds: float = 10.0) -> None:
         self.world_cfg = world_cfg
         self.fps = fps
         self.seconds = seconds
@@ -104,19 +104,12 @@ class SyntheticMotionSource:
             if path is None:
                 continue
             speed = float(rng.uniform(0.8, 1.5))
-            betas = rng.normal(0.0, 1.0, 10)
+            betas = rng.normal(0.0, 1.0, NUM_BETAS)
             rec = path_record(path.points, path.z, speed, self.fps, idle_before=int(rng.integers(10, 40)),
                               idle_after=int(rng.integers(20, 60)), betas=betas)
             T_max = int(self.seconds * self.fps)
             if len(rec) > T_max:     # keep motions about `seconds` long
-                rec = _head(rec, T_max)
+                rec = rec.cut(0, T_max)
             out.append(rec)
         return out
 
-
-def _head(rec: MotionRecord, T: int) -> MotionRecord:
-    return MotionRecord(t=rec.t[:T], r6=rec.r6[:T], betas=rec.betas, body_pose=rec.body_pose[:T],
-                        hand_pca=rec.hand_pca[:T], state=rec.state[:T], phase=rec.phase[:T],
-                        omega=rec.omega[:T], kind=rec.kind,
-                        goal_frame=None if rec.goal_frame is None else np.minimum(rec.goal_frame[:T], T - 1),
-                        body_latent=None if rec.body_latent is None else rec.body_latent[:T])

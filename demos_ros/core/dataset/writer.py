@@ -2,7 +2,7 @@
 
     w = DatasetWriter(out_dir, cfg, has_latent=False)
     w.add_scene(scene_id, kind, seed, "train", cloud, scene_json)
-    w.add_motion(scene_index, record, "train")     # windows are cut here
+    w.add_motion(scene_index, record, perception)  # a MotionRecord; windows are cut here
     w.close()                                      # writes the last shards and index.json
 
 Motions are buffered per split; a shard is written (one ``.npy`` per array)
@@ -21,8 +21,9 @@ import numpy as np
 
 from demos_ros.core.dataset import format as fmt
 from demos_ros.core.dataset.config import DatasetConfig
-from demos_ros.core.dataset.record import MotionRecord
+from demos_ros.core.constants import AnchorState, NUM_STATES
 from demos_ros.core.dataset.windows import window_starts
+from demos_ros.core.record import MotionRecord
 
 log = logging.getLogger(__name__)
 
@@ -99,6 +100,9 @@ class DatasetWriter:
             raise fmt.DatasetFormatError(f"scene index {scene_index} was not added")
         if self.has_latent and rec.body_latent is None:
             raise fmt.DatasetFormatError("this dataset stores theta_p latents but the motion has none")
+        if abs(rec.fps - self.cfg.fps) > 1e-6:
+            raise fmt.DatasetFormatError(f"the motion is {rec.fps} FPS; the dataset is {self.cfg.fps} FPS "
+                                         "(config/dataset.yaml fps)")
         split = self.scenes[scene_index]["split"]
         buf = self._buffers[split]
         starts = self.starts_of(rec)                                  # (S,)
@@ -119,7 +123,7 @@ class DatasetWriter:
         buf.append(m, "motion_num_frames", len(rec))
         buf.append(m, "motion_betas", rec.betas)
         buf.append(m, "motion_kind", fmt.MOTION_KINDS.index(rec.kind))
-        goal = rec.goals(self.cfg.fps)[starts]                                    # (S,) goal frame per sample
+        goal = rec.goals()[starts]                                               # (S,) goal frame per sample
         buf.append(s, "sample_motion", np.full(S, buf.num_motions, np.int32))
         buf.append(s, "sample_frame", first + starts)
         buf.append(s, "sample_start", starts.astype(np.int32))
@@ -207,7 +211,7 @@ class DatasetWriter:
             "perception": (dict(zip(("L1", "L2", "M"), self.perception_shape))
                            if self.perception_shape else None),
             "motion_kinds": list(fmt.MOTION_KINDS),
-            "states": {"-1": "invalid", "0": "idle", "1": "locomotion", "2": "sitting", "3": "lying"},
+            "states": {str(int(k)): v for k, v in STATE_NAMES.items()},
             "scenes": self.scenes, "shards": self.shards, "counts": self.counts(),
         }
         path = self.root / fmt.INDEX_FILE
@@ -216,9 +220,10 @@ class DatasetWriter:
         return path
 
 
-STATE_NAMES = {-1: "invalid", 0: "idle", 1: "locomotion", 2: "sitting", 3: "lying"}
+STATE_NAMES = {AnchorState.INVALID: "invalid", AnchorState.IDLE: "idle", AnchorState.LOCOMOTION: "locomotion",
+               AnchorState.SITTING: "sitting", AnchorState.LYING: "lying"}
 
 
 def state_counts(counter: Counter) -> dict[str, int]:
-    """{state name: count} for the four trainable states (zeros included)."""
-    return {STATE_NAMES[k]: int(counter.get(k, 0)) for k in (0, 1, 2, 3)}
+    """{state name: count} for the trainable states (zeros included)."""
+    return {STATE_NAMES[k]: int(counter.get(k, 0)) for k in range(NUM_STATES)}

@@ -1,7 +1,8 @@
 """Scene-aware motion programs: idle, walk, sit, lie, chained into one record.
 
 :class:`MotionGenerator` holds the body model and configuration and turns a
-scene and a seed into a :class:`~demos_ros.core.procedural.record.MotionRecord`:
+scene and a seed into a :class:`~demos_ros.core.record.MotionRecord` (its
+procedural ground truth in ``record.labels``):
 
 1. sample a body shape (betas) and measure its :class:`Skeleton`;
 2. pick a program (``walk``: wander between free floor points; ``sit``:
@@ -26,17 +27,21 @@ from typing import Callable, Optional
 import numpy as np
 from scipy.ndimage import gaussian_filter1d, maximum_filter1d
 
+from demos_ros.core import rotations
 from demos_ros.core.body.model import BodyModel
 from demos_ros.core.body.parts import part_vertex_ids
+from demos_ros.core.body.sequence import forward_frames
+from demos_ros.core.constants import NUM_BETAS, NUM_HAND_PCA
+from demos_ros.core.motion_labels import motion_kind, phase_steps, segment_goal_frames
 from demos_ros.core.procedural.config import MotionConfig
 from demos_ros.core.procedural.lie import fit_lying, lie_down_track, lie_idle_track
 from demos_ros.core.procedural.pose import solve_track, to_smplx_body_pose
-from demos_ros.core.procedural.record import MotionRecord
 from demos_ros.core.procedural.sit import fit_seated, reverse, sit_down_track, sit_idle_track
 from demos_ros.core.procedural.skeleton import Skeleton
 from demos_ros.core.procedural.stand import Stand, idle_track, stand_at, standing_frame
 from demos_ros.core.procedural.track import Track
 from demos_ros.core.procedural.walk import WalkError, max_speed, walk_track
+from demos_ros.core.record import MotionRecord, ProceduralLabels
 from demos_ros.core.states.anchor_state import AnchorState
 from demos_ros.core.world.config import WorldConfig
 from demos_ros.core.world.planner import NoPathError, Planner
@@ -49,7 +54,7 @@ PROGRAMS = ("auto", "walk", "sit", "lie")
 #: m, the penetration fix lifts a body at most this much (more would break its contacts)
 MAX_LIFT = 0.03
 #: hand PCA coefficients of relaxed, slightly curled hands (component 0 = curl)
-RELAXED_HANDS = np.zeros((2, 12))
+RELAXED_HANDS = np.zeros((2, NUM_HAND_PCA))
 RELAXED_HANDS[:, 0] = 1.0
 
 
@@ -277,54 +282,77 @@ class MotionGenerator:
         else:
             raise MotionGenerationError(f"scene {ctx.scene.scene_id}, seed {seed}: no plannable program")
         track = Track.concat(tracks)
-        rec = self._record(track, sk, ctx, seed, names)
+        body_pose, knee = self._solve(track, sk)
         if fix_penetration:
-            rec = self._fix_penetration(rec, track, sk, ctx, names)
-        return rec
+            track, body_pose, knee = self._fix_penetration(track, body_pose, knee, sk, ctx, names)
+        return self._record(track, body_pose, knee, sk, ctx, seed, names)
 
-    def _record(self, track: Track, sk: Skeleton, ctx, seed: int, names) -> MotionRecord:
+    @staticmethod
+    def _solve(track: Track, sk: Skeleton) -> tuple[np.ndarray, np.ndarray]:
+        """Legs by IK: (SMPL-X body pose (T, 21, 3) float64, knee flexion (T, 2))."""
         local, knee = solve_track(track, sk)
+        return to_smplx_body_pose(local).astype(np.float64), knee
+
+    @staticmethod
+    def _hands(T: int) -> np.ndarray:
+        """(T, 2, 12) relaxed hand PCA coefficients."""
+        return np.broadcast_to(RELAXED_HANDS, (T, 2, NUM_HAND_PCA)).copy()
+
+    def _record(self, track: Track, body_pose: np.ndarray, knee: np.ndarray, sk: Skeleton, ctx, seed: int,
+                names) -> MotionRecord:
         T = len(track)
         segs, a = [], 0
         for n, k in names:
             segs.append((n, a, k))
             a += k
-        return MotionRecord(fps=self.cfg.fps, betas=sk.betas.copy(), t=track.t.copy(), R=track.R.copy(),
-                            body_pose=to_smplx_body_pose(local).astype(np.float64),
-                            hand_pose=np.broadcast_to(RELAXED_HANDS, (T, 2, 12)).copy(),
-                            states=track.states.astype(np.int8), phase=track.phase.astype(np.float32),
-                            contact=track.contact.copy(), knee=knee, scene_id=ctx.scene.scene_id,
-                            seed=int(seed), segments=segs)
+        state = track.states.astype(np.int8)
+        phase = track.phase.astype(np.float32)
+        return MotionRecord(t=track.t, r6=rotations.matrix_to_rot6d(track.R), betas=sk.betas[:NUM_BETAS],
+                            body_pose=body_pose, hand_pca=self._hands(T), state=state, phase=phase,
+                            omega=phase_steps(phase, state), goal_frame=segment_goal_frames(segs, T),
+                            fps=self.cfg.fps, kind=motion_kind(state, segs),
+                            labels=ProceduralLabels(contact=track.contact.copy(), knee=knee, segments=tuple(segs),
+                                                    scene_id=ctx.scene.scene_id, seed=int(seed)))
 
-    def penetration_depth(self, rec: MotionRecord, ctx: SceneContext, frames=None,
-                          stride: int = 2) -> np.ndarray:
-        """Per frame (len(frames),) deepest vertex depth inside the scene (every ``stride``-th vertex)."""
-        out = rec.forward(self.model, frames=frames)
+    def penetration_depth(self, track: Track, body_pose: np.ndarray, sk: Skeleton, ctx: SceneContext,
+                          frames=None, stride: int = 2) -> np.ndarray:
+        """Per frame (len(frames),) deepest vertex depth inside the scene (every ``stride``-th vertex).
+
+        The body-model pass runs on the track's own float64 arrays (``body_pose (T, 21, 3)``).
+        """
+        out = forward_frames(self.model, track.t, track.R, sk.betas, body_pose, self._hands(len(track)),
+                             frames=frames)
         V = out["vertices"][:, ::stride]
         T, N, _ = V.shape
         d = np.asarray(ctx.distance(V.reshape(-1, 3).astype(np.float64))).reshape(T, N)
         return np.maximum(-d, 0.0).max(1)
 
-    def _fix_penetration(self, rec: MotionRecord, track: Track, sk, ctx, names) -> MotionRecord:
+    def _fix_penetration(self, track: Track, body_pose: np.ndarray, knee: np.ndarray, sk, ctx,
+                         names) -> tuple[Track, np.ndarray, np.ndarray]:
         """Lift seated/lying frames whose vertices sink deeper than ``max_penetration``.
 
         Only the frames of sit and lie segments are checked (walks follow the
         planner's clearance, standing feet rest on the floor), every second
         one (the lift is spread over neighbouring frames anyway); later
-        passes re-check only the lifted frames.
+        passes re-check only the lifted frames.  Returns the lifted track
+        with its body pose and knee flexion.
         """
         cfg = self.cfg
-        movable = np.zeros(len(rec), bool)
-        for name, a, k in rec.segments:
+        T = len(track)
+        movable = np.zeros(T, bool)
+        a = 0
+        for name, k in names:
             if name.startswith(("sit", "stand_up", "lie", "get_up")):
                 movable[a:a + k] = True
-        lift = np.zeros(len(rec))
+            a += k
+        lift = np.zeros(T)
         frames = np.flatnonzero(movable)[::2]
+        tr = track
         for _ in range(3):
             if len(frames) == 0:
                 break
-            depth = np.zeros(len(rec))
-            depth[frames] = self.penetration_depth(rec, ctx, frames, stride=3)
+            depth = np.zeros(T)
+            depth[frames] = self.penetration_depth(tr, body_pose, sk, ctx, frames, stride=3)
             excess = np.where(depth > cfg.max_penetration, depth - cfg.max_penetration * 0.5, 0.0)
             if not excess.any():
                 break
@@ -333,6 +361,6 @@ class MotionGenerator:
             lift = np.minimum(lift + add, MAX_LIFT)
             tr = Track(**{k: v.copy() for k, v in track.__dict__.items()})
             tr.t[:, 2] += lift
-            rec = self._record(tr, sk, ctx, rec.seed, names)
+            body_pose, knee = self._solve(tr, sk)
             frames = np.flatnonzero(add > 1e-4)[::2]
-        return rec
+        return tr, body_pose, knee

@@ -24,6 +24,8 @@ from typing import Callable, Mapping
 
 import numpy as np
 
+from demos_ros.core.record import MotionRecord
+from demos_ros.core.states.anchor_state import AnchorState
 from demos_ros.core.states.annotation import AnnotationConfig, annotate
 
 
@@ -65,23 +67,25 @@ def foot_skating(vertices: np.ndarray, dist: np.ndarray, contact: np.ndarray,
     return np.concatenate(out) if out else np.zeros(0)
 
 
-def measure(record, joints: np.ndarray, vertices: np.ndarray,
+def measure(record: MotionRecord, joints: np.ndarray, vertices: np.ndarray,
             scene_distance: Callable[[np.ndarray], np.ndarray], parts: Mapping[str, np.ndarray],
             annotation_cfg: AnnotationConfig = AnnotationConfig(),
             floor_tolerance: float = 0.01) -> MotionQuality:
-    """Quality of ``record`` given its ``joints (T, 55, 3)`` and ``vertices (T, V, 3)``."""
-    from demos_ros.core.states.anchor_state import AnchorState
-
+    """Quality of a procedural ``record`` (its ``labels`` give the planned contacts)
+    given its ``joints (T, 55, 3)`` and ``vertices (T, V, 3)``."""
+    if record.labels is None:
+        raise ValueError("measure: the record has no procedural labels (planned contacts); "
+                         "measure motions made by demos_ros.core.procedural.generator")
     T, V, _ = vertices.shape
     dist = np.asarray(scene_distance(vertices.reshape(-1, 3)), dtype=np.float64).reshape(T, V)  # (T, V)
-    skate = foot_skating(vertices, dist, record.contact, parts)
+    skate = foot_skating(vertices, dist, record.labels.contact, parts)
     depth = np.maximum(-dist, 0.0)
     # the floor: vertices within floor_tolerance of the floor plane under a planted foot are contact
     depth = np.where(depth < floor_tolerance, 0.0, depth)
     per_frame = depth.max(1)
     step = np.linalg.norm(np.diff(joints, axis=0), axis=-1).max() if T > 1 else 0.0
     ann = annotate(vertices, scene_distance, parts, annotation_cfg, record.fps)
-    counts = {s.name: int((record.states == s).sum()) for s in AnchorState}
+    counts = {s.name: int((record.state == s).sum()) for s in AnchorState}
     return MotionQuality(
         frames=T,
         skating_p95=float(np.percentile(skate, 95)) if len(skate) else 0.0,
@@ -90,7 +94,7 @@ def measure(record, joints: np.ndarray, vertices: np.ndarray,
         penetration_max=float(per_frame.max()),
         max_joint_step=float(step),
         max_joint_speed=float(step * record.fps),
-        agreement=float((ann.states == record.states).mean()),
+        agreement=float((ann.states == record.state).mean()),
         state_counts=counts,
     )
 

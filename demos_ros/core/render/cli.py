@@ -109,12 +109,13 @@ def motion_from_dataset(a: argparse.Namespace):
     shard, row = (int(v) for v in rows[a.sample])
     sh = r.shards[shard]
     m = int(sh["sample_motion"][row])
-    motion = r.motion(shard, m)
+    rec = r.motion(shard, m)
     start = int(sh["sample_start"][row])
-    scene = motion["scene"]
+    scene = r.motion_scene(shard, m)
     if not a.whole_motion:
-        w = slice(start, start + r.horizon + 1)
-        motion = {k: (v[w] if isinstance(v, np.ndarray) and k != "betas" else v) for k, v in motion.items()}
+        rec = rec.cut(start, start + r.horizon + 1)
+    motion = {"t": rec.t, "r6": rec.r6, "betas": rec.betas, "body_pose": rec.body_pose,
+              "hand_pca": rec.hand_pca, "state": rec.state, "phase": rec.phase}
     title = f"{r.scenes[scene]['id']} {a.split} sample {a.sample}"
     return np.asarray(r.scene_cloud(scene)), motion, title, (0 if a.whole_motion else start)
 
