@@ -145,3 +145,22 @@ def test_record_frame_rate_sets_the_stamps_and_the_motion_rate():
     motion = Motion(frames, goal_t=np.zeros(3), goal_r6=np.array([1, 0, 0, 0, 1, 0]))
     msg = motion_to_msg(motion, Time(), "map", "b")
     assert msg.frame_rate == 10.0 and msg_to_motion(msg).frames.fps == 10.0
+
+
+def test_a_stored_motion_with_its_body_pass_round_trips_through_messages():
+    """Dataset record -> decoded hands and joints (body model) -> BodyFrame messages -> the same record."""
+    from demos_ros.core.body.model import BodyModel
+    from demos_ros.core.body.sequence import with_decoded
+    from demos_ros.core.dataset.synthetic import straight_walk_record
+
+    model = BodyModel.from_config()
+    walk = straight_walk_record((0, 0), (1, 0)).cut(10, 14)
+    rng = np.random.default_rng(4)
+    rec = dataclasses.replace(walk, body_latent=rng.normal(size=(4, 32)), hand_pca=rng.normal(size=(4, 2, 12)))
+    full = with_decoded(model, rec, joints=True)
+    assert full.hand_pose.shape == (4, 2, 15, 3) and np.abs(full.hand_pose).max() > 0
+    np.testing.assert_allclose(full.joints[:, 0], rec.t, atol=1e-5)        # t is the pelvis joint
+    back = msgs_to_frames([deserialize_message(serialize_message(m), BodyFrame)
+                           for m in frames_to_msgs(full, Time(), "map", "b")])
+    assert_frames_equal(full, back)
+    assert (back.state == rec.state).all() and back.state.dtype == np.int8
