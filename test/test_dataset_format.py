@@ -10,8 +10,9 @@ from demos_ros.core.dataset.reader import DatasetReader
 from demos_ros.core.dataset.synthetic import idle_record, straight_walk_record
 from demos_ros.core.dataset.windows import split_scenes, window_starts
 from demos_ros.core.dataset.writer import DatasetWriter
-from demos_ros.core.motion_labels import phase_steps, rest_goal_frames, segment_goal_frames
-from demos_ros.core.record import MotionRecord, RecordError
+from demos_ros.core.record import (
+    MotionRecord, RecordError, motion_kind, phase_steps, rest_goal_frames, segment_goal_frames,
+)
 
 K = 60
 STRIDE = 5
@@ -296,8 +297,6 @@ def test_phase_steps_match_the_phase_rate():
 
 
 def test_motion_kind_is_the_most_involved_activity():
-    from demos_ros.core.motion_labels import motion_kind
-
     assert motion_kind(np.zeros(5, np.int8)) == "idle"
     assert motion_kind(np.array([0, 1, 0], np.int8)) == "walk"
     assert motion_kind(np.array([0, 1, 2], np.int8)) == "sit"

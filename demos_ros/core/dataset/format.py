@@ -86,11 +86,11 @@ goal of the current frame (``MotionRecord.goals``).  For the motion generator's
 records that is the first frame of the next rest segment (idle, sit_idle,
 lie_idle) of at least 1 s that starts after the current frame: standing before
 a walk aims at where the walk ends, walking towards a bed aims at lying on it
-(``motion_labels.segment_goal_frames``).  Records without named segments use
+(``demos_ros.core.record.segment_goal_frames``).  Records without named segments use
 the arrival at the next rest after it: the first frame of the next run of >= 10
 frames in which the pelvis is slower than 0.1 m/s in an idle, sitting or lying
 state (a standing spot, a seat, a bed); the motion's last frame when no rest
-follows (``motion_labels.rest_goal_frames``).  A goal never lies on an invalid
+follows (``demos_ros.core.record.rest_goal_frames``).  A goal never lies on an invalid
 frame: it falls back to the last valid frame before it.  Perception maps
 follow ``demos_ros.core.perception`` (SAP bins [longitude from the heading,
 latitude], BEP bins [forward, left]) and are computed on the scene's stored
@@ -103,7 +103,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from demos_ros.core.constants import BODY_LATENT_DIM, NUM_BETAS, NUM_BODY_JOINTS, NUM_HAND_PCA, ROT6D_DIM
-from demos_ros.core.motion_labels import MOTION_KINDS  # noqa: F401  (index = motion_kind code)
+from demos_ros.core.record import MOTION_KINDS  # noqa: F401  (index = motion_kind code)
 
 FORMAT_NAME = "demos_ros.dataset"
 FORMAT_VERSION = 1

@@ -2,7 +2,7 @@
 
 The generator makes :class:`demos_ros.core.record.MotionRecord` s directly
 (``r6``, ``omega``, the motion kind and the goal frames of its named rest
-segments included, see :mod:`demos_ros.core.motion_labels`); this source only
+segments included, see :mod:`demos_ros.core.record`); this source only
 draws motion seeds and skips seeds whose program does not fit the scene.
 """
 from __future__ import annotations

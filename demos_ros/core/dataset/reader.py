@@ -51,6 +51,7 @@ import numpy as np
 
 from demos_ros.core.dataset import format as fmt
 from demos_ros.core.record import MotionRecord
+from demos_ros.core.world.scene import Scene
 
 
 class _Shard:
@@ -141,8 +142,6 @@ class DatasetReader:
 
     def scene_description(self, scene: int):
         """The stored :class:`demos_ros.core.world.scene.Scene` of scene index ``scene``."""
-        from demos_ros.core.world.scene import Scene
-
         rel = self.scenes[scene].get("scene")
         if rel is None:
             raise fmt.DatasetFormatError(f"scene {self.scenes[scene]['id']} has no scene.json stored")

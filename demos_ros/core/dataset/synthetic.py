@@ -14,6 +14,7 @@ import numpy as np
 from demos_ros.core import rotations
 from demos_ros.core.constants import FPS, NUM_BETAS, NUM_BODY_JOINTS, NUM_HAND_PCA, AnchorState
 from demos_ros.core.record import MotionRecord
+from demos_ros.core.world.planner import Planner
 
 #: Pelvis height of the stand-in mean body standing on the floor (m).
 PELVIS_HEIGHT = 0.95
@@ -89,8 +90,6 @@ class SyntheticMotionSource:
         self.seconds = seconds
 
     def motions(self, scene, count: int, rng: np.random.Generator) -> list[MotionRecord]:
-        from demos_ros.core.world.planner import Planner
-
         planner = Planner.from_scene(scene, self.world_cfg.grid, self.world_cfg.planner)
         free = np.argwhere(planner.free)                              # (C, 2) free cells
         out: list[MotionRecord] = []

@@ -1,6 +1,6 @@
 """Sample windows of a motion: starting frames every ``stride`` frames (paper §4.1),
 the train/test split by scene.  Pure functions over arrays.  (A window's goal,
-ω and the motion kind are record labels: :mod:`demos_ros.core.motion_labels`.)
+ω and the motion kind are record labels: :mod:`demos_ros.core.record`.)
 """
 from __future__ import annotations
 

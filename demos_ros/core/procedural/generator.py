@@ -32,7 +32,6 @@ from demos_ros.core.body.model import BodyModel
 from demos_ros.core.body.parts import part_vertex_ids
 from demos_ros.core.body.sequence import forward_frames
 from demos_ros.core.constants import NUM_BETAS, NUM_HAND_PCA
-from demos_ros.core.motion_labels import motion_kind, phase_steps, segment_goal_frames
 from demos_ros.core.procedural.config import MotionConfig
 from demos_ros.core.procedural.lie import fit_lying, lie_down_track, lie_idle_track
 from demos_ros.core.procedural.pose import solve_track, to_smplx_body_pose
@@ -41,11 +40,12 @@ from demos_ros.core.procedural.skeleton import Skeleton
 from demos_ros.core.procedural.stand import Stand, idle_track, stand_at, standing_frame
 from demos_ros.core.procedural.track import Track
 from demos_ros.core.procedural.walk import WalkError, max_speed, walk_track
-from demos_ros.core.record import MotionRecord, ProceduralLabels
+from demos_ros.core.record import MotionRecord, ProceduralLabels, motion_kind, phase_steps, segment_goal_frames
 from demos_ros.core.states.anchor_state import AnchorState
 from demos_ros.core.world.config import WorldConfig
 from demos_ros.core.world.planner import NoPathError, Planner
 from demos_ros.core.world.scene import Scene
+from demos_ros.core.world.sdf import build_sdf
 from demos_ros.core.world.semantics import SceneSemantics, build_semantics, main_component
 
 log = logging.getLogger(__name__)
@@ -93,7 +93,6 @@ class SceneContext:
         body radius where the wide planner finds no path to the goal.
         """
         if sdf is None:
-            from demos_ros.core.world.sdf import build_sdf
             sdf = build_sdf(scene, world_cfg.sdf)
         dist = sdf.distance if hasattr(sdf, "distance") else sdf
         sem = build_semantics(scene, world_cfg.grid, world_cfg.planner.snap_radius)
