@@ -19,3 +19,4 @@ perception:
   voxel_size: 0.1             # m voxel down-sampling; 0 disables (see config.py for why 0.1)
   voxel_dense_max_cells: 8000000
   index_cell_size: null       # m, k-nearest grid cell; null = automatic
+  max_coordinate: 100000.0    # m, clouds with a coordinate beyond +-this are rejected (byte order / offset errors)

@@ -11,6 +11,7 @@ from demos_ros.core.perception import (
     PoseError,
     SceneCloud,
     perceive,
+    voxel_downsample,
     voxel_downsample_indices,
 )
 
@@ -37,6 +38,82 @@ def test_voxel_downsampling_keeps_one_real_point_per_occupied_voxel(dense_max_ce
     assert set(kept) == set(keys_all)  # every occupied voxel represented
     assert len(idx) < len(pts)
     assert len(np.unique(idx)) == len(idx) and idx.min() >= 0 and idx.max() < len(pts)
+
+
+def voxels_kept(pts, v, dense_max_cells=8_000_000):
+    x, y, z = (np.ascontiguousarray(pts[:, i], dtype=np.float32) for i in range(3))
+    return voxel_downsample_indices(x, y, z, v, dense_max_cells)
+
+
+@pytest.mark.parametrize("dense_max_cells", [8_000_000, 1])
+def test_voxel_of_a_point_depends_on_that_point_alone(dense_max_cells):
+    # floor(y * float32(20)): -0.62 -> -13, 0.59999996 -> 11, 0.6 -> 12: three voxels,
+    # with or without the far point that moves the bounding box.
+    y = np.array([-0.62, 0.59999996, 0.6], np.float32)
+    pts = np.stack([np.zeros(3), y, np.zeros(3)], axis=1).astype(np.float32)
+    assert len(set(voxel_keys_reference(pts, 0.05))) == 3
+    assert len(voxels_kept(pts, 0.05, dense_max_cells)) == 3
+    assert len(voxels_kept(pts[1:], 0.05, dense_max_cells)) == 2  # 11 and 12
+
+
+@pytest.mark.parametrize("scale, v", [(3e8, 0.1), (1e12, 0.1), (1e19, 1.0), (1e30, 0.5), (3e38, 1.0)])
+def test_voxel_keys_are_exact_for_far_points(scale, v):
+    rng = np.random.default_rng(2)
+    pts = np.concatenate([
+        rng.uniform(-1, 1, size=(200, 3)),  # near the origin
+        rng.uniform(-1, 1, size=(200, 3)) * scale,  # far out, in every direction
+        np.array([[scale, 0, 0], [2 * scale if scale < 1e38 else -scale, 0, 0]]),
+    ]).astype(np.float32)
+    idx = voxels_kept(pts, v)
+    keys_all = voxel_keys_reference(pts, v)
+    kept = [keys_all[i] for i in idx]
+    assert len(set(kept)) == len(kept)  # one point per voxel: no two far voxels merged
+    assert set(kept) == set(keys_all)  # every occupied voxel represented
+
+
+def test_voxel_keys_beyond_int32_do_not_merge():
+    # 3e8 m and 6e8 m at 0.1 m voxels are keys 3e9 and 6e9, both beyond int32
+    pts = np.array([[0, 0, 0], [3e8, 0, 0], [6e8, 0, 0]], np.float32)
+    assert sorted(voxels_kept(pts, 0.1).tolist()) == [0, 1, 2]
+    assert sorted(voxels_kept(pts, 0.1, dense_max_cells=1).tolist()) == [0, 1, 2]
+
+
+def test_voxel_downsampling_rejects_undefined_voxels():
+    pts = np.array([[0, 0, 0], [1e38, 0, 0]], np.float32)  # 1e38 / 0.05 overflows float32
+    with pytest.raises(CloudError, match="float32"):
+        voxels_kept(pts, 0.05)
+    with pytest.raises(CloudError, match="finite"):
+        voxels_kept(np.array([[0, np.nan, 0]], np.float32), 0.05)
+    with pytest.raises(CloudError, match="voxel_size"):
+        voxels_kept(pts, -0.1)
+
+
+def test_voxel_downsample_keeps_input_order_and_zero_keeps_all():
+    rng = np.random.default_rng(3)
+    pts = rng.uniform(-2, 2, size=(3000, 3)).astype(np.float32)
+    thin = voxel_downsample(pts, 0.5)
+    idx = np.sort(voxels_kept(pts, 0.5))
+    np.testing.assert_array_equal(thin, pts[idx])
+    assert thin.dtype == np.float32 and thin.flags["C_CONTIGUOUS"] and len(thin) < len(pts)
+    np.testing.assert_array_equal(voxel_downsample(pts.astype(np.float64), 0.0), pts)
+    with pytest.raises(CloudError, match="shape"):
+        voxel_downsample(pts[:, :2], 0.5)
+
+
+@pytest.mark.parametrize("far", [1e38, 1e19, -2e5])
+def test_scene_cloud_rejects_coordinates_beyond_max_coordinate(far):
+    pts = np.zeros((2, 3), np.float32)
+    pts[1, 0] = far
+    with pytest.raises(CloudError, match="max_coordinate"):
+        SceneCloud.from_points(pts, PerceptionConfig())
+    with pytest.raises(CloudError, match="max_coordinate"):
+        SceneCloud.from_points(pts, PerceptionConfig(voxel_size=0.0))
+    wide = PerceptionConfig(max_coordinate=1e18, voxel_size=1.0)
+    if abs(far) <= wide.max_coordinate:
+        assert len(SceneCloud.from_points(pts, wide)) == 2
+    pts[0, 1] = np.nan  # dropped, then the rest is checked
+    with pytest.raises(CloudError, match="max_coordinate"):
+        SceneCloud.from_points(pts, PerceptionConfig())
 
 
 def test_scene_cloud_input_forms_and_non_finite_points():
@@ -76,6 +153,8 @@ def test_perceive_rejects_bad_poses():
         perceive(cloud, [0.0, 0.0], 0.0)
     with pytest.raises(PoseError):
         perceive(cloud, [0.0, np.nan, 0.0], 0.0)
+    with pytest.raises(PoseError, match="max_coordinate"):  # float32 distances would overflow
+        perceive(cloud, [1e30, 0.0, 0.0], 0.0)
 
 
 @pytest.mark.parametrize(
@@ -123,3 +202,13 @@ def test_config_rejects_bad_values(tmp_path):
         load_section(PerceptionConfig, "perception", paths=[f])
     with pytest.raises(ConfigError, match="voxel_size"):
         PerceptionConfig.from_config(voxel_size=-1.0)
+    with pytest.raises(ConfigError, match="max_coordinate"):
+        PerceptionConfig.from_config(max_coordinate=1e30)
+
+
+def test_config_rejects_K1_above_K2():
+    with pytest.raises(ValueError, match=r"K1 \(3000\) must not exceed K2 \(1000\)"):
+        PerceptionConfig(K1=3000, K2=1000)
+    cfg = PerceptionConfig(K1=1000, K2=1000, voxel_size=0.0)  # equal is fine
+    p = perceive(SceneCloud.from_points(np.random.default_rng(0).uniform(-2, 2, (3000, 3)), cfg), [0, 0, 0], 0.0)
+    assert p.n1 == p.n2 == 1000

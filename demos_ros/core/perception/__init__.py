@@ -5,7 +5,7 @@ Perception (BEP, ``bev.py``) around the body root, on a scene cloud that is
 down-sampled and indexed once per message (``cloud.py``) and queried every
 tick (``pblsp.perceive`` / ``pblsp.perceive_batch``).
 """
-from demos_ros.core.perception.cloud import CloudError, SceneCloud, voxel_downsample_indices
+from demos_ros.core.perception.cloud import CloudError, SceneCloud, voxel_downsample, voxel_downsample_indices
 from demos_ros.core.perception.config import PerceptionConfig
 from demos_ros.core.perception.pblsp import Perception, PerceptionBatch, PoseError, perceive, perceive_batch
 
@@ -18,5 +18,6 @@ __all__ = [
     "SceneCloud",
     "perceive",
     "perceive_batch",
+    "voxel_downsample",
     "voxel_downsample_indices",
 ]

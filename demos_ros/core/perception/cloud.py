@@ -2,7 +2,8 @@
 
 ``SceneCloud`` does everything that can be done once per incoming cloud:
 
-1. drops non-finite points;
+1. drops non-finite points and rejects clouds with a coordinate beyond
+   ``PerceptionConfig.max_coordinate`` (a byte-order or offset error);
 2. voxel down-sampling at ``PerceptionConfig.voxel_size`` (one input point is
    kept per occupied voxel; voxels are aligned to the world origin, so the
    same scene gives the same voxels in every message);
@@ -56,6 +57,17 @@ def as_soa(points=None, x=None, y=None, z=None) -> tuple[np.ndarray, np.ndarray,
     return out
 
 
+def check_coordinate_range(bounds: tuple[tuple[float, float], ...], max_coordinate: float) -> None:
+    """Raise CloudError when a bound ((xmin, xmax), (ymin, ymax), (zmin, zmax)) exceeds +-max_coordinate."""
+    for axis, (amin, amax) in zip("xyz", bounds):
+        worst = amin if abs(amin) >= abs(amax) else amax
+        if not abs(worst) <= max_coordinate:
+            raise CloudError(
+                f"cloud has {axis} = {worst:g} m, beyond +-{max_coordinate:g} m (max_coordinate): "
+                "such values come from a wrong is_bigendian flag or field offset; shift a georeferenced "
+                "cloud to a local frame or raise PerceptionConfig.max_coordinate")
+
+
 _ARANGE = np.arange(0, dtype=np.int32)
 
 
@@ -80,43 +92,90 @@ def voxel_downsample_indices(
 
     Voxel (i, j, k) holds the points with floor(x * (1 / voxel_size)) == i
     (same for y, z; the product is taken in float32), so voxels are aligned
-    to the world origin.  Which input point represents a voxel is
-    unspecified but deterministic: a real input point, not a centroid (no
-    smoothing across surfaces; at a surface border, e.g. a box edge, the kept
-    point may lie up to one voxel below the top).  Uses a dense occupancy
-    grid over the bounding box when it has at most ``dense_max_cells`` cells
-    (one scatter, no sort), else a sort of 64-bit voxel keys.  ``bounds``
-    ((xmin, xmax), (ymin, ymax), (zmin, zmax)) saves a pass when known.
-    Returns (N',) int32 indices, ordered by voxel.
+    to the world origin and the voxel of a point depends on that point alone.
+    Which input point represents a voxel is unspecified but deterministic: a
+    real input point, not a centroid (no smoothing across surfaces; at a
+    surface border, e.g. a box edge, the kept point may lie up to one voxel
+    below the top).  Uses a dense occupancy grid over the bounding box when
+    it has at most ``dense_max_cells`` cells (one scatter, no sort), else a
+    sort of voxel keys; the keys are exact for every finite float32 cloud.
+    ``bounds`` ((xmin, xmax), (ymin, ymax), (zmin, zmax)) saves a pass when
+    known.  Returns (N',) int32 indices, ordered by voxel.
+
+    Raises CloudError when a point is not finite or a coordinate times
+    1 / voxel_size overflows float32 (its voxel is undefined).
     """
     (N,) = x.shape
     if N == 0:
         return np.zeros(0, np.int32)
+    inv = np.float32(1.0 / voxel_size) if voxel_size > 0 else np.float32(np.inf)
+    if not (math.isfinite(voxel_size) and np.isfinite(inv)):
+        raise CloudError(f"voxel_size must be a positive number with a finite float32 inverse, got {voxel_size}")
     if bounds is None:
         bounds = tuple((float(a.min()), float(a.max())) for a in (x, y, z))
-    inv = np.float32(1.0 / voxel_size)
-    keys = []
-    dims = []
-    for a, (amin, amax) in ((y, bounds[1]), (x, bounds[0]), (z, bounds[2])):  # key order: y, x, z
-        lo = np.float32(math.floor(float(np.float32(amin) * inv)))  # float32 product, as for every point
-        k = a * inv
-        k -= lo
-        keys.append(k.astype(np.int32))  # truncation == floor: k >= 0 (rounding may give -0.x -> 0)
-        dims.append(int((np.float32(amax) * inv) - lo) + 1)  # same float32 ops: key of the max point
+    lo, dims = [], []
+    for axis, (amin, amax) in zip("yxz", (bounds[1], bounds[0], bounds[2])):  # key order: y, x, z
+        # float32 products round monotonically: the min / max point has the min / max voxel
+        with np.errstate(over="ignore", invalid="ignore"):  # inf / nan are reported below
+            kmin = float(np.floor(np.float32(amin) * inv))
+            kmax = float(np.floor(np.float32(amax) * inv))
+        if not (math.isfinite(kmin) and math.isfinite(kmax)):
+            raise CloudError(
+                f"cannot voxelise {axis} in [{amin:g}, {amax:g}] at voxel_size {voxel_size:g}: "
+                f"points must be finite and |{axis}| / voxel_size below the float32 maximum (3.4e38)")
+        lo.append(kmin)
+        dims.append(int(kmax) - int(kmin) + 1)  # exact: Python ints
     ny, nx, nz = dims
     n_cells = ny * nx * nz
-    if n_cells <= dense_max_cells:
-        lin = keys[0]
-        lin *= np.int32(nx)
-        lin += keys[1]
-        lin *= np.int32(nz)
-        lin += keys[2]  # (N,) int32 linear voxel key
+    keys = []  # (N,) float32 floor(a * inv), whole numbers, per axis y, x, z
+    for a in (y, x, z):
+        k = a * inv
+        np.floor(k, out=k)
+        keys.append(k)
+    if n_cells <= dense_max_cells and max(dims) <= 2**24 and n_cells < 2**31:
+        lin = None
+        for k, kmin, n in zip(keys, lo, dims):
+            k -= np.float32(kmin)  # exact: a whole number in [0, n) with n <= 2**24
+            ki = k.astype(np.int32)
+            if lin is None:
+                lin = ki
+            else:
+                lin *= np.int32(n)
+                lin += ki  # (N,) int32 linear voxel key, < n_cells
         rep = np.full(n_cells, -1, np.int32)
         rep[lin] = _arange32(N)  # any one point per voxel wins
         return rep[rep >= 0]
-    lin64 = (keys[0].astype(np.int64) * nx + keys[1]) * nz + keys[2]
-    _, first = np.unique(lin64, return_index=True)
-    return first.astype(np.int32)
+    key_abs_max = max(max(abs(kmin), abs(kmin + n)) for kmin, n in zip(lo, dims))
+    if n_cells < 2**63 and key_abs_max < 2**62:
+        lin64 = None
+        for k, kmin, n in zip(keys, lo, dims):
+            ki = k.astype(np.int64)  # exact: whole numbers below 2**62
+            ki -= int(kmin)
+            lin64 = ki if lin64 is None else lin64 * n + ki  # (N,) int64, < n_cells
+        _, first = np.unique(lin64, return_index=True)
+        return first.astype(np.int32)
+    # keys beyond int64 (|coordinate| / voxel_size >= 2**62): sort the float32 keys themselves
+    order = np.lexsort(keys[::-1])  # (N,) by y key, then x, then z; stable
+    ky, kx, kz = (k[order] for k in keys)
+    first = np.ones(N, bool)
+    first[1:] = (ky[1:] != ky[:-1]) | (kx[1:] != kx[:-1]) | (kz[1:] != kz[:-1])
+    return order[first].astype(np.int32)
+
+
+def voxel_downsample(points: np.ndarray, voxel_size: float, dense_max_cells: int = 8_000_000) -> np.ndarray:
+    """One point per occupied voxel of an (N, 3) cloud, in input order: float32 (N', 3).
+
+    The voxels and the kept points are those of :func:`voxel_downsample_indices`;
+    ``voxel_size`` 0 keeps every point.  The points must be finite.
+    """
+    pts = np.ascontiguousarray(points, dtype=np.float32)  # (N, 3)
+    if pts.ndim != 2 or pts.shape[1] != 3:
+        raise CloudError(f"points must have shape (N, 3), got {pts.shape}")
+    if voxel_size == 0 or len(pts) == 0:
+        return pts
+    x, y, z = (np.ascontiguousarray(pts[:, i]) for i in range(3))
+    idx = voxel_downsample_indices(x, y, z, voxel_size, dense_max_cells)  # (N',)
+    return np.ascontiguousarray(pts[np.sort(idx)])
 
 
 class GridIndex(NamedTuple):
@@ -215,7 +274,9 @@ class SceneCloud:
     Build it once per incoming cloud (``SceneCloud.from_points(pts, cfg)``),
     then query it every tick.  ``x, y, z`` are the kept points (float32,
     contiguous, sorted by index cell); ``n_input`` is the number of points
-    given, ``n_finite`` those that were finite.
+    given, ``n_finite`` those that were finite.  Non-finite points are
+    dropped; a finite coordinate beyond ``cfg.max_coordinate`` rejects the
+    whole cloud (CloudError): it is a decoding error, not a scene point.
     """
 
     def __init__(self, x: np.ndarray, y: np.ndarray, z: np.ndarray, cfg: PerceptionConfig | None = None):
@@ -231,7 +292,9 @@ class SceneCloud:
             if not all(math.isfinite(v) for b in bounds for v in b):
                 keep = np.isfinite(x) & np.isfinite(y) & np.isfinite(z)
                 x, y, z = x[keep], y[keep], z[keep]
-                bounds = None
+                bounds = tuple((float(a.min()), float(a.max())) for a in (x, y, z)) if keep.any() else None
+        if bounds is not None:
+            check_coordinate_range(bounds, cfg.max_coordinate)
         self.n_finite = x.shape[0]
         if cfg.voxel_size > 0 and x.shape[0]:
             idx = voxel_downsample_indices(x, y, z, cfg.voxel_size, cfg.voxel_dense_max_cells, bounds)

@@ -16,6 +16,10 @@ from typing import Iterable, Optional
 
 from demos_ros.core.config import load_section
 
+#: Upper bound of ``PerceptionConfig.max_coordinate`` (m): float32 squared
+#: distances between two points within it stay finite (3 (2e18)^2 < 3.4e38).
+MAX_COORDINATE_LIMIT = 1.0e18
+
 
 @dataclasses.dataclass(frozen=True)
 class PerceptionConfig:
@@ -79,12 +83,23 @@ class PerceptionConfig:
     #: Edge (m) of the 2-D (x, y) grid that indexes the cloud for k-nearest
     #: queries; None picks about a third of the expected K2 radius.
     index_cell_size: Optional[float] = None
+    #: Largest |x|, |y|, |z| (m) of a cloud point or a body root.  A cloud
+    #: with a finite coordinate beyond it is rejected (CloudError): such values
+    #: come from a wrong ``is_bigendian`` flag or field offset, not from a
+    #: scene, and float32 squared distances must stay finite (at most 1e18).
+    #: Float32 resolves 8 mm at 1e5 m; shift georeferenced clouds (UTM) to a
+    #: local frame rather than raising this.
+    max_coordinate: float = 1.0e5
 
     def __post_init__(self) -> None:
         for name in ("K1", "L1", "L2", "K2", "M", "voxel_dense_max_cells"):
             value = getattr(self, name)
             if value < 1:
                 raise ValueError(f"{name} must be a positive integer, got {value}")
+        if self.K1 > self.K2:
+            raise ValueError(
+                f"K1 ({self.K1}) must not exceed K2 ({self.K2}): the K1 SAP points are taken "
+                "from the K2 BEP neighbourhood (paper: K1 = 2500, K2 = 20000)")
         for name in ("S", "sap_empty_depth", "bep_empty_depth"):
             value = getattr(self, name)
             if not (math.isfinite(value) and value > 0):
@@ -100,6 +115,9 @@ class PerceptionConfig:
             math.isfinite(self.index_cell_size) and self.index_cell_size > 0
         ):
             raise ValueError(f"index_cell_size must be positive or null, got {self.index_cell_size}")
+        if not (math.isfinite(self.max_coordinate) and 0 < self.max_coordinate <= MAX_COORDINATE_LIMIT):
+            raise ValueError(
+                f"max_coordinate must be in (0, {MAX_COORDINATE_LIMIT:g}] m, got {self.max_coordinate}")
 
     @property
     def cell(self) -> float:

@@ -61,7 +61,7 @@ class PerceptionBatch:
         )
 
 
-def _check_poses(roots, yaws) -> tuple[np.ndarray, np.ndarray]:
+def _check_poses(roots, yaws, max_coordinate: float) -> tuple[np.ndarray, np.ndarray]:
     roots = np.asarray(roots, dtype=np.float64)
     yaws = np.asarray(yaws, dtype=np.float64)
     if roots.ndim != 2 or roots.shape[1] != 3:
@@ -70,6 +70,10 @@ def _check_poses(roots, yaws) -> tuple[np.ndarray, np.ndarray]:
         raise PoseError(f"yaws must have shape ({roots.shape[0]},), got {yaws.shape}")
     if not (np.isfinite(roots).all() and np.isfinite(yaws).all()):
         raise PoseError("root position and yaw must be finite")
+    if roots.size and not np.abs(roots).max() <= max_coordinate:
+        raise PoseError(
+            f"root coordinate {np.abs(roots).max():g} m is beyond +-{max_coordinate:g} m "
+            "(PerceptionConfig.max_coordinate)")
     return roots, yaws
 
 
@@ -96,9 +100,13 @@ def _neighbour_offsets(cloud: SceneCloud, root: np.ndarray, K1: int, K2: int):
 
 
 def perceive_batch(cloud: SceneCloud, roots, yaws, cfg: PerceptionConfig | None = None) -> PerceptionBatch:
-    """SAP + BEP for B poses: roots (B, 3) world positions, yaws (B,) headings (rad)."""
+    """SAP + BEP for B poses: roots (B, 3) world positions, yaws (B,) headings (rad).
+
+    Raises PoseError for malformed poses: wrong shapes, non-finite values, or a
+    root coordinate beyond ``cfg.max_coordinate``.
+    """
     cfg = cfg if cfg is not None else cloud.cfg
-    roots, yaws = _check_poses(roots, yaws)
+    roots, yaws = _check_poses(roots, yaws, cfg.max_coordinate)
     (B,) = yaws.shape
     n = len(cloud)
     k1, k2 = min(cfg.K1, n), min(cfg.K2, n)
