@@ -32,7 +32,7 @@ from rclpy.node import Node
 from sensor_msgs.msg import PointCloud2
 from std_msgs.msg import Header
 
-from demos_ros.core.perception.cloud import voxel_downsample_indices
+from demos_ros.core.perception.cloud import voxel_downsample
 from demos_ros.core.world.config import WorldConfig
 from demos_ros.core.world.scan import scan_points
 from demos_ros.core.world.scenarios import SCENARIOS, ScenarioError, build_scenario
@@ -81,9 +81,7 @@ class ScenarioNode(Node):
         self._scenario = build_scenario(name, seed, cfg)  # ValueError/ScenarioError reach main()
         static = scan_points(self._scenario.scene, cfg.scan, seed)
         voxel = float(self.get_parameter("cloud_voxel").value)
-        if voxel > 0:  # thin the stream once; moving obstacles keep their own density
-            keep = voxel_downsample_indices(static[:, 0], static[:, 1], static[:, 2], voxel)
-            static = np.ascontiguousarray(static[keep])
+        static = voxel_downsample(static, voxel)  # thin the stream once; moving obstacles keep their own density
         self._dynamic = self._scenario.dynamic(static, rate=self._rate_hz)
         self._frame = 0
         self._goal = None

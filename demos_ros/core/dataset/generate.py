@@ -34,6 +34,7 @@ from demos_ros.core.dataset.config import DatasetConfig
 from demos_ros.core.dataset.record import MotionRecord
 from demos_ros.core.dataset.windows import split_scenes, window_starts
 from demos_ros.core.dataset.writer import DatasetWriter
+from demos_ros.core.perception.cloud import voxel_downsample
 
 log = logging.getLogger(__name__)
 
@@ -159,18 +160,6 @@ def check_motion_source(name: str) -> None:
             f"({exc}); use --motions synthetic to exercise the dataset pipeline with kinematic test walks") from exc
 
 
-def downsample_cloud(points: np.ndarray, voxel: float) -> np.ndarray:
-    """One scan point per ``voxel``-sized voxel (all points when voxel is 0), float32 (N', 3)."""
-    from demos_ros.core.perception import voxel_downsample_indices
-
-    pts = np.ascontiguousarray(points, dtype=np.float32)
-    if voxel <= 0 or len(pts) == 0:
-        return pts
-    idx = voxel_downsample_indices(np.ascontiguousarray(pts[:, 0]), np.ascontiguousarray(pts[:, 1]),
-                                   np.ascontiguousarray(pts[:, 2]), voxel)
-    return np.ascontiguousarray(pts[np.sort(idx)])
-
-
 def headings(r6: np.ndarray) -> np.ndarray:
     """(S, 6) root orientations -> (S,) yaw of the body's forward (x) axis, rad."""
     from demos_ros.core import rotations
@@ -194,7 +183,7 @@ def run_scene_job(job: SceneJob) -> SceneResult:
     tm["scene"] = time.perf_counter() - t0
     t0 = time.perf_counter()
     scan = sample_scan(scene, world_cfg.scan, seed=job.seed).points
-    cloud = downsample_cloud(scan, ds_cfg.cloud_voxel)
+    cloud = voxel_downsample(scan, ds_cfg.cloud_voxel)
     tm["scan"] = time.perf_counter() - t0
     t0 = time.perf_counter()
     rng = np.random.default_rng(np.random.SeedSequence([job.seed, job.index, 7]))

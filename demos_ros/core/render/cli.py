@@ -78,7 +78,8 @@ def write_png(path: Path, img: np.ndarray, colors: int = 0) -> Path:
 def motion_from_scene_seed(a: argparse.Namespace):
     """(scene points (N, 3), motion dict, title) for ``--scene-seed``."""
     from demos_ros.core.dataset.config import DatasetConfig
-    from demos_ros.core.dataset.generate import downsample_cloud, make_motion_source
+    from demos_ros.core.dataset.generate import make_motion_source
+    from demos_ros.core.perception.cloud import voxel_downsample
     from demos_ros.core.world.config import WorldConfig
     from demos_ros.core.world.layout import generate_scene
     from demos_ros.core.world.scan import sample_scan
@@ -86,7 +87,7 @@ def motion_from_scene_seed(a: argparse.Namespace):
     ds_cfg = DatasetConfig.from_config()
     world_cfg = WorldConfig.from_config()
     scene = generate_scene(a.scene_seed, a.kind, world_cfg)
-    points = downsample_cloud(sample_scan(scene, world_cfg.scan, seed=a.scene_seed).points, ds_cfg.cloud_voxel)
+    points = voxel_downsample(sample_scan(scene, world_cfg.scan, seed=a.scene_seed).points, ds_cfg.cloud_voxel)
     source = make_motion_source(a.motions, world_cfg, ds_cfg)
     rng = np.random.default_rng(np.random.SeedSequence([a.scene_seed, 0, 7]))
     recs = source.motions(scene, a.motion_index + 1, rng)
