@@ -2,10 +2,14 @@
 
 The test process publishes a known cloud and body pose over DDS (loopback,
 own domain id from conftest), receives the node's OccupancyGrid and the two
-PointCloud2 maps, decodes them and compares them with
-``demos_ros.core.perception.perceive`` run here on the same cloud and pose.
-It also feeds bad input (truncated cloud, NaN pose) and checks the node keeps
-publishing, and that SIGINT/SIGTERM stop it with exit code 0.
+PointCloud2 maps, decodes them with the encodings documented in
+``demos_ros/ros/map_msgs.py`` (decoding written here, not the node's code) and
+compares them with ``demos_ros.core.perception.perceive`` run here on the same
+cloud and pose.  It also feeds bad input of several kinds (malformed clouds,
+clouds with huge coordinates, NaN positions, quaternions that cannot be
+normalised) and checks the node keeps publishing and reports every kind,
+that best-effort pose publishers are heard, that a lying body gets its
+heading, and that SIGINT/SIGTERM stop it with exit code 0.
 """
 from __future__ import annotations
 
@@ -30,10 +34,12 @@ from rclpy.qos import QoSProfile, ReliabilityPolicy
 from sensor_msgs.msg import PointCloud2
 from std_msgs.msg import Header
 
+from demos_ros.core import rotations
 from demos_ros.core.perception.cloud import SceneCloud
 from demos_ros.core.perception.config import PerceptionConfig
 from demos_ros.core.perception.pblsp import perceive
-from demos_ros.ros.perception_node import colour_ramp, elevation_to_occupancy, yaw_from_quaternion
+from demos_ros.ros import qos
+from demos_ros.ros.log_throttle import CauseThrottle
 from demos_ros.ros.pointcloud2 import create_cloud, read_points
 
 import ros_processes
@@ -73,6 +79,23 @@ def pose_message(root, yaw, frame="map") -> PoseStamped:
     msg.pose.position.x, msg.pose.position.y, msg.pose.position.z = (float(v) for v in root)
     msg.pose.orientation.z, msg.pose.orientation.w = math.sin(yaw / 2), math.cos(yaw / 2)
     return msg
+
+
+def lying_pose_message(root, head_azimuth: float, frame="map"):
+    """A body lying on its back (x axis up) with its head towards ``head_azimuth``.
+
+    Returns (message, expected heading): from the head to the feet, azimuth + pi.
+    """
+    up = np.array([0.0, 0.0, 1.0])  # body x (forward) points at the sky
+    head = np.array([math.cos(head_azimuth), math.sin(head_azimuth), 0.0])  # body z
+    R = np.stack([up, np.cross(head, up), head], axis=1)  # (3, 3) columns x, y = z cross x, z
+    w, x, y, z = (float(v) for v in rotations.matrix_to_quaternion(R))
+    msg = PoseStamped()
+    msg.header.frame_id = frame
+    msg.pose.position.x, msg.pose.position.y, msg.pose.position.z = (float(v) for v in root)
+    o = msg.pose.orientation
+    o.x, o.y, o.z, o.w = x, y, z, w
+    return msg, math.remainder(head_azimuth + math.pi, 2 * math.pi)
 
 
 def start_node(log_path: Path, *ros_args: str) -> ros_processes.NodeProcess:
@@ -178,9 +201,12 @@ def check_against_core(out: Outputs, scene: SceneCloud, root, yaw, cfg: Percepti
     assert math.isclose(math.remainder(psi - yaw, 2 * math.pi), 0.0, abs_tol=1e-6)
     np.testing.assert_allclose(centres[M // 2, M // 2], root[:2], atol=1e-6)  # odd M: root in centre bin
     np.testing.assert_array_equal(values < 0, ~p.bep_mask)
-    decoded = ELEV_LO + values * ((ELEV_HI - ELEV_LO) / 100.0)  # elevation B of each non-empty bin
-    np.testing.assert_allclose(decoded[p.bep_mask], p.bep[p.bep_mask], atol=0.5 * (ELEV_HI - ELEV_LO) / 100 + 1e-6)
-    np.testing.assert_array_equal(values.T.ravel(), elevation_to_occupancy(p.bep, p.bep_mask, ELEV_LO, ELEV_HI))
+    assert values.max() <= 100
+    # documented encoding: v = round(100 (B - lo) / (hi - lo)) clipped to 0..100, so
+    # B = lo + v (hi - lo) / 100 to half a unit for B within [lo, hi]
+    decoded = ELEV_LO + values * ((ELEV_HI - ELEV_LO) / 100.0)  # (M, M) elevation B of each bin
+    want = np.clip(p.bep, ELEV_LO, ELEV_HI)[p.bep_mask]
+    np.testing.assert_allclose(decoded[p.bep_mask], want, atol=0.5 * (ELEV_HI - ELEV_LO) / 100 + 1e-6)
     box_top = cfg.C0 - (root[2] + cfg.bev_camera_offset - BOX[4])  # elevation of the box's top
     high = np.abs(decoded - box_top) < 0.03  # bins whose highest surface is the box top
     margin = cell * math.sqrt(2) / 2 + 1e-6
@@ -215,6 +241,30 @@ def check_against_core(out: Outputs, scene: SceneCloud, root, yaw, cfg: Percepti
 # ---------------------------------------------------------------- the tests
 
 
+def bad_clouds(header, pts):
+    """Clouds the node must drop, one per kind of fault, and what its log says about each."""
+    truncated = create_cloud(header, pts[:100])
+    truncated.data = truncated.data[:-7]
+    no_z = create_cloud(header, pts[:100])
+    no_z.fields = no_z.fields[:2]
+    # layout-valid clouds whose coordinates only a wrong byte order or offset gives
+    huge_x = create_cloud(header, np.array([[0, 0, 0], [1e38, 0, 0]], np.float32))
+    huge_z = create_cloud(header, np.array([[0, 0, 0], [0, 0, 1e19]], np.float32))
+    return [truncated, no_z, huge_x, huge_z], ["'data'", "PointCloud2 'z'", "max_coordinate"]
+
+
+def bad_poses(root):
+    """Poses the node must ignore, and what its log says about them."""
+    nan_position = pose_message(root, 0.4)
+    nan_position.pose.position.x = float("nan")
+    unnormalisable = pose_message(root, 0.4)  # finite, but its norm overflows
+    o = unnormalisable.pose.orientation
+    o.x, o.y, o.z, o.w = 1e200, 1e200, 0.0, 0.0
+    zero = pose_message(root, 0.4)
+    zero.pose.orientation.z = zero.pose.orientation.w = 0.0
+    return [nan_position, unnormalisable, zero], ["pose position", "cannot be normalised"]
+
+
 def test_published_maps_equal_core_output_and_survive_bad_input(client, tmp_path):
     log_path = tmp_path / "node.log"
     cfg = PerceptionConfig.from_config()
@@ -224,50 +274,74 @@ def test_published_maps_equal_core_output_and_survive_bad_input(client, tmp_path
     scene = SceneCloud.from_points(pts[np.isfinite(pts).all(axis=1)], cfg)
     root1, yaw1 = np.array([0.3, -0.2, 0.95]), 0.4
     root2, yaw2 = np.array([-0.5, 1.0, 0.9]), -2.0
+    root3 = np.array([0.2, 0.4, 0.6])  # lying on a bed, above the box top
 
     out = Outputs(client)
     reliable = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE)
+    best_effort = QoSProfile(depth=1, reliability=ReliabilityPolicy.BEST_EFFORT)
     cloud_pub = client.create_publisher(PointCloud2, "cloud", reliable)
     pose_pub = client.create_publisher(PoseStamped, "body_pose", reliable)
     proc = start_node(log_path, "-p", "rate_hz:=20.0")
     try:
-        def send(cloud, pose):
+        def send(cloud, pose, publisher=pose_pub):
             def tick():
                 cloud_pub.publish(cloud)
-                pose_pub.publish(pose)
+                publisher.publish(pose)
             return tick
+
+        def grid_heading_is(heading):
+            def done() -> bool:
+                grid = out.latest.get("grid")
+                return grid is not None and "bev" in out.latest and abs(math.remainder(
+                    2.0 * math.atan2(grid.info.origin.orientation.z, grid.info.origin.orientation.w)
+                    - heading, 2 * math.pi)) < 1e-3
+            return done
 
         spin_until(client, lambda: out.all_after({}), STARTUP_S, "the first maps", log_path,
                    tick=send(cloud_msg, pose_message(root1, yaw1)))
         check_against_core(out, scene, root1, yaw1, cfg)
 
-        # Bad input: truncated cloud and NaN pose are dropped, publishing goes on.
-        bad_cloud = create_cloud(header, pts[:100])
-        bad_cloud.data = bad_cloud.data[:-7]
-        nan_pose = pose_message(root1, yaw1)
-        nan_pose.pose.position.x = float("nan")
+        # Bad input of every kind, a few rounds of each within one throttle period: each
+        # is dropped, the previous scene and pose are kept, publishing goes on.
+        clouds, cloud_reports = bad_clouds(header, pts)
+        poses, pose_reports = bad_poses(root2)
+        for _ in range(3):
+            for msg in clouds:
+                cloud_pub.publish(msg)
+                spin_once(client, timeout_sec=0.02)
+            for msg in poses:
+                pose_pub.publish(msg)
+                spin_once(client, timeout_sec=0.02)
         before = dict(out.count)
         spin_until(client, lambda: all(out.count[k] >= before[k] + 10 for k in before), 15.0,
-                   "maps after bad input", log_path, tick=send(bad_cloud, nan_pose))
+                   "maps after bad input", log_path)
         assert proc.poll() is None, "node died on bad input"
         check_against_core(out, scene, root1, yaw1, cfg)  # previous scene and pose kept
 
-        # A new pose moves the maps.
-        def at_root2() -> bool:
-            grid = out.latest["grid"]
-            return abs(2.0 * math.atan2(grid.info.origin.orientation.z, grid.info.origin.orientation.w)
-                       - yaw2) < 1e-3 and "bev" in out.latest
-        spin_until(client, at_root2, 15.0, "maps for the second pose", log_path,
-                   tick=send(cloud_msg, pose_message(root2, yaw2)))
+        # A best-effort pose publisher is heard: its pose moves the maps.
+        pose_pub_be = client.create_publisher(PoseStamped, "body_pose", best_effort)
+        spin_until(client, grid_heading_is(yaw2), 15.0, "maps for the best-effort pose", log_path,
+                   tick=send(cloud_msg, pose_message(root2, yaw2), pose_pub_be))
         seen = dict(out.count)
         spin_until(client, lambda: out.all_after(seen), 15.0, "one more set of maps", log_path)
         check_against_core(out, scene, root2, yaw2, cfg)
+
+        # A lying body: the maps turn with its heading, from the head to the feet.
+        lying, heading3 = lying_pose_message(root3, head_azimuth=0.5)
+        spin_until(client, grid_heading_is(heading3), 15.0, "maps for the lying pose", log_path,
+                   tick=send(cloud_msg, lying, pose_pub_be))
+        seen = dict(out.count)
+        spin_until(client, lambda: out.all_after(seen), 15.0, "one more set of maps", log_path)
+        check_against_core(out, scene, root3, heading3, cfg)
     finally:
         rc = stop_node(proc, signal.SIGINT)
     log = log_path.read_text()
     assert rc == 0, f"exit code {rc} after SIGINT; log:\n{log}"
-    assert "dropped a malformed cloud" in log and "'data'" in log, log
+    assert "Traceback" not in log, log
+    assert "dropped a malformed cloud" in log, log
     assert "ignored a body pose" in log, log
+    for report in cloud_reports + pose_reports:  # throttled per cause: every kind is reported
+        assert report in log, f"no log line for {report!r}; log:\n{log}"
 
 
 def test_waits_for_input_validates_parameters_and_stops_on_sigterm(client, tmp_path):
@@ -307,31 +381,36 @@ def test_waits_for_input_validates_parameters_and_stops_on_sigterm(client, tmp_p
     assert rc == 0, f"exit code {rc} after SIGTERM; log:\n{log}"
 
 
-# ---------------------------------------------------------------- pure encodings
+# ---------------------------------------------------------------- node parts
 
 
-def test_elevation_to_occupancy_scale_empty_bins_and_transpose():
-    bep = np.array([[-1.2, -0.2], [0.8, 5.0]], dtype=np.float32)  # [a, b]
-    mask = np.array([[True, True], [True, False]])
-    data = elevation_to_occupancy(bep, mask, -1.2, 0.8)
-    # Row-major with row = b, column = a: [(a0,b0), (a1,b0), (a0,b1), (a1,b1)].
-    assert data.dtype == np.int8 and data.tolist() == [0, 100, 50, -1]
-    assert elevation_to_occupancy(np.full((1, 1), -9.0), np.ones((1, 1), bool), -1.2, 0.8).tolist() == [0]
+def test_log_throttle_is_per_cause_and_counts_held_lines():
+    now = [0.0]
+    throttle = CauseThrottle(5.0, clock=lambda: now[0])
+    assert throttle.admit(("cloud", "data")) == 0
+    assert throttle.admit(("cloud", "z")) == 0  # another cause is not held back by the first
+    assert throttle.admit(("cloud", "data")) is None
+    now[0] = 4.9
+    assert throttle.admit(("cloud", "data")) is None
+    assert throttle.admit(("pose", "orientation")) == 0
+    now[0] = 5.0
+    assert throttle.admit(("cloud", "data")) == 2  # two lines held back since the last one
+    assert throttle.admit(("cloud", "z")) == 0
+    assert throttle.admit(("cloud", "data")) is None
+    with pytest.raises(ValueError, match="period_s"):
+        CauseThrottle(-1.0)
 
 
-def test_colour_ramp_and_yaw():
-    rgb = colour_ramp(np.array([0.0, 1.5, 3.0, 99.0]), 0.0, 3.0)
-    assert rgb.dtype == np.uint8 and rgb.shape == (4, 3)
-    assert rgb[0].tolist() == [0, 0, 128] and rgb[-1].tolist() == rgb[2].tolist() == [128, 0, 0]
-    assert rgb[1, 1] == 255 and rgb[1, 0] == rgb[1, 2]
-    for yaw in (-3.0, -1.0, 0.0, 0.5, 2.9):
-        assert yaw_from_quaternion(0.0, 0.0, math.sin(yaw / 2), math.cos(yaw / 2)) == pytest.approx(yaw)
-    # Pitched body: heading is that of the x axis projected on the floor.
-    half = math.radians(30) / 2  # 30 deg pitch about y, then yaw 1.0 about z
-    qy = np.array([0.0, math.sin(half), 0.0, math.cos(half)])
-    qz = np.array([0.0, 0.0, math.sin(0.5), math.cos(0.5)])
-    x1, y1, z1, w1 = qz
-    x2, y2, z2, w2 = qy
-    q = (w1 * x2 + x1 * w2 + y1 * z2 - z1 * y2, w1 * y2 - x1 * z2 + y1 * w2 + z1 * x2,
-         w1 * z2 + x1 * y2 - y1 * x2 + z1 * w2, w1 * w2 - x1 * x2 - y1 * y2 - z1 * z2)
-    assert yaw_from_quaternion(*q) == pytest.approx(1.0)
+def test_incompatible_publisher_events_name_the_policy():
+    from rclpy.qos import QoSPolicyKind
+
+    seen = []
+    callbacks = qos.incompatible_publisher_events(lambda policy, count: seen.append((policy, count)))
+
+    class Info:  # the fields of rclpy's QoSRequestedIncompatibleQoSInfo
+        last_policy_kind = QoSPolicyKind.RELIABILITY
+        total_count = 2
+        total_count_change = 1
+
+    callbacks.incompatible_qos(Info())
+    assert seen == [("RELIABILITY", 2)]

@@ -1,21 +1,28 @@
 """The QoS profiles every demos_ros node uses, chosen in one place.
 
-* :func:`sensor_data` — high-rate sensor streams (PointCloud2 scans):
-  BEST_EFFORT, KEEP_LAST with a small depth, VOLATILE.  A late scan is worth
-  less than the next one, and a best-effort subscription matches both
-  reliable and best-effort publishers.
+* :func:`sensor_data` — streams a node reads (PointCloud2 scans, body poses):
+  BEST_EFFORT, KEEP_LAST with a small depth, VOLATILE.  A late message is
+  worth less than the next one, and a best-effort volatile subscription
+  matches every publisher, reliable or best-effort, volatile or latched.
 * :func:`reliable` — commands, poses and the nodes' outputs (maps, bodies):
   RELIABLE, KEEP_LAST, VOLATILE.  RViz's default subscription (reliable)
-  matches it; a reliable subscription does NOT match a best-effort publisher.
+  matches it; a reliable subscription does NOT match a best-effort publisher,
+  which is why inputs subscribe with :func:`sensor_data`.
 * :func:`latched` — state published once or rarely (a static scene, a goal):
   RELIABLE, KEEP_LAST 1, TRANSIENT_LOCAL, so subscribers that join later still
   get the last message.
+
+:func:`incompatible_publisher_events` reports a publisher that cannot match a
+subscription (DDS drops its messages without a word otherwise).
 """
 from __future__ import annotations
 
-from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+from typing import Callable
 
-__all__ = ["sensor_data", "reliable", "latched"]
+from rclpy.event_handler import QoSRequestedIncompatibleQoSInfo, SubscriptionEventCallbacks
+from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy, qos_policy_name_from_kind
+
+__all__ = ["sensor_data", "reliable", "latched", "incompatible_publisher_events"]
 
 
 def sensor_data(depth: int = 5) -> QoSProfile:
@@ -46,3 +53,16 @@ def latched(depth: int = 1) -> QoSProfile:
         reliability=ReliabilityPolicy.RELIABLE,
         durability=DurabilityPolicy.TRANSIENT_LOCAL,
     )
+
+
+def incompatible_publisher_events(report: Callable[[str, int], None]) -> SubscriptionEventCallbacks:
+    """Subscription event callbacks calling ``report(policy, count)`` for an incompatible publisher.
+
+    ``policy`` names the last QoS policy that did not match (e.g. "RELIABILITY",
+    "DURABILITY"); ``count`` is the number of such publishers seen so far.
+    """
+
+    def on_incompatible(info: QoSRequestedIncompatibleQoSInfo) -> None:
+        report(qos_policy_name_from_kind(info.last_policy_kind), int(info.total_count))
+
+    return SubscriptionEventCallbacks(incompatible_qos=on_incompatible)
