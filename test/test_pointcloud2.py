@@ -331,3 +331,19 @@ def test_create_cloud_rejects_bad_shapes():
         create_cloud(Header(), np.zeros((5, 3)), np.zeros((4, 3), np.uint8))
     with pytest.raises(PointCloudFormatError, match="'rgb'"):
         create_cloud(Header(), np.zeros((2, 3)), np.array([[300, 0, 0], [0, 0, 0]]))
+
+
+@pytest.mark.parametrize("bigendian", [False, True])
+def test_float64_beyond_float32_range_is_an_error_not_a_dropped_point(bigendian):
+    order = ">" if bigendian else "<"
+    rec = np.zeros(3, dtype=np.dtype([("x", order + "f8"), ("y", order + "f8"), ("z", order + "f8")]))
+    rec["y"] = [0.0, 1e300, np.nan]  # finite but not a float32; NaN is simply dropped
+    msg = PointCloud2(height=1, width=3, is_bigendian=bigendian, point_step=24, row_step=72)
+    msg.fields = [PointField(name=n, offset=8 * i, datatype=8, count=1) for i, n in enumerate("xyz")]
+    msg.data = array.array("B", rec.tobytes())
+    with pytest.raises(PointCloudFormatError, match="1e\\+300") as info:
+        read_points(msg)
+    assert info.value.field == "y"
+    rec["y"][1] = 2.5
+    msg.data = array.array("B", rec.tobytes())
+    assert read_points(msg).y.tolist() == [0.0, 2.5]

@@ -17,7 +17,9 @@ Layout handled by the reader
 * organized clouds (``height > 1``): points are flattened row-major,
   flat index = ``row * width + column`` (row = 0..height-1, column = 0..width-1),
   then non-finite points (any of x, y, z NaN/inf) are dropped whatever
-  ``is_dense`` claims.
+  ``is_dense`` claims;
+* a finite FLOAT64 coordinate beyond the float32 range raises
+  PointCloudFormatError (it cannot be read as float32).
 
 Zero-copy and when a copy happens
 ---------------------------------
@@ -227,7 +229,14 @@ def read_points(msg: Any, fields: Iterable[str] = (), *, contiguous: bool = Fals
     keep = None if finite.all() else finite.reshape(-1)  # (H*W,)
     f32 = np.dtype(np.float32)
     padded = height > 1 and row_step != width * point_step
-    (x, cx), (y, cy), (z, cz) = (_flatten(v, f32, keep, contiguous, padded) for v in (vx, vy, vz))
+    with np.errstate(over="ignore"):  # FLOAT64 beyond the float32 range: reported below
+        (x, cx), (y, cy), (z, cz) = (_flatten(v, f32, keep, contiguous, padded) for v in (vx, vy, vz))
+    for name, v, a in zip(_XYZ, (vx, vy, vz), (x, y, z)):
+        if v.dtype.itemsize == 8 and not np.isfinite(a).all():
+            flat = v.reshape(-1) if keep is None else v.reshape(-1)[keep]  # (N,) float64 kept values
+            raise PointCloudFormatError(
+                name, f"FLOAT64 value {float(flat[~np.isfinite(a)][0]):g} is beyond the float32 range "
+                "(3.4e38) coordinates are read in; a wrong is_bigendian flag or field offset gives such values")
     extras = {}
     for name in wanted:
         arr, _ = _flatten(view(name), specs[name][1].newbyteorder("="), keep, contiguous, padded)
