@@ -22,6 +22,8 @@ from typing import Optional
 
 import numpy as np
 
+from demos_ros.core.perception.cloud import voxel_downsample
+
 log = logging.getLogger("demos_ros.render")
 
 
@@ -79,7 +81,6 @@ def motion_from_scene_seed(a: argparse.Namespace):
     """(scene points (N, 3), motion dict, title) for ``--scene-seed``."""
     from demos_ros.core.dataset.config import DatasetConfig
     from demos_ros.core.dataset.generate import make_motion_source
-    from demos_ros.core.perception.cloud import voxel_downsample
     from demos_ros.core.world.config import WorldConfig
     from demos_ros.core.world.layout import generate_scene
     from demos_ros.core.world.scan import sample_scan
