@@ -53,12 +53,13 @@ from demos_ros.core.dataset import format as fmt
 from demos_ros.core.dataset.config import DatasetConfig
 from demos_ros.core.dataset.format import GenerationSetupError
 from demos_ros.core.dataset.motion_source import GeneratorMotionSource
-from demos_ros.core.dataset.record import MotionRecord
 from demos_ros.core.dataset.synthetic import SyntheticMotionSource
 from demos_ros.core.dataset.windows import split_scenes, window_starts
 from demos_ros.core.dataset.writer import DatasetWriter
-from demos_ros.core.perception import PerceptionConfig, SceneCloud, perceive_batch, voxel_downsample_indices
+from demos_ros.core.perception import PerceptionConfig, SceneCloud, perceive_batch
+from demos_ros.core.perception.cloud import voxel_downsample
 from demos_ros.core.procedural.generator import MotionGenerator
+from demos_ros.core.record import MotionRecord
 from demos_ros.core.world.config import WorldConfig
 from demos_ros.core.world.layout import generate_scene
 from demos_ros.core.world.scan import sample_scan
@@ -170,16 +171,6 @@ def encode_latents(prior: VPoser, body_pose: np.ndarray, chunk: int = 1024) -> n
     return np.concatenate(out) if out else np.zeros((0, 32), np.float32)
 
 
-def downsample_cloud(points: np.ndarray, voxel: float) -> np.ndarray:
-    """One scan point per ``voxel``-sized voxel (all points when voxel is 0), float32 (N', 3)."""
-    pts = np.ascontiguousarray(points, dtype=np.float32)
-    if voxel <= 0 or len(pts) == 0:
-        return pts
-    idx = voxel_downsample_indices(np.ascontiguousarray(pts[:, 0]), np.ascontiguousarray(pts[:, 1]),
-                                   np.ascontiguousarray(pts[:, 2]), voxel)
-    return np.ascontiguousarray(pts[np.sort(idx)])
-
-
 def headings(r6: np.ndarray) -> np.ndarray:
     """(S, 6) root orientations -> (S,) body heading, rad (:func:`rotations.body_heading`:
     defined and continuous in every posture, lying included)."""
@@ -222,7 +213,7 @@ class SceneWorker:
         tm["scene"] = time.perf_counter() - t0
         t0 = time.perf_counter()
         scan = sample_scan(scene, s.world_cfg.scan, seed=job.seed).points
-        cloud = downsample_cloud(scan, s.ds_cfg.cloud_voxel)
+        cloud = voxel_downsample(scan, s.ds_cfg.cloud_voxel)
         tm["scan"] = time.perf_counter() - t0
         t0 = time.perf_counter()
         rng = np.random.default_rng(np.random.SeedSequence([job.seed, job.index, 7]))

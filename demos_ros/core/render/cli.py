@@ -31,8 +31,9 @@ from demos_ros.core.body.model import BodyModel
 from demos_ros.core.config import ConfigError
 from demos_ros.core.dataset.cli import generator_for
 from demos_ros.core.dataset.config import DatasetConfig
-from demos_ros.core.dataset.generate import MOTION_SOURCES, configure_process, downsample_cloud, make_motion_source
+from demos_ros.core.dataset.generate import MOTION_SOURCES, configure_process, make_motion_source
 from demos_ros.core.dataset.reader import DatasetReader
+from demos_ros.core.perception.cloud import voxel_downsample
 from demos_ros.core.procedural.generator import MotionGenerator
 from demos_ros.core.render.draw import FrameRenderer, View, body_geometry, frame_indices
 from demos_ros.core.world.config import WorldConfig
@@ -115,7 +116,7 @@ def motion_from_scene_seed(a: argparse.Namespace, setup: RenderSetup):
     """(scene points (N, 3), motion dict, title, first frame) for ``--scene-seed``."""
     ds_cfg, world_cfg = setup.ds_cfg, setup.world_cfg
     scene = generate_scene(a.scene_seed, a.kind, world_cfg)
-    points = downsample_cloud(sample_scan(scene, world_cfg.scan, seed=a.scene_seed).points, ds_cfg.cloud_voxel)
+    points = voxel_downsample(sample_scan(scene, world_cfg.scan, seed=a.scene_seed).points, ds_cfg.cloud_voxel)
     source = make_motion_source(a.motions, world_cfg, ds_cfg, setup.generator)
     rng = np.random.default_rng(np.random.SeedSequence([a.scene_seed, 0, 7]))
     recs = source.motions(scene, a.motion_index + 1, rng)
@@ -136,12 +137,13 @@ def motion_from_dataset(a: argparse.Namespace):
     shard, row = (int(v) for v in rows[a.sample])
     sh = r.shards[shard]
     m = int(sh["sample_motion"][row])
-    motion = r.motion(shard, m)
+    rec = r.motion(shard, m)
     start = int(sh["sample_start"][row])
-    scene = motion["scene"]
+    scene = r.motion_scene(shard, m)
     if not a.whole_motion:
-        w = slice(start, start + r.horizon + 1)
-        motion = {k: (v[w] if isinstance(v, np.ndarray) and k != "betas" else v) for k, v in motion.items()}
+        rec = rec.cut(start, start + r.horizon + 1)
+    motion = {"t": rec.t, "r6": rec.r6, "betas": rec.betas, "body_pose": rec.body_pose,
+              "hand_pca": rec.hand_pca, "state": rec.state, "phase": rec.phase}
     title = f"{r.scenes[scene]['id']} {a.split} sample {a.sample}"
     return np.asarray(r.scene_cloud(scene)), motion, title, (0 if a.whole_motion else start)
 
