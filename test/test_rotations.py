@@ -208,12 +208,12 @@ def test_body_heading_is_continuous_while_lying_down(yaw):
     """Sitting, reclining back onto a bed, lying, then rolling onto a side: no jump, and the
     heading keeps the sitting direction throughout the recline (yaw_of_matrix jumps at 90 deg)."""
     recline = np.linspace(0.0, np.pi / 2, 181)                     # 0 = upright, pi/2 = on the back
-    roll = np.linspace(0.0, np.pi / 2, 91)                          # then onto the left side
+    roll = np.linspace(0.0, np.pi / 2, 361)                         # then onto the left side
     frames = [Rotation.from_euler("ZY", [yaw, -r]) for r in recline]
     frames += [Rotation.from_euler("ZYZ", [yaw, -np.pi / 2, q]) for q in roll]
     R = np.stack([f.as_matrix() for f in frames])
     h = rot.body_heading(R)
-    assert np.abs(np.diff(np.unwrap(h))).max() < np.radians(2.0)
+    assert np.abs(np.diff(np.unwrap(h))).max() < np.radians(1.0)       # 0.5 deg recline, 0.25 deg roll steps
     np.testing.assert_allclose(_wrap(h[: len(recline)] - yaw), 0.0, atol=1e-9)
     assert np.isfinite(h).all()
 
@@ -222,14 +222,24 @@ def test_body_heading_defined_for_every_orientation(rng):
     R = Rotation.random(20000, random_state=1).as_matrix()
     h = rot.body_heading(R)
     assert np.isfinite(h).all() and (np.abs(h) <= np.pi).all()
-    # exactly on the head-down degenerate set (world z = (x_z, 0, -x_z^2) in body coordinates)
-    # the heading comes from the left axis: y = world +y gives heading 0
-    c = np.sqrt((np.sqrt(5) - 1) / 2)                               # x_z, with x_z^2 + x_z^4 = 1
-    theta = np.arctan2(-c, -c * c)
-    Rd = Rotation.from_euler("y", theta).as_matrix()
-    np.testing.assert_allclose(Rd[2], [c, 0.0, -c * c], atol=1e-12)
-    assert rot.body_heading(Rd) == pytest.approx(0.0, abs=1e-9)
-    assert np.isfinite(rot.body_heading(Rd))
+    # the heading turns with the body whenever the head is not below the pelvis (|h| >= 0.8 there) whenever the head is not below the pelvis
+    up = R[:, 2, 2] >= 0
+    eps = 1e-6
+    turn = Rotation.from_euler("z", eps).as_matrix()
+    dh = _wrap(rot.body_heading(turn @ R[up]) - h[up])
+    np.testing.assert_allclose(dh, eps, atol=1e-6)
+    # tumbling head over heels about the left axis passes the head-down set: still defined
+    tumble = Rotation.from_euler("y", np.linspace(0, 2 * np.pi, 3601)[:, None]).as_matrix()
+    assert np.isfinite(rot.body_heading(tumble)).all()
+
+
+def test_body_heading_is_the_x_yaw_within_20_degrees_of_upright(rng):
+    """Walking and upright sitting bodies keep exactly the yaw of their forward axis."""
+    R = Rotation.from_euler("ZYX", np.stack([rng.uniform(-np.pi, np.pi, 500), rng.uniform(-0.5, 0.5, 500),
+                                             rng.uniform(-0.5, 0.5, 500)], -1)).as_matrix()
+    upright = np.abs(R[:, 2, 0]) <= 0.35
+    assert upright.sum() > 300
+    assert np.array_equal(rot.body_heading(R[upright]), rot.yaw_of_matrix(R[upright]))
 
 
 def test_wrong_shape_raises_typed_error():

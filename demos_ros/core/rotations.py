@@ -403,27 +403,45 @@ def yaw_of_matrix(R: ArrayLike, forward_axis: int = 0) -> ArrayLike:
     return ops.atan2(R[..., 1, forward_axis], R[..., 0, forward_axis])
 
 
+#: body_heading blends the head direction in while |x_z|, the height of the
+#: body's forward axis, rises from 0.35 (20 deg of pitch) to 0.95 (72 deg).
+_HEADING_BLEND = (0.35, 0.95)
+
+
 def body_heading(R: ArrayLike) -> ArrayLike:
     """(..., 3, 3) body orientations -> (...,) body heading about world z, in ``(-pi, pi]``.
 
-    The heading is the angle of ``h = P(x) - x_z P(z)``, where ``x`` (forward)
-    and ``z`` (up, towards the head) are the body's axes, ``P`` drops the
-    vertical component and ``x_z`` is the height of ``x``.  Upright
-    (``x_z = 0``) it is the yaw of ``x``; for a body reclining or pitching
-    forward about its own ``y`` axis it stays the standing heading, because
-    the head's horizontal offset ``-x_z P(z)`` points the same way as
-    ``P(x)``; lying on the back (``x`` up) it points from the head to the
-    feet, the way the body faced while it sat down; lying face down it points
-    from the feet to the head.  ``|h|`` is 1 in all those postures and
-    vanishes only for head-down bodies (``z_z = -x_z^2``); there the heading
-    of ``-y`` turned by +90° (the body's right-to-left axis) is used.
+    The heading is the angle of ``h = P(x) - w x_z P(z)``, where ``x``
+    (forward) and ``z`` (up, towards the head) are the body's axes, ``P``
+    drops the vertical component, ``x_z`` is the height of ``x`` and ``w``
+    rises smoothly (smoothstep) from 0 to 1 while ``|x_z|`` goes from 0.35 to
+    0.95.  So:
+
+    * while the body is within 20 deg of upright (standing, walking, sitting
+      upright) ``w = 0`` and the heading is exactly the yaw of ``x``
+      (:func:`yaw_of_matrix`);
+    * a body reclining or pitching forward about its own ``y`` axis keeps
+      that heading, because the head's horizontal offset ``-x_z P(z)`` points
+      the same way as ``P(x)``;
+    * lying on the back (``x`` up) it points from the head to the feet, the
+      way the body faced while it sat down and lay back; lying face down it
+      points from the feet to the head.
+
+    The heading is continuous in the orientation wherever ``h != 0``: ``|h| >=
+    0.8`` for every body whose head is not below its pelvis.  Only for some
+    head-down orientations can ``h`` vanish; there the heading of the body's
+    ``y`` (left) axis turned by -90 deg is used.
     """
     R, ops = _prepare(R, (3, 3), "body_heading")
-    xz = R[..., 2, 0]
-    hx = R[..., 0, 0] - xz * R[..., 0, 2]                    # (...,) P(x) - x_z P(z), world x
-    hy = R[..., 1, 0] - xz * R[..., 1, 2]                    # (...,) world y
+    lo, hi = _HEADING_BLEND
+    xz = R[..., 2, 0]                                        # (...,) height of the forward axis
+    u = (ops.sqrt(xz * xz) - lo) / (hi - lo)
+    u = ops.where(u < 0.0, u * 0.0, ops.where(u > 1.0, u * 0.0 + 1.0, u))
+    wxz = u * u * (3.0 - 2.0 * u) * xz                       # (...,) w x_z
+    hx = R[..., 0, 0] - wxz * R[..., 0, 2]                   # (...,) P(x) - w x_z P(z), world x
+    hy = R[..., 1, 0] - wxz * R[..., 1, 2]                   # (...,) world y
     degenerate = hx * hx + hy * hy < 1e-8
-    hx = ops.where(degenerate, R[..., 1, 1], hx)             # y turned by -90°: (y_y, -y_x)
+    hx = ops.where(degenerate, R[..., 1, 1], hx)             # y turned by -90 deg: (y_y, -y_x)
     hy = ops.where(degenerate, -R[..., 0, 1], hy)
     return ops.atan2(hy, hx)
 
