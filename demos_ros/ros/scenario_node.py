@@ -18,43 +18,133 @@ set-ups be exercised against a moving body and a changing cloud. All topics
 are relative (remap them) and in the frame ``frame_id``. Clouds are published
 reliable with a shallow queue so that both reliable (RViz default) and
 best-effort (sensor-data) subscribers receive them.
+
+The scenario is built before the node: ``main()`` reads the parameters
+(:func:`read_settings`) and the world config, builds the stream
+(:func:`build_stream`) and hands it to :class:`ScenarioNode`.  An unknown
+preset, a seed it cannot be built for or a bad parameter value is a fatal log
+line and exit status 2.
 """
 from __future__ import annotations
 
 import math
+from dataclasses import dataclass, fields
 
 import numpy as np
 import rclpy
 from geometry_msgs.msg import PoseStamped
 from rcl_interfaces.msg import FloatingPointRange, ParameterDescriptor
-from rclpy.executors import ExternalShutdownException
+from rclpy.exceptions import ParameterException
 from rclpy.node import Node
 from sensor_msgs.msg import PointCloud2
 from std_msgs.msg import Header
 
+from demos_ros.core.constants import FPS
 from demos_ros.core.perception.cloud import voxel_downsample_indices
+from demos_ros.core.polyline import arc_lengths, locate
 from demos_ros.core.world.config import WorldConfig
+from demos_ros.core.world.dynamic import DynamicScene
 from demos_ros.core.world.scan import scan_points
-from demos_ros.core.world.scenarios import SCENARIOS, ScenarioError, build_scenario
+from demos_ros.core.world.scenarios import SCENARIOS, Scenario, ScenarioError, build_scenario
 from demos_ros.ros import qos
-from demos_ros.ros.spinning import construct, spin
 from demos_ros.ros.pointcloud2 import create_cloud
+from demos_ros.ros.spinning import run
+
+NODE_NAME = "scenario_node"
 
 
-def path_pose_at(points: np.ndarray, yaw: np.ndarray, distance: float) -> tuple[np.ndarray, float]:
-    """Position (2,) and heading at arc length ``distance`` along a polyline.
+class ScenarioBuildError(Exception):
+    """The scenario the parameters ask for cannot be built (unknown preset, no path for this seed)."""
 
-    ``points`` (P, 2) and ``yaw`` (P,) as in ``PlannedPath``; the distance is
-    clamped to [0, length], so the body waits at the start and stops at the end.
+
+@dataclass(frozen=True)
+class ScenarioSettings:
+    """The node's parameters (described in :func:`declare_parameters`)."""
+    scenario: str = "person_crossing"
+    seed: int = 0
+    rate_hz: float = FPS
+    frame_id: str = "map"
+    start_time: float = 0.0
+    cloud_voxel: float = 0.05
+    loop: bool = True
+    pelvis_height: float = 0.95
+
+
+@dataclass(frozen=True)
+class ScenarioStream:
+    """A built scenario, ready to stream: the preset and its per-frame cloud source."""
+    scenario: Scenario
+    dynamic: DynamicScene      # static scan (thinned) + moving obstacles, cloud_at(t) -> (N, 3)
+    static_points: int         # points of the static scan in every cloud
+
+
+def build_stream(settings: ScenarioSettings, cfg: WorldConfig) -> ScenarioStream:
+    """Build ``settings.scenario`` and scan its scene once (thinned to ``cloud_voxel``).
+
+    Raises ScenarioBuildError for an unknown preset or a seed it cannot be
+    built for.
     """
-    seg = np.linalg.norm(np.diff(points, axis=0), axis=1)  # (P-1,)
-    s = np.concatenate([[0.0], np.cumsum(seg)])  # (P,) arc length at each point
-    d = float(np.clip(distance, 0.0, s[-1]))
-    i = int(np.clip(np.searchsorted(s, d, side="right") - 1, 0, len(seg) - 1))
-    f = 0.0 if seg[i] <= 0 else (d - s[i]) / seg[i]
-    xy = points[i] + f * (points[i + 1] - points[i])
+    try:
+        scenario = build_scenario(settings.scenario, settings.seed, cfg)
+    except (ValueError, ScenarioError) as exc:
+        raise ScenarioBuildError(str(exc)) from exc
+    static = scan_points(scenario.scene, cfg.scan, settings.seed)  # (N, 3)
+    if settings.cloud_voxel > 0:  # thin the stream once; moving obstacles keep their own density
+        keep = voxel_downsample_indices(static[:, 0], static[:, 1], static[:, 2], settings.cloud_voxel)
+        static = np.ascontiguousarray(static[keep])
+    return ScenarioStream(scenario, scenario.dynamic(static, rate=settings.rate_hz), len(static))
+
+
+def declare_parameters(node: Node, settings: ScenarioSettings, *, ignore_override: bool = False) -> ScenarioSettings:
+    """Declare the scenario node's parameters on ``node``; the settings they hold.
+
+    ``settings`` gives the defaults; the node's overrides (``--ros-args -p``,
+    parameter files) win unless ``ignore_override``.  A value of the wrong type
+    or out of range raises rclpy's ParameterException.
+    """
+    def rng(lo: float, hi: float) -> list[FloatingPointRange]:
+        return [FloatingPointRange(from_value=lo, to_value=hi, step=0.0)]
+
+    descriptors = {
+        "scenario": ParameterDescriptor(
+            description=f"scenario preset, one of {sorted(SCENARIOS)}", read_only=True),
+        "seed": ParameterDescriptor(description="seed of the procedural scene and obstacles", read_only=True),
+        "rate_hz": ParameterDescriptor(
+            description="publishing rate (Hz); frame k is scenario time k / rate_hz", read_only=True,
+            floating_point_range=rng(1.0, 120.0)),
+        "frame_id": ParameterDescriptor(
+            description="frame of every published message (the scene's world frame)", read_only=True),
+        "start_time": ParameterDescriptor(
+            description="scenario time (s) of the first published frame (skip ahead)", read_only=True,
+            floating_point_range=rng(0.0, 3600.0)),
+        "cloud_voxel": ParameterDescriptor(
+            description="voxel (m) the static scan is thinned to once before streaming; 0 = full scan",
+            read_only=True, floating_point_range=rng(0.0, 1.0)),
+        "loop": ParameterDescriptor(description="restart the scenario after its duration (false: hold the last frame)"),
+        "pelvis_height": ParameterDescriptor(
+            description="height (m) of the reference body's pelvis above the floor", floating_point_range=rng(0.0, 3.0)),
+    }
+    values = {}
+    for f in fields(ScenarioSettings):
+        param = node.declare_parameter(f.name, getattr(settings, f.name), descriptors[f.name],
+                                       ignore_override=ignore_override)
+        values[f.name] = param.value
+    return ScenarioSettings(**values)
+
+
+def path_pose_at(points: np.ndarray, yaw: np.ndarray, z: np.ndarray, distance: float) -> tuple[np.ndarray, float]:
+    """Position (3,) and heading at arc length ``distance`` along a path.
+
+    ``points`` (P, 2), ``yaw`` (P,) and floor height ``z`` (P,) as in
+    ``PlannedPath``; the distance is clamped to [0, length], so the body waits
+    at the start and stops at the end.  Heading is interpolated the short way
+    round.
+    """
+    (i,), (f,) = locate(arc_lengths(points), [distance])
+    xy = points[i] + f * (points[i + 1] - points[i])                     # (2,)
+    height = z[i] + f * (z[i + 1] - z[i])
     dyaw = math.atan2(math.sin(yaw[i + 1] - yaw[i]), math.cos(yaw[i + 1] - yaw[i]))
-    return xy, float(yaw[i] + f * dyaw)
+    return np.array([xy[0], xy[1], height]), float(yaw[i] + f * dyaw)
 
 
 def pose_message(header: Header, x: float, y: float, z: float, yaw: float) -> PoseStamped:
@@ -65,26 +155,24 @@ def pose_message(header: Header, x: float, y: float, z: float, yaw: float) -> Po
 
 
 class ScenarioNode(Node):
-    """Publishes a scenario's cloud stream, reference body pose and goal."""
+    """Publishes a built scenario's cloud stream, reference body pose and goal.
 
-    def __init__(self) -> None:
-        super().__init__("scenario_node")
-        self._declare_parameters()
-        name = self.get_parameter("scenario").value
-        seed = int(self.get_parameter("seed").value)
-        self._rate_hz = float(self.get_parameter("rate_hz").value)
-        self._frame_id = self.get_parameter("frame_id").value
-        self._loop = bool(self.get_parameter("loop").value)
-        self._pelvis_height = float(self.get_parameter("pelvis_height").value)
-        self._start_time = float(self.get_parameter("start_time").value)
-        cfg = WorldConfig.from_config()
-        self._scenario = build_scenario(name, seed, cfg)  # ValueError/ScenarioError reach main()
-        static = scan_points(self._scenario.scene, cfg.scan, seed)
-        voxel = float(self.get_parameter("cloud_voxel").value)
-        if voxel > 0:  # thin the stream once; moving obstacles keep their own density
-            keep = voxel_downsample_indices(static[:, 0], static[:, 1], static[:, 2], voxel)
-            static = np.ascontiguousarray(static[keep])
-        self._dynamic = self._scenario.dynamic(static, rate=self._rate_hz)
+    ``stream`` comes from :func:`build_stream` with the same ``settings``;
+    the node declares ``settings`` as its parameters as they are (``loop``
+    and ``pelvis_height`` can be changed while it runs).  Constructing it does
+    no work beyond creating publishers and the timer.
+    """
+
+    def __init__(self, stream: ScenarioStream, settings: ScenarioSettings = ScenarioSettings(), **node_kwargs) -> None:
+        super().__init__(NODE_NAME, **node_kwargs)
+        declare_parameters(self, settings, ignore_override=True)  # what the stream was built with
+        self._scenario = stream.scenario
+        self._dynamic = stream.dynamic
+        self._rate_hz = settings.rate_hz
+        self._frame_id = settings.frame_id
+        self._start_time = settings.start_time
+        self._loop = settings.loop
+        self._pelvis_height = settings.pelvis_height
         self._frame = 0
         self._goal = None
         self._cloud_pub = self.create_publisher(PointCloud2, "cloud", qos.reliable(depth=2))
@@ -93,33 +181,10 @@ class ScenarioNode(Node):
         self.add_post_set_parameters_callback(self._apply_parameters)
         self._timer = self.create_timer(1.0 / self._rate_hz, self._on_tick)
         self.get_logger().info(
-            f"scenario '{name}' (seed {seed}): {len(static)} static scan points, "
+            f"scenario '{settings.scenario}' (seed {settings.seed}): {stream.static_points} static scan points, "
             f"{len(self._scenario.obstacles)} moving obstacles, {self._scenario.duration:.1f} s, "
             f"publishing '{self._cloud_pub.topic_name}', '{self._pose_pub.topic_name}', "
             f"'{self._goal_pub.topic_name}' at {self._rate_hz:g} Hz in frame '{self._frame_id}'")
-
-    def _declare_parameters(self) -> None:
-        self.declare_parameter("scenario", "person_crossing", ParameterDescriptor(
-            description=f"scenario preset, one of {sorted(SCENARIOS)}", read_only=True))
-        self.declare_parameter("seed", 0, ParameterDescriptor(
-            description="seed of the procedural scene and obstacles", read_only=True))
-        self.declare_parameter("rate_hz", 30.0, ParameterDescriptor(
-            description="publishing rate (Hz); frame k is scenario time k / rate_hz", read_only=True,
-            floating_point_range=[FloatingPointRange(from_value=1.0, to_value=120.0, step=0.0)]))
-        self.declare_parameter("frame_id", "map", ParameterDescriptor(
-            description="frame of every published message (the scene's world frame)", read_only=True))
-        self.declare_parameter("start_time", 0.0, ParameterDescriptor(
-            description="scenario time (s) of the first published frame (skip ahead)", read_only=True,
-            floating_point_range=[FloatingPointRange(from_value=0.0, to_value=3600.0, step=0.0)]))
-        self.declare_parameter("cloud_voxel", 0.05, ParameterDescriptor(
-            description="voxel (m) the static scan is thinned to once before streaming; 0 = full scan",
-            read_only=True,
-            floating_point_range=[FloatingPointRange(from_value=0.0, to_value=1.0, step=0.0)]))
-        self.declare_parameter("loop", True, ParameterDescriptor(
-            description="restart the scenario after its duration (false: hold the last frame)"))
-        self.declare_parameter("pelvis_height", 0.95, ParameterDescriptor(
-            description="height (m) of the reference body's pelvis above the floor",
-            floating_point_range=[FloatingPointRange(from_value=0.0, to_value=3.0, step=0.0)]))
 
     def _apply_parameters(self, params) -> None:
         for p in params:
@@ -140,9 +205,8 @@ class ScenarioNode(Node):
         self._cloud_pub.publish(create_cloud(header, self._dynamic.cloud_at(t)))
         path = self._scenario.reference_path
         if path is not None:
-            xy, yaw = path_pose_at(path.points, path.yaw, self._scenario.body_speed * t)
-            z = float(np.interp(self._scenario.body_speed * t, np.linspace(0, path.length, len(path.z)), path.z))
-            self._pose_pub.publish(pose_message(header, xy[0], xy[1], z + self._pelvis_height, yaw))
+            xyz, yaw = path_pose_at(path.points, path.yaw, path.z, self._scenario.body_speed * t)
+            self._pose_pub.publish(pose_message(header, xyz[0], xyz[1], xyz[2] + self._pelvis_height, yaw))
         goal = self._scenario.goal_at(t)
         if goal != self._goal:
             self._goal = goal
@@ -151,18 +215,40 @@ class ScenarioNode(Node):
         self._frame += 1
 
 
-def main(args=None) -> None:
+def read_settings() -> ScenarioSettings:
+    """The node's parameters as given on the command line / in parameter files.
+
+    A short-lived node of the same name (so remappings and per-node parameter
+    files apply) declares and reads them, and is destroyed again before the
+    scenario is built.
+    """
+    reader = Node(NODE_NAME, start_parameter_services=False, enable_rosout=False)
     try:
-        with rclpy.init(args=args):
-            try:
-                node = construct(ScenarioNode)
-            except (ValueError, ScenarioError) as exc:
-                rclpy.logging.get_logger("scenario_node").fatal(
-                    f"cannot build the scenario: {exc}. Pick another 'scenario' or 'seed' parameter.")
-                raise SystemExit(2) from exc
-            spin(node)
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
+        return declare_parameters(reader, ScenarioSettings())
+    finally:
+        reader.destroy_node()
+
+
+def make_node() -> ScenarioNode:
+    """Read the parameters and the world config, build the scenario, then the node."""
+    settings = read_settings()
+    return ScenarioNode(build_stream(settings, WorldConfig.from_config()), settings)
+
+
+def report_error(exc: Exception) -> int | None:
+    """Exit status 2 with a fatal log line for a bad parameter or a scenario that cannot be built."""
+    logger = rclpy.logging.get_logger(NODE_NAME)
+    if isinstance(exc, ScenarioBuildError):
+        logger.fatal(f"cannot build the scenario: {exc}. Pick another 'scenario' or 'seed' parameter.")
+        return 2
+    if isinstance(exc, ParameterException):
+        logger.fatal(f"bad parameter: {exc}")
+        return 2
+    return None
+
+
+def main(args=None) -> None:
+    run(make_node, args, on_error=report_error)
 
 
 if __name__ == "__main__":

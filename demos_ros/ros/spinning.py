@@ -1,12 +1,22 @@
-"""Running a node until SIGINT/SIGTERM, shared by every demos_ros executable."""
+"""Running a node until SIGINT/SIGTERM, shared by every demos_ros executable.
+
+Every node's ``main()`` is ``run(make_node, args)``; a node whose construction
+can fail on bad input passes an ``on_error`` hook that turns those errors into
+a log line and an exit status instead of a traceback.
+"""
 from __future__ import annotations
 
-from typing import Callable
+from typing import Callable, Optional
 
 import rclpy
 from rclpy._rclpy_pybind11 import InvalidHandle, RCLError
 from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
+
+# Called with an exception raised while the node is being built; returns the
+# process exit status for an error it has reported, or None to let it propagate
+# (a traceback and exit status 1).
+ErrorHook = Callable[[Exception], Optional[int]]
 
 
 def spin(node: Node) -> None:
@@ -29,10 +39,10 @@ def spin(node: Node) -> None:
 def construct(make_node: Callable[[], Node]) -> Node:
     """``make_node()``, turning a signal that arrives while the node is being built into shutdown.
 
-    A node that does real work in its constructor (building a scenario) can
-    be interrupted between creating its handle and its publishers; rclpy then
-    raises RCLError "rcl node's context is invalid" (or InvalidHandle, when the
-    shutdown already destroyed the node).  That is reported as the
+    A node that does real work before or in its constructor can be interrupted
+    between creating its handle and its publishers; rclpy then raises RCLError
+    "rcl node's context is invalid" (or InvalidHandle, when the shutdown
+    already destroyed the node).  That is reported as the
     ExternalShutdownException it is, unless the context is still valid.
     """
     try:
@@ -43,10 +53,25 @@ def construct(make_node: Callable[[], Node]) -> Node:
         raise ExternalShutdownException() from exc
 
 
-def run(make_node: Callable[[], Node], args=None) -> None:
-    """The body of every node's ``main()``: init, build, spin, exit cleanly on a signal."""
+def run(make_node: Callable[[], Node], args=None, *, on_error: ErrorHook | None = None) -> None:
+    """The body of every node's ``main()``: init, build, spin, exit cleanly on a signal.
+
+    A signal during construction or spinning exits with status 0.  Any other
+    exception from ``make_node()`` goes to ``on_error`` first: when it returns
+    an exit status the process exits with it (``SystemExit``); when it returns
+    None, or there is no hook, the exception propagates.
+    """
     try:
         with rclpy.init(args=args):
-            spin(construct(make_node))
+            try:
+                node = construct(make_node)
+            except (KeyboardInterrupt, ExternalShutdownException):
+                raise
+            except Exception as exc:
+                status = on_error(exc) if on_error is not None else None
+                if status is None:
+                    raise
+                raise SystemExit(status) from exc
+            spin(node)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
