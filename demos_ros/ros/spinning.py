@@ -10,6 +10,7 @@ from typing import Callable, Optional
 
 import rclpy
 from rclpy._rclpy_pybind11 import InvalidHandle, RCLError
+from rclpy.exceptions import NotInitializedException
 from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 
@@ -39,15 +40,17 @@ def spin(node: Node) -> None:
 def construct(make_node: Callable[[], Node]) -> Node:
     """``make_node()``, turning a signal that arrives while the node is being built into shutdown.
 
-    A node that does real work before or in its constructor can be interrupted
-    between creating its handle and its publishers; rclpy then raises RCLError
-    "rcl node's context is invalid" (or InvalidHandle, when the shutdown
-    already destroyed the node).  That is reported as the
+    rclpy's signal handler shuts the context down without interrupting Python
+    code, so the work that was under way (building a scenario) finishes and
+    the next rclpy call fails: RCLError "rcl node's context is invalid" between
+    creating a node's handle and its publishers, InvalidHandle when the
+    shutdown already destroyed the node, NotInitializedException when the
+    node is created after the signal.  Each is reported as the
     ExternalShutdownException it is, unless the context is still valid.
     """
     try:
         return make_node()
-    except (RCLError, InvalidHandle) as exc:
+    except (RCLError, InvalidHandle, NotInitializedException) as exc:
         if rclpy.ok():
             raise
         raise ExternalShutdownException() from exc
