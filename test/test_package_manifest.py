@@ -1,5 +1,6 @@
-"""package.xml is a valid format-3 manifest naming every ROS package the code imports;
-setup.py builds the ROS-free core distribution."""
+"""package.xml is a valid format-3 manifest naming every ROS package the code imports or the
+launch files start; setup.py builds the ROS-free core distribution."""
+import ast
 import re
 import subprocess
 import sys
@@ -31,6 +32,25 @@ def test_manifest_is_valid_format_3_with_real_dependencies():
     missing = imported_ros_packages() - declared
     assert not missing, f"imported but not declared in package.xml: {sorted(missing)}"
     assert "rosidl_interface_packages" in {g.name for g in pkg.member_of_groups}
+
+
+def launched_packages() -> set[str]:
+    """The ``package=`` of every launch_ros ``Node(...)`` in launch/."""
+    names = set()
+    for path in (REPO / "launch").glob("*.py"):
+        for node in ast.walk(ast.parse(path.read_text())):
+            if isinstance(node, ast.Call) and getattr(node.func, "id", None) == "Node":
+                names.update(k.value.value for k in node.keywords
+                             if k.arg == "package" and isinstance(k.value, ast.Constant))
+    return names
+
+
+def test_manifest_declares_every_package_the_launch_files_start():
+    pkg = parse_package(str(REPO / "package.xml"))
+    launched = launched_packages()
+    assert "rviz2" in launched and "demos_ros" in launched
+    missing = launched - {pkg.name} - {d.name for d in pkg.exec_depends}
+    assert not missing, f"started by a launch file but not an exec_depend in package.xml: {sorted(missing)}"
 
 
 def test_setup_py_builds_the_core_wheel(tmp_path):
