@@ -2,9 +2,12 @@
 SHELL := /bin/bash
 VENV  := $(CURDIR)/.venv
 PY    := $(VENV)/bin/python
-# Every ROS process started from here stays on loopback, on its own domain.
+# Every ROS process started from here stays on loopback, on its own domain, and
+# loads the Fast DDS profile that lets large clouds through shared memory
+# (config/ros/fastdds_shm.xml, unless FASTDDS_DEFAULT_PROFILES_FILE is set).
 ROS_ENV := ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST \
            ROS_DOMAIN_ID=$${ROS_DOMAIN_ID:-$$(( RANDOM % 100 + 1 ))} \
+           FASTDDS_DEFAULT_PROFILES_FILE=$${FASTDDS_DEFAULT_PROFILES_FILE:-$(CURDIR)/config/ros/fastdds_shm.xml} \
            AMENT_PREFIX_PATH=$(VENV) OMP_NUM_THREADS=$${OMP_NUM_THREADS:-1}
 
 .PHONY: setup test demo bench colcon-test uninstall clean

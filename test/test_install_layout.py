@@ -22,8 +22,12 @@ def test_ament_index_finds_package_in_the_venv():
     assert (share / "package.xml").read_text() == (REPO / "package.xml").read_text()
     for sub in ("launch", "config", "msg"):
         assert (share / sub).is_dir(), sub
-    shipped = {p.name for p in (REPO / "config").glob("*.yaml")}
-    assert shipped and shipped <= {p.name for p in (share / "config").glob("*.yaml")}
+    shipped = [p for p in (REPO / "config").rglob("*") if p.is_file()]
+    assert REPO / "config" / "ros" / "fastdds_shm.xml" in shipped
+    for path in shipped:  # every config file, the transport profile included, as in the checkout
+        installed = share / path.relative_to(REPO)
+        assert installed.is_file() and installed.read_bytes() == path.read_bytes(), \
+            f"{installed} is missing or stale (run `make setup`)"
 
 
 def test_interfaces_are_registered():

@@ -24,7 +24,8 @@ colcon build --base-paths src --event-handlers console_direct- \
 
 inst="$ws/install/demos_ros"
 for f in share/ament_index/resource_index/packages/demos_ros share/demos_ros/package.xml \
-         share/demos_ros/launch share/demos_ros/config lib/demos_ros/perception_node \
+         share/demos_ros/launch share/demos_ros/config share/demos_ros/config/ros/fastdds_shm.xml \
+         lib/demos_ros/perception_node \
          share/demos_ros/msg/BodyFrame.msg; do
   [ -e "$inst/$f" ] || { echo "colcon install space lacks $f" >&2; exit 1; }
 done

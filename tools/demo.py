@@ -9,8 +9,10 @@ does on a full ROS install, records every topic into a rosbag2 (MCAP) for
 
     .venv/bin/python tools/demo.py [--scenario person_crossing] [--seconds 10] [--out out/demo]
 
-Every process runs with ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST and a domain
-id of its own (random unless ROS_DOMAIN_ID is set).
+Every process runs with ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST, a domain id
+of its own (random unless ROS_DOMAIN_ID is set) and the Fast DDS profile
+config/ros/fastdds_shm.xml (unless FASTDDS_DEFAULT_PROFILES_FILE is set), as
+the launch files do: without it most of the ≈1.7 MB clouds are lost.
 """
 from __future__ import annotations
 
@@ -25,6 +27,7 @@ import time
 from pathlib import Path
 
 REPO = Path(__file__).resolve().parents[1]
+TRANSPORT_PROFILE = REPO / "config" / "ros" / "fastdds_shm.xml"
 STARTUP_TIMEOUT_S = 60.0  # until every topic has delivered a first message
 
 TOPICS = {  # relative to the demo namespace: (type, QoS)
@@ -49,6 +52,7 @@ def main() -> int:
 
     os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
     os.environ.setdefault("ROS_DOMAIN_ID", str(random.randint(1, 100)))
+    os.environ.setdefault("FASTDDS_DEFAULT_PROFILES_FILE", str(TRANSPORT_PROFILE))
     os.environ["PYTHONPATH"] = os.pathsep.join(p for p in (str(REPO), os.environ.get("PYTHONPATH", "")) if p)
 
     import importlib
@@ -69,7 +73,8 @@ def main() -> int:
                          start_new_session=True),
     ]
     print(f"demo: scenario '{args.scenario}' seed {args.seed}, ROS_DOMAIN_ID={os.environ['ROS_DOMAIN_ID']}, "
-          f"pids {[p.pid for p in procs]}", flush=True)
+          f"Fast DDS profile {os.environ['FASTDDS_DEFAULT_PROFILES_FILE']}, pids {[p.pid for p in procs]}",
+          flush=True)
 
     bag_dir = args.out / f"{args.scenario}_{args.seed}"
     counts = {t: 0 for t in TOPICS}
