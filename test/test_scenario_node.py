@@ -40,11 +40,47 @@ def start(module: str, *ros_args: str) -> ros_processes.NodeProcess:
 def test_path_pose_at_walks_the_polyline():
     pts = np.array([[0.0, 0.0], [2.0, 0.0], [2.0, 2.0]])
     yaw = np.array([0.0, math.pi / 4, math.pi / 2])
-    xy, psi = path_pose_at(pts, yaw, 1.0)
-    np.testing.assert_allclose(xy, [1.0, 0.0]) and np.testing.assert_allclose(psi, math.pi / 8)
-    np.testing.assert_allclose(path_pose_at(pts, yaw, 3.0)[0], [2.0, 1.0])
-    np.testing.assert_allclose(path_pose_at(pts, yaw, -5.0)[0], [0.0, 0.0])   # waits at the start
-    np.testing.assert_allclose(path_pose_at(pts, yaw, 99.0)[0], [2.0, 2.0])   # stops at the end
+    z = np.array([0.0, 0.2, 0.2])                        # a ramp up, then flat
+    xyz, psi = path_pose_at(pts, yaw, z, 1.0)
+    np.testing.assert_allclose(xyz, [1.0, 0.0, 0.1])
+    np.testing.assert_allclose(psi, math.pi / 8)
+    np.testing.assert_allclose(path_pose_at(pts, yaw, z, 3.0)[0], [2.0, 1.0, 0.2])
+    np.testing.assert_allclose(path_pose_at(pts, yaw, z, -5.0)[0], [0.0, 0.0, 0.0])   # waits at the start
+    np.testing.assert_allclose(path_pose_at(pts, yaw, z, 99.0)[0], [2.0, 2.0, 0.2])   # stops at the end
+
+
+def test_path_pose_at_turns_the_short_way_round():
+    pts = np.array([[0.0, 0.0], [1.0, 0.0]])
+    yaw = np.array([math.radians(170), math.radians(-170)])   # 20 degrees apart across +-180
+    _, psi = path_pose_at(pts, yaw, np.zeros(2), 0.5)
+    assert math.isclose(math.cos(psi), -1.0, abs_tol=1e-9)
+
+
+def test_floor_height_is_taken_at_the_arc_length_of_the_body():
+    """Unevenly spaced points: the height follows the distance walked, not the point index."""
+    pts = np.array([[0.0, 0.0], [0.1, 0.0], [4.0, 0.0]])
+    z = np.array([0.0, 0.0, 0.39])                           # flat for 0.1 m, then rising 0.1 m per metre
+    xyz, _ = path_pose_at(pts, np.zeros(3), z, 2.05)
+    np.testing.assert_allclose(xyz[2], 0.195)
+
+
+def run_node(*ros_args: str) -> tuple[int, str]:
+    proc = start("demos_ros.ros.scenario_node", *ros_args)
+    code = proc.proc.wait(timeout=120)
+    return code, proc.log()
+
+
+def test_unknown_scenario_is_a_clear_error_and_exit_status_2():
+    code, log = run_node("-p", "scenario:=bogus")
+    assert code == 2, log
+    assert "cannot build the scenario: unknown scenario 'bogus'; choose one of" in log and "person_crossing" in log
+    assert "Traceback" not in log
+
+
+def test_out_of_range_parameter_is_a_clear_error_and_exit_status_2():
+    code, log = run_node("-p", "rate_hz:=500.0")
+    assert code == 2, log
+    assert "bad parameter" in log and "rate_hz" in log and "Traceback" not in log
 
 
 def test_scenario_stream_feeds_the_perception_node():
@@ -86,8 +122,8 @@ def test_scenario_stream_feeds_the_perception_node():
     np.testing.assert_allclose(np.median(moving), scenario.body_speed / 30.0, rtol=0.05)
     # the first pose received lies just after start_time along the path (not at its start)
     path = scenario.reference_path
-    expected, _ = path_pose_at(path.points, path.yaw, scenario.body_speed * START_TIME)
-    assert np.linalg.norm(xy[0] - expected) < scenario.body_speed * 2.0  # discovery may take a while
+    expected, _ = path_pose_at(path.points, path.yaw, path.z, scenario.body_speed * START_TIME)
+    assert np.linalg.norm(xy[0] - expected[:2]) < scenario.body_speed * 2.0  # discovery may take a while
     g = goals[-1].pose.position
     np.testing.assert_allclose([g.x, g.y], scenario.goal[:2], atol=1e-6)
     # the cloud is the static scan plus the person, who walks from 2.9 s to 5.8 s: it changes
