@@ -19,8 +19,11 @@
 
   segment_size: the publishing participant's shared-memory pool (bytes), which
   holds every message until all local subscribers have taken it; 64 MB is
-  about 13 clouds of 4.8 MB in flight. /dev/shm must have room for one segment
-  per participant that uses this profile (pages are allocated as they are used).
+  about 13 clouds of 4.8 MB in flight (16 MB measured as good at 30 Hz; raise
+  it for single clouds of more than a few MB). Every participant that loads
+  this profile takes one segment of /dev/shm memory while it runs: Docker's
+  default /dev/shm (64 MB in all) is too small: give the container more with
+  Docker's shm-size option (e.g. 1g) or the host's IPC namespace.
   UDPv4 stays enabled so that participants on other machines, or without shared
   memory, still discover and reach this one (large messages to them are still
   fragmented over UDP).
