@@ -13,64 +13,24 @@ the cloud and the pose in that frame, or change the fixed frame).
 RViz starts only where rviz2 is installed (otherwise the launch says so and
 runs the node alone); when a process exits with an error the launch shuts
 down.  The processes get ``FASTDDS_DEFAULT_PROFILES_FILE`` =
-share/demos_ros/config/ros/fastdds_shm.xml unless it is set. Clouds larger
+share/demos_ros/config/ros/fastdds_shm.xml unless it is set.  Clouds larger
 than about 0.5 MB arrive only when the process that PUBLISHES them loads that
 profile too (README, "Large clouds").
 """
-from ament_index_python.packages import PackageNotFoundError, get_package_prefix
 from launch import LaunchDescription
-from launch.actions import (DeclareLaunchArgument, LogInfo, OpaqueFunction, RegisterEventHandler,
-                            SetEnvironmentVariable, Shutdown)
-from launch.event_handlers import OnProcessExit
-from launch.substitutions import EnvironmentVariable, LaunchConfiguration, PathJoinSubstitution
+from launch.actions import DeclareLaunchArgument
+from launch.substitutions import LaunchConfiguration, PathJoinSubstitution
 from launch_ros.actions import Node
 from launch_ros.parameter_descriptions import ParameterValue
 from launch_ros.substitutions import FindPackageShare
 
-PROFILE_VAR = "FASTDDS_DEFAULT_PROFILES_FILE"
-
-
-def rviz_installed() -> bool:
-    """Whether the ament index knows rviz2."""
-    try:
-        get_package_prefix("rviz2")
-    except PackageNotFoundError:
-        return False
-    return True
-
-
-def shutdown_on_error(event, context):
-    """OnProcessExit handler: a process that exits with an error shuts the whole launch down."""
-    if event.returncode != 0:
-        return [Shutdown(reason=f"{event.process_name} exited with status {event.returncode}")]
-    return None
-
-
-def with_shutdown_on_error(node):
-    """``node`` and the handler that ends the launch when it fails."""
-    return [node, RegisterEventHandler(OnProcessExit(target_action=node, on_exit=shutdown_on_error))]
-
-
-def rviz(context):
-    """RViz 2 with config/rviz/perception.rviz when rviz:=true and rviz2 is installed."""
-    if LaunchConfiguration("rviz").perform(context).lower() not in ("true", "1"):
-        return []
-    if not rviz_installed():
-        return [LogInfo(msg="rviz2 is not installed: running without RViz "
-                            "(install rviz2 for your ROS distribution, or pass rviz:=false)")]
-    cloud, body_pose = LaunchConfiguration("cloud"), LaunchConfiguration("body_pose")
-    return with_shutdown_on_error(Node(
-        package="rviz2", executable="rviz2", name="rviz2",
-        arguments=["-d", PathJoinSubstitution([FindPackageShare("demos_ros"), "config", "rviz", "perception.rviz"])],
-        # The RViz config subscribes to /cloud and /body_pose; follow the remapping.
-        remappings=[("/cloud", cloud), ("/body_pose", body_pose)],
-    ))
+from demos_ros.ros.launch_actions import rviz_when_installed, set_transport_profile, with_shutdown_on_error
 
 
 def generate_launch_description():
     share = FindPackageShare("demos_ros")
     params_file = PathJoinSubstitution([share, "config", "ros", "perception_node.yaml"])
-    profile = PathJoinSubstitution([share, "config", "ros", "fastdds_shm.xml"])
+    rviz_config = PathJoinSubstitution([share, "config", "rviz", "perception.rviz"])
     cloud = LaunchConfiguration("cloud")
     body_pose = LaunchConfiguration("body_pose")
     perception_node = Node(
@@ -92,7 +52,8 @@ def generate_launch_description():
         DeclareLaunchArgument("rviz", default_value="true",
                               description="start RViz 2 with config/rviz/perception.rviz "
                                           "(skipped with a message when rviz2 is not installed)"),
-        SetEnvironmentVariable(PROFILE_VAR, EnvironmentVariable(PROFILE_VAR, default_value=profile)),
+        set_transport_profile(),
         *with_shutdown_on_error(perception_node),
-        OpaqueFunction(function=rviz),
+        # The RViz config subscribes to /cloud and /body_pose; follow the remapping.
+        rviz_when_installed(arguments=["-d", rviz_config], remappings=[("/cloud", cloud), ("/body_pose", body_pose)]),
     ])

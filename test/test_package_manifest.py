@@ -35,9 +35,9 @@ def test_manifest_is_valid_format_3_with_real_dependencies():
 
 
 def launched_packages() -> set[str]:
-    """The ``package=`` of every launch_ros ``Node(...)`` in launch/."""
+    """The ``package=`` of every launch_ros ``Node(...)`` in launch/ and the launch actions it uses."""
     names = set()
-    for path in (REPO / "launch").glob("*.py"):
+    for path in list((REPO / "launch").glob("*.py")) + list((REPO / "demos_ros").rglob("*.py")):
         for node in ast.walk(ast.parse(path.read_text())):
             if isinstance(node, ast.Call) and getattr(node.func, "id", None) == "Node":
                 names.update(k.value.value for k in node.keywords
