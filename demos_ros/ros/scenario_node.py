@@ -39,11 +39,14 @@ from rclpy.node import Node
 from sensor_msgs.msg import PointCloud2
 from std_msgs.msg import Header
 
+from demos_ros.core.body.model import BodyModel
 from demos_ros.core.constants import FPS
-from demos_ros.core.perception.cloud import voxel_downsample_indices
+from demos_ros.core.perception.cloud import voxel_downsample
 from demos_ros.core.polyline import arc_lengths, locate
+from demos_ros.core.procedural.config import MotionConfig
+from demos_ros.core.procedural.pedestrian import Pedestrians
 from demos_ros.core.world.config import WorldConfig
-from demos_ros.core.world.dynamic import DynamicScene
+from demos_ros.core.world.dynamic import DynamicScene, PersonFactory
 from demos_ros.core.world.scan import scan_points
 from demos_ros.core.world.scenarios import SCENARIOS, Scenario, ScenarioError, build_scenario
 from demos_ros.ros import qos
@@ -78,20 +81,18 @@ class ScenarioStream:
     static_points: int         # points of the static scan in every cloud
 
 
-def build_stream(settings: ScenarioSettings, cfg: WorldConfig) -> ScenarioStream:
+def build_stream(settings: ScenarioSettings, cfg: WorldConfig, people: PersonFactory) -> ScenarioStream:
     """Build ``settings.scenario`` and scan its scene once (thinned to ``cloud_voxel``).
 
-    Raises ScenarioBuildError for an unknown preset or a seed it cannot be
-    built for.
+    ``people`` makes the walking bodies of the preset's people.  Raises
+    ScenarioBuildError for an unknown preset or a seed it cannot be built for.
     """
     try:
-        scenario = build_scenario(settings.scenario, settings.seed, cfg)
+        scenario = build_scenario(settings.scenario, settings.seed, cfg, people)
     except (ValueError, ScenarioError) as exc:
         raise ScenarioBuildError(str(exc)) from exc
     static = scan_points(scenario.scene, cfg.scan, settings.seed)  # (N, 3)
-    if settings.cloud_voxel > 0:  # thin the stream once; moving obstacles keep their own density
-        keep = voxel_downsample_indices(static[:, 0], static[:, 1], static[:, 2], settings.cloud_voxel)
-        static = np.ascontiguousarray(static[keep])
+    static = voxel_downsample(static, settings.cloud_voxel)  # thin once; moving obstacles keep their own density
     return ScenarioStream(scenario, scenario.dynamic(static, rate=settings.rate_hz), len(static))
 
 
@@ -230,9 +231,11 @@ def read_settings() -> ScenarioSettings:
 
 
 def make_node() -> ScenarioNode:
-    """Read the parameters and the world config, build the scenario, then the node."""
+    """Read the parameters and the configs, build the scenario, then the node."""
     settings = read_settings()
-    return ScenarioNode(build_stream(settings, WorldConfig.from_config()), settings)
+    cfg = WorldConfig.from_config()
+    people = Pedestrians(BodyModel.from_config(), MotionConfig.from_config(), cfg.dynamic.density)
+    return ScenarioNode(build_stream(settings, cfg, people), settings)
 
 
 def report_error(exc: Exception) -> int | None:

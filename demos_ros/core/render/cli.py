@@ -22,6 +22,8 @@ from typing import Optional
 
 import numpy as np
 
+from demos_ros.core.perception.cloud import voxel_downsample
+
 log = logging.getLogger("demos_ros.render")
 
 
@@ -78,7 +80,7 @@ def write_png(path: Path, img: np.ndarray, colors: int = 0) -> Path:
 def motion_from_scene_seed(a: argparse.Namespace):
     """(scene points (N, 3), motion dict, title) for ``--scene-seed``."""
     from demos_ros.core.dataset.config import DatasetConfig
-    from demos_ros.core.dataset.generate import downsample_cloud, make_motion_source
+    from demos_ros.core.dataset.generate import make_motion_source
     from demos_ros.core.world.config import WorldConfig
     from demos_ros.core.world.layout import generate_scene
     from demos_ros.core.world.scan import sample_scan
@@ -86,7 +88,7 @@ def motion_from_scene_seed(a: argparse.Namespace):
     ds_cfg = DatasetConfig.from_config()
     world_cfg = WorldConfig.from_config()
     scene = generate_scene(a.scene_seed, a.kind, world_cfg)
-    points = downsample_cloud(sample_scan(scene, world_cfg.scan, seed=a.scene_seed).points, ds_cfg.cloud_voxel)
+    points = voxel_downsample(sample_scan(scene, world_cfg.scan, seed=a.scene_seed).points, ds_cfg.cloud_voxel)
     source = make_motion_source(a.motions, world_cfg, ds_cfg)
     rng = np.random.default_rng(np.random.SeedSequence([a.scene_seed, 0, 7]))
     recs = source.motions(scene, a.motion_index + 1, rng)
@@ -109,12 +111,13 @@ def motion_from_dataset(a: argparse.Namespace):
     shard, row = (int(v) for v in rows[a.sample])
     sh = r.shards[shard]
     m = int(sh["sample_motion"][row])
-    motion = r.motion(shard, m)
+    rec = r.motion(shard, m)
     start = int(sh["sample_start"][row])
-    scene = motion["scene"]
+    scene = r.motion_scene(shard, m)
     if not a.whole_motion:
-        w = slice(start, start + r.horizon + 1)
-        motion = {k: (v[w] if isinstance(v, np.ndarray) and k != "betas" else v) for k, v in motion.items()}
+        rec = rec.cut(start, start + r.horizon + 1)
+    motion = {"t": rec.t, "r6": rec.r6, "betas": rec.betas, "body_pose": rec.body_pose,
+              "hand_pca": rec.hand_pca, "state": rec.state, "phase": rec.phase}
     title = f"{r.scenes[scene]['id']} {a.split} sample {a.sample}"
     return np.asarray(r.scene_cloud(scene)), motion, title, (0 if a.whole_motion else start)
 
