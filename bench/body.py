@@ -42,6 +42,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1]))  # run from a sourc
 from demos_ros.core import rotations  # noqa: E402
 from demos_ros.core.body import joints as J  # noqa: E402
 from demos_ros.core.body import standin  # noqa: E402
+from demos_ros.core.constants import FPS  # noqa: E402
 from demos_ros.core.body.model import BodyModel, BodyModelConfig, BodyParams  # noqa: E402
 from demos_ros.core.body.parts import part_vertex_ids  # noqa: E402
 
@@ -65,7 +66,7 @@ def _timeit(fn, repeats: int, warmup: int = 2) -> dict[str, float]:
     return _stats(out)
 
 
-def stepping_params(model: BodyModel, T: int, fps: float = 30.0) -> BodyParams:
+def stepping_params(model: BodyModel, T: int, fps: float = FPS) -> BodyParams:
     """Stepping in place (1.1 s stride): each foot lifts in turn while the other
     stays planted, arms lowered from the T-pose; the pelvis stays put."""
     t = np.arange(T) / fps

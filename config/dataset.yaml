@@ -1,9 +1,8 @@
 # Unified sample dataset (demos_ros.core.dataset): windows, split, shards, scene
 # clouds, generation.  Every key is documented in demos_ros/core/dataset/config.py.
 dataset:
-  horizon: 60               # k future frames per sample, 2 s at 30 FPS (paper §3.1/4.1)
+  # horizon: k future frames per sample, default demos_ros.core.constants.HORIZON = 60 (2 s at 30 FPS, paper §3.1/4.1)
   stride: 5                 # a starting frame every 5 frames (paper §4.1)
-  fps: 30.0
   test_fraction: 0.25       # scenes held out for test; the split is by scene (paper §4.1)
   split_seed: 0
   shard_frames: 50000       # frames per shard (~14 MB of arrays)

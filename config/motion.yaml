@@ -1,8 +1,8 @@
 # Procedural scene-aware human motion (demos_ros.core.procedural); every key is
 # documented in demos_ros/core/procedural/config.py (MotionConfig).  Metres,
-# seconds, degrees where the name says _deg.
+# seconds, degrees where the name says _deg.  Motions are
+# demos_ros.core.constants.FPS (30) frames per second.
 motion:
-  fps: 30.0                    # frames per second (the paper's 30 FPS)
   speed_range: [0.5, 1.6]      # m/s, walking speed sampled per walk
   cadence_at_rest: 60.0        # steps/min, intercept of cadence = a + b * v
   cadence_per_speed: 38.5      # steps/min per m/s (110 steps/min at 1.3 m/s)

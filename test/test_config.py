@@ -116,9 +116,9 @@ def test_from_config_overrides_replace_keys_of_the_own_section(tmp_path):
     from demos_ros.core.procedural.config import MotionConfig
     from demos_ros.core.world.config import WorldConfig
 
-    p = write(tmp_path, "m.yaml", "motion:\n  fps: 15.0\n  step_width: 0.2\n")
+    p = write(tmp_path, "m.yaml", "motion:\n  cadence_at_rest: 55.0\n  step_width: 0.2\n")
     cfg = MotionConfig.from_config([p], step_width=0.1)
-    assert (cfg.fps, cfg.step_width) == (15.0, 0.1)                       # file, then override
+    assert (cfg.cadence_at_rest, cfg.step_width) == (55.0, 0.1)                       # file, then override
     assert BodyModelConfig.from_config([], gender="female").gender == "female"
     assert WorldConfig.from_config(grid={"resolution": 0.2}).grid.resolution == 0.2
     with pytest.raises(ConfigError, match=r"unknown key\(s\) \['step_widht'\]"):

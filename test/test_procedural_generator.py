@@ -5,6 +5,8 @@ import numpy as np
 import pytest
 import torch
 
+from demos_ros.core.config import ConfigError
+from demos_ros.core.constants import FPS
 from demos_ros.core.body.sequence import forward_frames, forward_record
 from demos_ros.core.procedural.config import MotionConfig
 from demos_ros.core.procedural.generator import MotionGenerator, SceneContext
@@ -135,7 +137,7 @@ def test_gait_figures_match_normative_ranges(gen):
     local, knee = solve_track(tr, sk)
     strikes = np.flatnonzero(tr.contact[1:, 0] & ~tr.contact[:-1, 0]) + 1       # left heel strikes
     mid = strikes[2:-2]                                                         # steady part
-    stride_time = np.diff(mid) / cfg.fps
+    stride_time = np.diff(mid) / FPS
     cadence = 2 * 60.0 / stride_time.mean()
     stride = np.linalg.norm(np.diff(tr.ankle[mid, 0, :2], axis=0), axis=1).mean()
     peak = np.rad2deg(knee[strikes[1]:strikes[-2], 0].max())
@@ -167,8 +169,8 @@ def test_step_length_scales_with_leg_length(gen):
         tr, _ = walk_track(sk, cfg, stand_at(sk, (0.0, 0.0), 0.0, 0.0), path, np.zeros(121), 1.3)
         strikes = (np.flatnonzero(tr.contact[1:, 0] & ~tr.contact[:-1, 0]) + 1)[2:-2]
         stride = np.linalg.norm(np.diff(tr.ankle[strikes, 0, :2], axis=0), axis=1).mean()
-        speed = stride / (np.diff(strikes).mean() / cfg.fps)
-        out[b] = (stride / sk.leg_length, 2 * 60.0 / (np.diff(strikes).mean() / cfg.fps), speed)
+        speed = stride / (np.diff(strikes).mean() / FPS)
+        out[b] = (stride / sk.leg_length, 2 * 60.0 / (np.diff(strikes).mean() / FPS), speed)
         print(f"beta {b:+.0f}: leg {sk.leg_length:.3f} m, stride/leg {out[b][0]:.2f}, "
               f"cadence {out[b][1]:.0f} steps/min, speed {speed:.2f} m/s")
     assert out[-2.0][1] > out[2.0][1] + 10                          # quicker steps
@@ -209,7 +211,8 @@ def test_config_rejects_bad_values():
         MotionConfig(speed_range=(1.6, 0.5))
     with pytest.raises(ValueError):
         MotionConfig(max_joint_step=0.0)
-    assert MotionConfig.from_config().fps == 30.0
+    with pytest.raises(ConfigError, match="fps"):                       # one frame rate: constants.FPS
+        MotionConfig.from_config(fps=25.0)
 
 
 def test_track_concat_keeps_fields():
@@ -254,7 +257,7 @@ def test_fastest_walk_keeps_joint_steps_under_bound(gen, shape):
         # the steady part really is walked at the requested speed
         loco = np.flatnonzero(tr.states == AnchorState.LOCOMOTION)
         mid = loco[len(loco) // 3: 2 * len(loco) // 3]
-        v = np.linalg.norm(tr.t[mid[-1], :2] - tr.t[mid[0], :2]) / ((mid[-1] - mid[0]) / cfg.fps)
+        v = np.linalg.norm(tr.t[mid[-1], :2] - tr.t[mid[0], :2]) / ((mid[-1] - mid[0]) / FPS)
         print(f"steady speed {v:.3f} m/s")
         assert v > 0.97 * cfg.speed_range[1]
 

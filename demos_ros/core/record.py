@@ -118,7 +118,7 @@ def rest_goal_frames(t: np.ndarray, state: np.ndarray, fps: float, rest_speed: f
     return np.where(nxt < len(run_start), run_start[np.minimum(nxt, len(run_start) - 1)], T - 1).astype(np.int64)
 
 
-def segment_goal_frames(segments, T: int, min_rest_frames: int = 30) -> np.ndarray:
+def segment_goal_frames(segments, T: int, min_rest_frames: int = int(FPS)) -> np.ndarray:
     """(T,) int64 goal frames from named segments [(name, first frame, frame count)].
 
     Rests are segments named in :data:`REST_SEGMENTS` lasting at least

@@ -36,6 +36,7 @@ from rclpy.node import Node
 from sensor_msgs.msg import PointCloud2
 from std_msgs.msg import Header
 
+from demos_ros.core.constants import FPS
 from demos_ros.core.perception.cloud import CloudError, SceneCloud
 from demos_ros.core.perception.config import PerceptionConfig
 from demos_ros.core.perception.pblsp import perceive
@@ -105,7 +106,7 @@ class PerceptionNode(Node):
             return ParameterDescriptor(description=description, floating_point_range=[
                 FloatingPointRange(from_value=lo, to_value=hi, step=0.0)])
 
-        self.declare_parameter("rate_hz", 30.0, number("map publishing rate (Hz)", 0.1, 200.0))
+        self.declare_parameter("rate_hz", FPS, number("map publishing rate (Hz)", 0.1, 200.0))
         self.declare_parameter("perception_config", "", ParameterDescriptor(
             description="YAML file with a 'perception' section; empty = shipped config/perception.yaml",
             read_only=True))

@@ -66,6 +66,7 @@ import torch
 
 from demos_ros.core import rotations
 from demos_ros.core.config import load_section
+from demos_ros.core.constants import BODY_LATENT_DIM
 
 from . import joints as J
 from . import standin
@@ -79,7 +80,6 @@ R_WORLD_FROM_SMPLX = np.array([[0.0, 0.0, 1.0],
                                [1.0, 0.0, 0.0],
                                [0.0, 1.0, 0.0]])
 
-BODY_LATENT_DIM = 32  # theta_p
 
 
 class BodyModelError(ValueError):

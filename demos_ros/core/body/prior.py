@@ -54,18 +54,13 @@ from torch import nn
 from torch.nn import functional as F
 
 from demos_ros.core import rotations
+from demos_ros.core.constants import BODY_LATENT_DIM, HAND_PCA_DIM, NUM_BODY_JOINTS, NUM_HAND_PCA
 from demos_ros.core.config import load_section
 
 log = logging.getLogger(__name__)
 
-#: Body joints covered by the prior (SMPL-X ``pose_body``, root excluded).
-NUM_BODY_JOINTS = 21
-#: Latent size of theta_p (paper section 3.1; VPoser v2 ``latentD``).
-LATENT_DIM = 32
 #: Hidden width of VPoser v2 (``num_neurons``).
 NUM_NEURONS = 512
-#: PCA components per hand; theta_h = concat(left, right) has 2 * 12 = 24.
-HAND_PCA_COMPONENTS = 12
 #: Prefix of the VPoser weights inside a VPoser v2 Lightning checkpoint.
 LIGHTNING_PREFIX = "vp_model."
 
@@ -123,7 +118,7 @@ class VPoser(nn.Module):
     def __init__(
         self,
         num_neurons: int = NUM_NEURONS,
-        latent_dim: int = LATENT_DIM,
+        latent_dim: int = BODY_LATENT_DIM,
         dropout: float = 0.1,
     ):
         super().__init__()
@@ -344,12 +339,12 @@ def split_hand_pca(theta_h: np.ndarray | torch.Tensor):
     The 12 coefficients per hand are expanded to 15 x 3 axis-angle by the
     body model's hand basis (``demos_ros.core.body.model``), not here.
     """
-    if theta_h.shape[-1] != 2 * HAND_PCA_COMPONENTS:
+    if theta_h.shape[-1] != HAND_PCA_DIM:
         raise ValueError(
-            f"split_hand_pca: theta_h must end in {2 * HAND_PCA_COMPONENTS} "
+            f"split_hand_pca: theta_h must end in {HAND_PCA_DIM} "
             f"(12 left + 12 right PCA coefficients), got shape {tuple(theta_h.shape)}"
         )
-    return theta_h[..., :HAND_PCA_COMPONENTS], theta_h[..., HAND_PCA_COMPONENTS:]
+    return theta_h[..., :NUM_HAND_PCA], theta_h[..., NUM_HAND_PCA:]
 
 
 # --------------------------------------------------------------------------
@@ -367,7 +362,7 @@ class PriorTrainConfig:
     matrot_weight: float = 1.0  # weight of the chordal (Frobenius) matrix error
     geodesic_weight: float = 1.0  # weight of the mean geodesic angle (rad)
     num_neurons: int = NUM_NEURONS  # hidden width (VPoser v2: 512)
-    latent_dim: int = LATENT_DIM  # theta_p size (paper: 32)
+    latent_dim: int = BODY_LATENT_DIM  # theta_p size (paper: 32)
     dropout: float = 0.1  # as VPoser v2
     seed: int = 0  # torch seed for init, shuffling and sampling
 

@@ -10,6 +10,7 @@ import os
 from dataclasses import dataclass
 from typing import Iterable
 
+from demos_ros.core.constants import FPS, HORIZON
 from demos_ros.core.config import load_section
 
 
@@ -18,9 +19,8 @@ class DatasetConfig:
     """Section ``dataset``: sample windows, split, shards, scene clouds, generation."""
 
     # --- samples (paper §4.1) ------------------------------------------------
-    horizon: int = 60                # k: future frames per sample (2 s at 30 FPS)
+    horizon: int = HORIZON           # k: future frames per sample (2 s at FPS = 30); the networks use HORIZON
     stride: int = 5                  # starting frames are sampled every `stride` frames
-    fps: float = 30.0                # frame rate of every stored motion
     # --- split by scene -------------------------------------------------------
     test_fraction: float = 0.25      # share of scenes held out for test (PROX: 4 of 12, GTA-IM: 3 of 9)
     split_seed: int = 0              # extra seed mixed into the dataset seed for the scene split
@@ -45,8 +45,6 @@ class DatasetConfig:
             raise ValueError(f"horizon must be >= 1 frame, got {self.horizon}")
         if self.stride < 1:
             raise ValueError(f"stride must be >= 1 frame, got {self.stride}")
-        if not self.fps > 0:
-            raise ValueError(f"fps must be > 0, got {self.fps}")
         if not 0.0 <= self.test_fraction < 1.0:
             raise ValueError(f"test_fraction must be in [0, 1), got {self.test_fraction}")
         if self.shard_frames < self.horizon + 1:
@@ -61,7 +59,7 @@ class DatasetConfig:
             raise ValueError(f"scene_kinds must be a non-empty list of room/hall/street, got {self.scene_kinds}")
         if self.motion_program not in ("auto", "walk", "sit", "lie"):
             raise ValueError(f"motion_program must be auto, walk, sit or lie, got {self.motion_program!r}")
-        if not self.motion_seconds * self.fps >= self.horizon + 1:
+        if not self.motion_seconds * FPS >= self.horizon + 1:
             raise ValueError(f"motion_seconds must give at least horizon + 1 = {self.horizon + 1} frames")
 
     @classmethod

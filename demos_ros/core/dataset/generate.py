@@ -48,6 +48,7 @@ except ImportError:  # pragma: no cover - tqdm is a dependency
 
 import demos_ros
 from demos_ros.core import rotations
+from demos_ros.core.constants import FPS
 from demos_ros.core.body.prior import VPoser
 from demos_ros.core.dataset import format as fmt
 from demos_ros.core.dataset.config import DatasetConfig
@@ -132,7 +133,7 @@ def make_motion_source(name: str, world_cfg: WorldConfig, ds_cfg: DatasetConfig,
     point, e.g. ``MotionGenerator.from_config()``); ``"synthetic"``: kinematic test walks
     (:mod:`demos_ros.core.dataset.synthetic`)."""
     if name == "synthetic":
-        return SyntheticMotionSource(world_cfg, ds_cfg.fps, ds_cfg.motion_seconds)
+        return SyntheticMotionSource(world_cfg, FPS, ds_cfg.motion_seconds)
     if name == "generator":
         if generator is None:
             raise GenerationSetupError(

@@ -21,7 +21,7 @@ import numpy as np
 
 from demos_ros.core.dataset import format as fmt
 from demos_ros.core.dataset.config import DatasetConfig
-from demos_ros.core.constants import AnchorState, NUM_STATES
+from demos_ros.core.constants import FPS, NUM_STATES, AnchorState
 from demos_ros.core.dataset.windows import window_starts
 from demos_ros.core.record import MotionRecord
 
@@ -100,9 +100,9 @@ class DatasetWriter:
             raise fmt.DatasetFormatError(f"scene index {scene_index} was not added")
         if self.has_latent and rec.body_latent is None:
             raise fmt.DatasetFormatError("this dataset stores theta_p latents but the motion has none")
-        if abs(rec.fps - self.cfg.fps) > 1e-6:
-            raise fmt.DatasetFormatError(f"the motion is {rec.fps} FPS; the dataset is {self.cfg.fps} FPS "
-                                         "(config/dataset.yaml fps)")
+        if abs(rec.fps - FPS) > 1e-6:
+            raise fmt.DatasetFormatError(f"the motion is {rec.fps} FPS; every dataset is {FPS} FPS "
+                                         "(demos_ros.core.constants.FPS)")
         split = self.scenes[scene_index]["split"]
         buf = self._buffers[split]
         starts = self.starts_of(rec)                                  # (S,)
@@ -206,7 +206,7 @@ class DatasetWriter:
             self._flush(split)
         index = {
             "format": fmt.FORMAT_NAME, "version": fmt.FORMAT_VERSION,
-            "horizon": self.cfg.horizon, "stride": self.cfg.stride, "fps": self.cfg.fps,
+            "horizon": self.cfg.horizon, "stride": self.cfg.stride, "fps": FPS,
             **self._flags(),
             "perception": (dict(zip(("L1", "L2", "M"), self.perception_shape))
                            if self.perception_shape else None),

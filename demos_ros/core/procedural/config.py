@@ -18,8 +18,6 @@ from demos_ros.core.config import check_range, load_section
 class MotionConfig:
     """All settings of :mod:`demos_ros.core.procedural`."""
 
-    # frames per second (the paper's datasets are 30 FPS)
-    fps: float = 30.0
     # m/s, walking speed sampled per walk (the issue's 0.5-1.6)
     speed_range: tuple[float, float] = (0.5, 1.6)
     # cadence (steps/min) = cadence_at_rest + cadence_per_speed * v: 110 steps/min
@@ -95,8 +93,6 @@ class MotionConfig:
     max_joint_step: float = 0.145
 
     def __post_init__(self) -> None:
-        if not self.fps > 0:
-            raise ValueError(f"motion.fps must be > 0, got {self.fps}")
         check_range("motion.speed_range", self.speed_range, 0.1)
         for name in ("idle_duration", "sit_duration", "sit_idle_duration", "lie_duration",
                      "lie_idle_duration"):

@@ -32,7 +32,7 @@ from demos_ros.core import rotations
 from demos_ros.core.body.model import BodyModel
 from demos_ros.core.body.parts import part_vertex_ids
 from demos_ros.core.body.sequence import forward_frames
-from demos_ros.core.constants import NUM_BETAS, NUM_HAND_PCA
+from demos_ros.core.constants import FPS, NUM_BETAS, NUM_HAND_PCA
 from demos_ros.core.procedural.config import MotionConfig
 from demos_ros.core.procedural.lie import fit_lying, lie_down_track, lie_idle_track
 from demos_ros.core.procedural.pose import solve_track, to_smplx_body_pose
@@ -244,7 +244,7 @@ class MotionGenerator:
                              self.contact)
         add("lie_down", lie)
         add("lie_idle", lie_idle_track(sk, cfg, lying, rng.uniform(*cfg.lie_idle_duration), rng))
-        up = reverse(lie, sit_idle_track(sk, cfg, seated, 1.0 / cfg.fps, rng))
+        up = reverse(lie, sit_idle_track(sk, cfg, seated, 1.0 / FPS, rng))
         add("get_up", up)
         add("sit_idle", sit_idle_track(sk, cfg, seated, 0.5, rng))
         add("stand_up", reverse(down, standing_frame(sk, cfg, seated.stand)))
@@ -319,7 +319,7 @@ class MotionGenerator:
         return MotionRecord(t=track.t, r6=rotations.matrix_to_rot6d(track.R), betas=sk.betas[:NUM_BETAS],
                             body_pose=body_pose, hand_pca=self._hands(T), state=state, phase=phase,
                             omega=phase_steps(phase, state), goal_frame=segment_goal_frames(segs, T),
-                            fps=self.cfg.fps, kind=motion_kind(state, segs),
+                            fps=FPS, kind=motion_kind(state, segs),
                             labels=ProceduralLabels(contact=track.contact.copy(), knee=knee, segments=tuple(segs),
                                                     scene_id=ctx.scene.scene_id, seed=int(seed)))
 

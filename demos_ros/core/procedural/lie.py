@@ -21,6 +21,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from demos_ros.core.constants import FPS
 from demos_ros.core.body.model import BodyModel, BodyParams
 from demos_ros.core.procedural.config import MotionConfig
 from demos_ros.core.procedural.pose import LEG_JOINTS, slerp, solve_track, to_smplx_body_pose
@@ -130,7 +131,7 @@ def lie_down_track(model: BodyModel, sk: Skeleton, cfg: MotionConfig, seated: Se
     The root turns and rolls back about the gluteus centroid, so the
     gluteus stays (nearly) still on the bed until the back takes over.
     """
-    fps = cfg.fps
+    fps = FPS
     F = max(3, int(round(duration * fps)))
     s = np.arange(F + 1) / F                                     # (F+1,) includes the seated start
     seat_tr, L0, g0, g_rel0 = _seated_gluteus(model, sk, parts, seated)
@@ -194,8 +195,8 @@ def lie_down_track(model: BodyModel, sk: Skeleton, cfg: MotionConfig, seated: Se
 def lie_idle_track(sk: Skeleton, cfg: MotionConfig, lying: LyingPose, duration: float,
                    rng: np.random.Generator) -> Track:
     """Lying still (breathing) for ``duration`` s."""
-    T = max(1, int(round(duration * cfg.fps)))
-    breath = breathing(T, duration, cfg.fps, 0.8, rng)
+    T = max(1, int(round(duration * FPS)))
+    breath = breathing(T, duration, FPS, 0.8, rng)
     local = np.broadcast_to(lying.local, (T, 22, 3, 3)).copy()
     local[:, SPINE2] = lying.local[SPINE2] @ rot_y(breath)
     local[:, SPINE3] = lying.local[SPINE3] @ rot_y(-breath)

@@ -34,6 +34,7 @@ from typing import Optional
 import numpy as np
 import torch
 
+from demos_ros.core.constants import FPS
 from demos_ros.core import polyline
 from demos_ros.core.body.model import BodyModel, BodyParams
 from demos_ros.core.body.parts import part_vertex_ids
@@ -98,14 +99,14 @@ class Pedestrians:
 
     def __call__(self, trajectory: Trajectory, rng: np.random.Generator) -> Pedestrian:
         track, t0 = person_track(self.skeleton, self.cfg, trajectory, rng)
-        return Pedestrian(surface_points(self.model, self.skeleton, track, self.density, rng), t0, self.cfg.fps)
+        return Pedestrian(surface_points(self.model, self.skeleton, track, self.density, rng), t0, FPS)
 
 
 def person_track(sk: Skeleton, cfg: MotionConfig, trajectory: Trajectory, rng: np.random.Generator) -> tuple[Track, float]:
     """The motion of a person following ``trajectory``: (track, scenario time of its frame 0).
 
-    Frame ``k`` of the track is at ``t0 + k / cfg.fps``, ``t0`` a multiple of
-    ``1 / cfg.fps`` (a stream at that rate meets stored frames); frame 0 is
+    Frame ``k`` of the track is at ``t0 + k / FPS``, ``t0`` a multiple of
+    ``1 / FPS`` (a stream at that rate meets stored frames); frame 0 is
     the standing start.  See the module docstring for the timing.
     """
     if trajectory.loop:
@@ -126,8 +127,8 @@ def person_track(sk: Skeleton, cfg: MotionConfig, trajectory: Trajectory, rng: n
     track = Track.concat([standing_frame(sk, cfg, start), walk])
     mid = polyline.point_at(w, [0.5 * L])[0]                                  # (2,)
     k_mid = int(np.argmin(np.linalg.norm(track.t[:, :2] - mid, axis=1)))
-    t0 = trajectory.start_time + 0.5 * L / trajectory.speed - k_mid / cfg.fps
-    return track, round(t0 * cfg.fps) / cfg.fps                               # on the frame grid
+    t0 = trajectory.start_time + 0.5 * L / trajectory.speed - k_mid / FPS
+    return track, round(t0 * FPS) / FPS                               # on the frame grid
 
 
 def surface_points(model: BodyModel, sk: Skeleton, track: Track, density: float,

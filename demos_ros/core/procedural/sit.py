@@ -22,6 +22,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from demos_ros.core.constants import FPS
 from demos_ros.core.body.model import BodyModel, BodyParams
 from demos_ros.core.procedural.config import MotionConfig
 from demos_ros.core.procedural.pose import solve_track, to_smplx_body_pose
@@ -221,7 +222,7 @@ def sit_down_track(sk: Skeleton, cfg: MotionConfig, seated: SeatedPose, duration
                    contact: AnnotationConfig) -> Track:
     """Stand-to-sit over ``duration`` s from standing on ``seated.stand`` (F frames);
     sitting from the frame the gluteus is within ``contact``'s distance and speed."""
-    fps = cfg.fps
+    fps = FPS
     F = max(2, int(round(duration * fps)))
     u = np.arange(F + 1) / F                                   # includes the standing start
     st = seated.stand
@@ -263,6 +264,6 @@ def reverse(track: Track, last) -> Track:
 def sit_idle_track(sk: Skeleton, cfg: MotionConfig, seated: SeatedPose, duration: float,
                    rng: np.random.Generator) -> Track:
     """Sitting still (breathing) for ``duration`` s."""
-    T = max(1, int(round(duration * cfg.fps)))
-    breath = breathing(T, duration, cfg.fps, 1.2, rng)
+    T = max(1, int(round(duration * FPS)))
+    breath = breathing(T, duration, FPS, 1.2, rng)
     return _seated_track(sk, seated.t, seated.yaw, seated.stand, T, breath)

@@ -12,6 +12,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from demos_ros.core.constants import FPS
 from demos_ros.core.procedural.config import MotionConfig
 from demos_ros.core.procedural.ik import distance_for_knee_angle
 from demos_ros.core.procedural.skeleton import L_ANKLE, L_HIP, L_KNEE, Skeleton, rot_z
@@ -91,7 +92,7 @@ def idle_track(sk: Skeleton, cfg: MotionConfig, stand: Stand, duration: float,
     Sway and breathing start and end at zero so the track joins any other
     standing track without a jump.
     """
-    fps = cfg.fps
+    fps = FPS
     T = max(1, int(round(duration * fps)))
     tt = (np.arange(T) + 1) / fps                                     # (T,) s
     env = np.sin(np.pi * tt / (duration + 1.0 / fps)) ** 2            # 0 at both ends

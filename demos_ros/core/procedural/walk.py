@@ -55,6 +55,7 @@ import numpy as np
 from scipy.interpolate import PchipInterpolator
 from scipy.ndimage import gaussian_filter1d, maximum_filter1d
 
+from demos_ros.core.constants import FPS
 from demos_ros.core.polyline import arc_lengths, point_at
 from demos_ros.core.procedural.config import MotionConfig
 from demos_ros.core.procedural.ik import distance_for_knee_angle, knee_angle_for_distance
@@ -308,7 +309,7 @@ def plan_footsteps(sk: Skeleton, cfg: MotionConfig, curve: PathCurve, heading, s
         i = np.flatnonzero(foot[1:] == f) + 1
         travel[i] = FootJointPath(sk, curve, heading, f).peak_length(x_from[i], x[i], lat_from[i], lat[i])
     swing_share = 1.0 - 2.0 * double_support(cfg, speed)
-    tau = np.maximum(tau, travel * SWING_PEAK_FACTOR / (swing_share * cfg.max_joint_step * cfg.fps))
+    tau = np.maximum(tau, travel * SWING_PEAK_FACTOR / (swing_share * cfg.max_joint_step * FPS))
     T = PREP + np.cumsum(tau)                                 # (n+1,), T[0] = PREP
     return Footsteps(foot, T, tau, pos, yaw, x, ramp, lat)
 
@@ -351,7 +352,7 @@ def max_speed(cfg: MotionConfig) -> float:
     this; :func:`plan_footsteps` also slows single steps (outer foot in a turn).
     """
     vs = np.linspace(0.3, 2.5, 221)
-    peak = 2.0 * vs / (1.0 - 2.0 * double_support(cfg, vs)) * SWING_PEAK_FACTOR / cfg.fps
+    peak = 2.0 * vs / (1.0 - 2.0 * double_support(cfg, vs)) * SWING_PEAK_FACTOR / FPS
     ok = peak <= cfg.max_joint_step
     return float(vs[ok].max()) if ok.any() else float(vs[0])
 
@@ -540,8 +541,8 @@ def plan_walk(sk: Skeleton, cfg: MotionConfig, start: Stand, curve: PathCurve, s
     fs = plan_footsteps(sk, cfg, curve, heading, speed, first_foot, floor_fn, start.feet)
     ds = 2.0 * double_support(cfg, speed) * fs.tau                   # (n+1,)
     T_end = fs.T[-1] + SETTLE
-    F = int(np.ceil(T_end * cfg.fps))
-    times = (np.arange(F) + 1) / cfg.fps                            # (F,)
+    F = int(np.ceil(T_end * FPS))
+    times = (np.arange(F) + 1) / FPS                            # (F,)
     return WalkPlan(curve, heading, speed, fs, ds, T_end, times)
 
 
@@ -588,7 +589,7 @@ def pelvis_path(sk: Skeleton, cfg: MotionConfig, plan: WalkPlan) -> PelvisPath:
                    zeros4 + list(-np.deg2rad(cfg.pelvis_rotation_deg) * SIDE[fs.foot[1:n]] * r[:-1]))
     amp = np.clip(v_t / 1.3, 0.0, 1.25)                       # (F,) gait intensity
     yaw = plan.heading(s_t)
-    yaw = gaussian_filter1d(np.concatenate([[yaw[0]] * 8, yaw]), cfg.yaw_smoothing * cfg.fps,
+    yaw = gaussian_filter1d(np.concatenate([[yaw[0]] * 8, yaw]), cfg.yaw_smoothing * FPS,
                             mode="nearest")[8:]
     tilt = np.deg2rad(3.0) * np.minimum(amp, 1.0)
     R = rot_z(yaw + rot) @ rot_x(obl) @ rot_y(tilt)           # (F, 3, 3)

@@ -26,6 +26,7 @@ from typing import Optional
 
 import numpy as np
 
+from demos_ros.core.constants import FPS
 from demos_ros.core import rotations
 from demos_ros.core.body.model import BodyModel
 from demos_ros.core.config import ConfigError
@@ -185,7 +186,7 @@ def run_render(a: argparse.Namespace, setup: RenderSetup) -> int:
         images.append(img)
     fr.close()
     spacing = float(np.mean(np.diff(idx))) if len(idx) > 1 else 1.0      # frames between drawn frames
-    video = None if a.no_video else write_mp4(out / "motion.mp4", images, 30.0 / spacing)   # real time
+    video = None if a.no_video else write_mp4(out / "motion.mp4", images, FPS / spacing)   # real time
     print(f"wrote {len(images)} PNG frames ({a.width}x{a.height}) to {out}" +
           (f" and {video}" if video else ""))
     return 0

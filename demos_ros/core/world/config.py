@@ -9,6 +9,7 @@ import os
 from dataclasses import dataclass, field
 from typing import Iterable
 
+from demos_ros.core.constants import FPS
 from demos_ros.core.config import check_range, load_section
 
 
@@ -129,7 +130,7 @@ class SDFConfig:
 class DynamicConfig:
     """Moving obstacles streamed with the scene cloud."""
 
-    rate: float = 30.0             # frames per second of the cloud stream
+    rate: float = FPS              # frames per second of the cloud stream
     density: float = 400.0         # points per m^2 on moving obstacles
     person_speed: float = 1.2      # stand-in people walk at this speed
     forklift_speed: float = 2.0

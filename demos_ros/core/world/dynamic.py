@@ -22,6 +22,7 @@ from typing import Protocol, Sequence
 
 import numpy as np
 
+from demos_ros.core.constants import FPS
 from demos_ros.core import polyline
 from demos_ros.core.world import furniture as fb
 from demos_ros.core.world.scan import sample_primitives
@@ -186,7 +187,7 @@ class DynamicScene:
 
     static_points: np.ndarray                                   # (N, 3) float32
     obstacles: Sequence[MovingObstacle] = field(default_factory=list)
-    rate: float = 30.0
+    rate: float = FPS
 
     def __post_init__(self) -> None:
         self.static_points = np.ascontiguousarray(self.static_points, dtype=np.float32).reshape(-1, 3)

@@ -34,6 +34,7 @@ from typing import Callable, Optional
 
 import numpy as np
 
+from demos_ros.core.constants import FPS
 from demos_ros.core import polyline
 from demos_ros.core.world import dynamic as dyn
 from demos_ros.core.world.config import WorldConfig
@@ -72,7 +73,7 @@ class Scenario:
             return self.goal_change.goal
         return self.goal
 
-    def dynamic(self, static_points: np.ndarray, rate: float = 30.0) -> dyn.DynamicScene:
+    def dynamic(self, static_points: np.ndarray, rate: float = FPS) -> dyn.DynamicScene:
         return dyn.DynamicScene(static_points, list(self.obstacles), rate)
 
 
