@@ -122,10 +122,14 @@ def test_scenario_stream_feeds_the_perception_node():
     steps = np.linalg.norm(np.diff(xy, axis=0), axis=1)
     moving = steps[steps > 1e-6]
     np.testing.assert_allclose(np.median(moving), scenario.body_speed / 30.0, rtol=0.05)
-    # the first pose received lies just after start_time along the path (not at its start)
+    # the first pose received lies on the path, at least start_time's walk from its start (how much
+    # further depends on how long discovery took, so only the lower bound is checked)
     path = scenario.reference_path
-    expected, _ = path_pose_at(path.points, path.yaw, path.z, scenario.body_speed * START_TIME)
-    assert np.linalg.norm(xy[0] - expected[:2]) < scenario.body_speed * 2.0  # discovery may take a while
+    s = np.linspace(0.0, float(path.length), 4000)
+    on_path = np.array([path_pose_at(path.points, path.yaw, path.z, d)[0][:2] for d in s])  # (4000, 2)
+    nearest = int(np.argmin(np.linalg.norm(on_path - xy[0], axis=1)))
+    assert np.linalg.norm(on_path[nearest] - xy[0]) < 0.02
+    assert s[nearest] >= scenario.body_speed * START_TIME - 0.02
     g = goals[-1].pose.position
     np.testing.assert_allclose([g.x, g.y], scenario.goal[:2], atol=1e-6)
     # the cloud is the static scan plus the person, who walks from 2.9 s to 5.8 s: it changes
