@@ -23,7 +23,7 @@ demo: setup      ## a dynamic scenario streamed into the perception node, record
 
 bench: setup     ## every benchmark, JSON written under bench/results/
 	mkdir -p bench/results
-	for b in bench/*.py; do $(ROS_ENV) $(PY) $$b --json bench/results/$$(basename $$b .py).json || exit 1; done
+	for b in bench/[!_]*.py; do $(ROS_ENV) $(PY) $$b --json bench/results/$$(basename $$b .py).json || exit 1; done
 
 colcon-test: setup  ## `colcon build` of this repo in a scratch workspace against the venv
 	$(ROS_ENV) ./tools/colcon_check.sh

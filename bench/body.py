@@ -28,7 +28,6 @@ for _var in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS", "NUME
     os.environ[_var] = "1"
 
 import argparse
-import json
 import sys
 import tempfile
 import time
@@ -39,6 +38,7 @@ import torch
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))  # run from a source checkout
 
+from _report import emit_json  # noqa: E402  (bench/_report.py)
 from demos_ros.core import rotations  # noqa: E402
 from demos_ros.core.body import joints as J  # noqa: E402
 from demos_ros.core.body import standin  # noqa: E402
@@ -228,12 +228,7 @@ def main() -> None:
               f"{a['scene_points']} floor points): p50 {a['annotate']['p50_ms']:.1f} ms, "
               f"p95 {a['annotate']['p95_ms']:.1f} ms; scene distance {a['scene_distance_p50_ms']:.1f} ms, "
               f"rest {a['rest_p50_ms']:.1f} ms; states {a['state_counts']}")
-    text = json.dumps(out, indent=1, default=float)
-    print()
-    print(text)
-    if args.json:
-        args.json.parent.mkdir(parents=True, exist_ok=True)
-        args.json.write_text(text)
+    emit_json(out, args.json)
 
 
 if __name__ == "__main__":

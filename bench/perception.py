@@ -28,7 +28,6 @@ for _var in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS", "NUME
     os.environ[_var] = "1"
 
 import argparse
-import json
 import math
 import sys
 import time
@@ -38,6 +37,7 @@ import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))  # run from a source checkout
 
+from _report import emit_json  # noqa: E402  (bench/_report.py)
 from demos_ros.core.perception import PerceptionConfig, SceneCloud, perceive  # noqa: E402
 from demos_ros.core.perception.bev import bev_elevation  # noqa: E402
 from demos_ros.core.perception.cloud import (  # noqa: E402
@@ -381,12 +381,7 @@ def main(argv=None) -> int:
             f"{'MET' if s >= 20 else 'MISSED'} ({s:.0f}x configured, {s_raw:.0f}x on the raw cloud)")
     out["targets"] = targets
     print_report(out)
-    text = json.dumps(out, indent=1, default=float)
-    print("\nJSON:")
-    print(text)
-    if args.json:
-        args.json.parent.mkdir(parents=True, exist_ok=True)
-        args.json.write_text(text)
+    emit_json(out, args.json)
     return 0
 
 

@@ -36,6 +36,7 @@ import threading
 import time
 from dataclasses import asdict, dataclass
 from pathlib import Path
+from _report import emit_json  # noqa: E402  (bench/_report.py)
 
 REPO = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(REPO))  # run from a source checkout
@@ -249,11 +250,7 @@ def main(argv=None) -> int:
         "ros_domain_id": domain_id, "wall_s": round(time.monotonic() - t0, 1),
         "results": [dict(asdict(r), delivered=round(r.delivered, 3)) for r in results],
     }
-    text = json.dumps(out, indent=1)
-    print("\nJSON:\n" + text)
-    if args.json:
-        args.json.parent.mkdir(parents=True, exist_ok=True)
-        args.json.write_text(text)
+    emit_json(out, args.json)
     return 0
 
 
