@@ -200,15 +200,22 @@ def load_section(
 
     ``paths`` defaults to every shipped ``config/*.yaml``.  A section missing
     from all files gives the dataclass defaults.  ``overrides`` are applied
-    on top (same strict checking).
+    on top (same strict checking).  A dotted name reads a mapping nested in a
+    section: ``"train.prior"`` is the ``prior`` key of section ``train``.
     """
     files = list(paths) if paths is not None else shipped_config_files()
     sections = read_yaml_sections(files)
     data: dict[str, Any] = {}
     where = section
-    if section in sections:
-        path, value = sections[section]
-        where = f"{path}:{section}"
+    top, *keys = section.split(".")
+    if top in sections:
+        path, value = sections[top]
+        where = f"{path}:{top}"
+        for key in keys:
+            if value is not None and not isinstance(value, Mapping):
+                raise ConfigError(f"{where}: section must be a mapping")
+            value = (value or {}).get(key)
+            where = f"{where}.{key}"
         if value is not None and not isinstance(value, Mapping):
             raise ConfigError(f"{where}: section must be a mapping")
         data.update(value or {})

@@ -352,7 +352,11 @@ def split_hand_pca(theta_h: np.ndarray | torch.Tensor):
 # --------------------------------------------------------------------------
 @dataclasses.dataclass(frozen=True)
 class PriorTrainConfig:
-    """Training settings for :func:`train_prior` (section ``prior``)."""
+    """Training settings of the pose prior (``train.prior`` in ``config/train.yaml``).
+
+    Read by :func:`train_prior` and by ``python -m demos_ros.core.train prior``,
+    which also uses ``checkpoint_every``.
+    """
 
     epochs: int = 20  # passes over the pose set
     batch_size: int = 256  # VPoser v2 trains with large batches; 256 fits CPU training
@@ -365,9 +369,10 @@ class PriorTrainConfig:
     latent_dim: int = BODY_LATENT_DIM  # theta_p size (paper: 32)
     dropout: float = 0.1  # as VPoser v2
     seed: int = 0  # torch seed for init, shuffling and sampling
+    checkpoint_every: int = 5  # epochs between resumable checkpoints (the training command)
 
     def __post_init__(self) -> None:
-        for name in ("epochs", "batch_size", "num_neurons", "latent_dim"):
+        for name in ("epochs", "batch_size", "num_neurons", "latent_dim", "checkpoint_every"):
             if getattr(self, name) <= 0:
                 raise ValueError(f"prior.{name} must be positive, got {getattr(self, name)}")
         for name in ("lr", "kl_weight", "matrot_weight", "geodesic_weight", "weight_decay"):
@@ -380,8 +385,8 @@ class PriorTrainConfig:
 
     @classmethod
     def from_config(cls, paths: Iterable[os.PathLike | str] | None = None, **overrides) -> "PriorTrainConfig":
-        """Load section ``prior`` (defaults where the yaml is silent; see :mod:`demos_ros.core.config`)."""
-        return load_section(cls, "prior", paths, overrides)
+        """Load ``train.prior`` (defaults where the yaml is silent; see :mod:`demos_ros.core.config`)."""
+        return load_section(cls, "train.prior", paths, overrides)
 
 
 class TrainedPrior(NamedTuple):
