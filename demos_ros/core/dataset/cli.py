@@ -1,6 +1,7 @@
 """Command line of the dataset: generate and inspect.
 
     python -m demos_ros.core.dataset generate --out DIR --scenes N --motions-per-scene M --seed S [--workers 2]
+        [--prior-checkpoint CKPT_DIR/prior.pt]
     python -m demos_ros.core.dataset info DIR
 
 ``generate`` shows a progress bar per scene, writes ``DIR/manifest.json`` and
@@ -20,6 +21,7 @@ import sys
 from pathlib import Path
 from typing import Iterable, Optional
 
+from demos_ros.core.body.prior import PriorCheckpointError
 from demos_ros.core.dataset.config import DatasetConfig
 from demos_ros.core.dataset.format import DatasetFormatError, GenerationSetupError
 from demos_ros.core.dataset.generate import MOTION_SOURCES, generate_dataset, summary_lines
@@ -45,13 +47,15 @@ def _generate(a: argparse.Namespace) -> int:
         overrides["motion_seconds"] = a.motion_seconds
     if a.kinds:
         overrides["scene_kinds"] = tuple(a.kinds.split(","))
+    if a.prior_checkpoint is not None:
+        overrides["prior_checkpoint"] = str(a.prior_checkpoint)
     cfg = DatasetConfig.from_config(a.config, **overrides)
     try:
         manifest = generate_dataset(a.out, a.scenes, a.motions_per_scene, a.seed, a.workers, a.motions, cfg,
                                     WorldConfig.from_config(a.config), PerceptionConfig.from_config(a.config),
                                     generator=generator_for(a.motions, a.config), overwrite=a.overwrite,
                                     progress=not a.quiet)
-    except (GenerationSetupError, FileExistsError) as exc:
+    except (GenerationSetupError, FileExistsError, PriorCheckpointError) as exc:
         log.error("%s", exc)
         return 2
     for line in summary_lines(manifest):
@@ -92,6 +96,9 @@ def build_parser() -> argparse.ArgumentParser:
     g.add_argument("--perception", action="store_true", help="also store SAP/BEP maps per sample")
     g.add_argument("--motion-seconds", type=float, default=None, help="length of one motion (s)")
     g.add_argument("--kinds", default=None, help="comma-separated scene kinds, e.g. room,hall,street")
+    g.add_argument("--prior-checkpoint", type=Path, default=None,
+                   help="pose prior (VPoser v2 or `python -m demos_ros.core.train prior` weights): also store "
+                        "every frame's theta_p latent (replaces dataset.prior_checkpoint)")
     g.add_argument("--config", type=Path, nargs="*", default=None, help="YAML files (default: config/*.yaml)")
     g.add_argument("--overwrite", action="store_true", help="replace a dataset already in --out")
     g.add_argument("--quiet", action="store_true", help="no progress bar")
