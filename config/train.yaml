@@ -12,6 +12,7 @@ train:
     seed: 0               # init, shuffling and sampling noise
     checkpoint_every: 1   # epochs between resumable checkpoints
     num_workers: 0        # DataLoader worker processes per training process
+    store_fp16: false     # NAME.pt with float16 weights (half the size)
   routenet:
     optimizer: adam       # Adam (paper §4.1)
     lr: 1.0e-3            # step size (paper §4.1: 1e-3)
@@ -21,6 +22,7 @@ train:
     seed: 0
     checkpoint_every: 1
     num_workers: 0
+    store_fp16: false
   posenet:
     optimizer: adam       # Adam (paper §4.1)
     lr: 3.0e-6            # step size (paper §4.1: 3e-6)
@@ -30,6 +32,7 @@ train:
     seed: 0
     checkpoint_every: 1
     num_workers: 0
+    store_fp16: false
   prior:                  # the VPoser-architecture pose prior (demos_ros.core.body.prior.PriorTrainConfig)
     epochs: 20            # passes over the pose set
     batch_size: 256       # poses per Adam step and process

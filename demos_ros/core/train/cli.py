@@ -1,6 +1,9 @@
 """Command line of training: one subcommand per network, from the config files.
 
     python -m demos_ros.core.train prior --dataset DIR --out CKPT_DIR [--config A.yaml ...] [--resume]
+    python -m demos_ros.core.train goalnet|routenet --dataset DIR --out CKPT_DIR [--prior CKPT] [--resume]
+    python -m demos_ros.core.train posenet --dataset DIR --out CKPT_DIR [--prior CKPT] [--routenet CKPT]
+    python -m demos_ros.core.train all --dataset DIR --out CKPT_DIR [--prior CKPT]   # prior, GoalNet, RouteNet, PoseNet
     torchrun --standalone --nproc-per-node 2 -m demos_ros.core.train prior --dataset DIR --out CKPT_DIR
 
 Settings come from section ``train`` of the config files (``--config``,
@@ -9,8 +12,13 @@ default every shipped ``config/*.yaml``; :class:`~demos_ros.core.train.config.Tr
 itself in :func:`build_parser` with its own ``add_*`` function and a ``run``
 function ``(args, TrainConfig, Processes) -> int``; the process group, torch
 threads, config errors and missing datasets are handled here once for all.
-Exit status 2: a bad configuration, a missing dataset or a refused resume
-(the message says which).
+The networks (:mod:`demos_ros.core.train.networks`) read the pose prior from
+``--prior`` (default ``CKPT_DIR/prior.pt`` when it exists); ``posenet`` reads the
+trained RouteNet from ``--routenet`` (default ``CKPT_DIR/routenet.pt``); ``all``
+trains the prior first unless ``--prior`` names one, then the three networks
+into one directory.
+Exit status 2: a bad configuration, a missing dataset, prior or RouteNet, or a
+refused resume (the message says which).
 """
 from __future__ import annotations
 
@@ -24,13 +32,19 @@ from pathlib import Path
 import torch
 
 from demos_ros.core.body.model import BodyModel
+from demos_ros.core.body.prior import PriorCheckpointError
 from demos_ros.core.config import ConfigError
 from demos_ros.core.dataset.format import DatasetFormatError
 from demos_ros.core.dataset.reader import DatasetReader
-from demos_ros.core.train import distributed, prior
+from demos_ros.core.nets.checkpoint import CheckpointError
+from demos_ros.core.nets.config import NetsConfig
+from demos_ros.core.nets.inputs import InputError
+from demos_ros.core.nets.routenet import RouteNet
+from demos_ros.core.perception import PerceptionConfig
+from demos_ros.core.train import distributed, networks, prior
 from demos_ros.core.train.config import TrainConfig
 from demos_ros.core.train.distributed import Processes
-from demos_ros.core.train.loop import TrainError
+from demos_ros.core.train.loop import TrainError, state_file
 
 log = logging.getLogger("demos_ros.train")
 
@@ -81,12 +95,99 @@ def _run_prior(a: argparse.Namespace, cfg: TrainConfig, procs: Processes) -> int
     return 0
 
 
+# -- goalnet, routenet, posenet, all ----------------------------------------
+def _prior_path(a: argparse.Namespace) -> Path | None:
+    """--prior, else OUT/prior.pt when it exists."""
+    if a.prior is not None:
+        return a.prior
+    default = Path(a.out) / prior.WEIGHTS_FILE
+    return default if default.exists() else None
+
+
+def _train_net(name: str, a: argparse.Namespace, cfg: TrainConfig, procs: Processes, prior_path: Path | None,
+               resume: bool) -> int:
+    settings = _with_epochs(getattr(cfg, name), a.epochs)
+    nets_cfg = NetsConfig.from_config(a.config)
+    data = networks.open_data(a.dataset, nets_cfg.scene, PerceptionConfig.from_config(a.config))
+    pose_prior = None
+    if prior_path is not None:
+        pose_prior = networks.load_prior(prior_path)
+    elif name == "posenet" or not data.has_latent:
+        raise TrainError(f"{name}: no pose prior: {Path(a.out) / prior.WEIGHTS_FILE} does not exist and no --prior "
+                         "was given; train one with `python -m demos_ros.core.train prior --dataset DIR --out "
+                         "DIR` (or use `all`)")
+    route_net = body_model = None
+    if name == "posenet":
+        route_path = getattr(a, "routenet", None) or networks.weights_file(a.out, "routenet")
+        if not Path(route_path).exists():
+            raise TrainError(f"posenet: no trained RouteNet at {route_path}; train it first with `python -m "
+                             "demos_ros.core.train routenet ...` or pass --routenet CKPT")
+        route_net = RouteNet.from_checkpoint(route_path)
+        body_model = BodyModel.from_config(a.config)
+    if procs.is_main:
+        log.info("%s: %d training and %d validation samples from %s (maps %s, latents %s), %d process(es) on %s",
+                 name, len(data.train), len(data.test) if data.test else 0, a.dataset, data.perception,
+                 "stored" if data.has_latent else "from the prior", procs.world_size, procs.device)
+    t0 = time.perf_counter()
+    result = networks.train_network(name, data, nets_cfg, settings, a.out, procs, prior=pose_prior,
+                                    route_net=route_net, body_model=body_model, resume=resume,
+                                    progress=not a.quiet, meta={"prior": str(prior_path)})
+    seconds = time.perf_counter() - t0
+    networks.barrier(procs)                # NAME.pt is on disk for every rank
+    if procs.is_main and result.history:
+        last = result.history[-1]
+        per_k = sum(r["seconds"] for r in result.history) / len(result.history) / len(data.train) * 1000.0
+        val = f", validation loss {last['val_loss']:.4g}" if "val_loss" in last else ""
+        print(f"{name}: {settings.epochs} epochs in {seconds:.1f} s ({per_k:.1f} s per epoch per 1000 samples), "
+              f"final loss {last['loss']:.4g}{val}")
+        print(f"wrote {networks.weights_file(a.out, name)} and {name}_losses.csv/json/png")
+    return 0
+
+
+def _run_net(a: argparse.Namespace, cfg: TrainConfig, procs: Processes) -> int:
+    return _train_net(a.command, a, cfg, procs, _prior_path(a), a.resume)
+
+
+def _run_all(a: argparse.Namespace, cfg: TrainConfig, procs: Processes) -> int:
+    """The prior (unless --prior names one), then GoalNet, RouteNet and PoseNet into --out.
+
+    With --resume every stage that left a state file continues and the others start."""
+    prior_path = a.prior
+    if prior_path is None:
+        rc = _run_prior(argparse.Namespace(**{**vars(a), "resume": a.resume and state_file(a.out, prior.NAME)
+                                              .exists()}), cfg, procs)
+        networks.barrier(procs)
+        if rc:
+            return rc
+        prior_path = Path(a.out) / prior.WEIGHTS_FILE
+    for name in networks.NAMES:
+        rc = _train_net(name, a, cfg, procs, prior_path, a.resume and state_file(a.out, name).exists())
+        if rc:
+            return rc
+    return 0
+
+
 def build_parser() -> argparse.ArgumentParser:
     ap = argparse.ArgumentParser(prog="python -m demos_ros.core.train", description=__doc__.splitlines()[0])
     sub = ap.add_subparsers(dest="command", required=True)
     p = sub.add_parser("prior", help="train the VPoser-architecture pose prior on a dataset's poses")
     _common(p)
     p.set_defaults(func=_run_prior)
+    helps = {"goalnet": "train GoalNet (CVAE over the goal, L_goal)",
+             "routenet": "train RouteNet (the route R_{1:k}, L_route)",
+             "posenet": "train PoseNet (CVAE over P_{1:k}, L_pose) on the recorded route and a frozen RouteNet"}
+    for name in networks.NAMES:
+        p = sub.add_parser(name, help=helps[name])
+        _common(p)
+        p.add_argument("--prior", type=Path, default=None, help="pose prior checkpoint (default: OUT/prior.pt)")
+        if name == "posenet":
+            p.add_argument("--routenet", type=Path, default=None,
+                           help="trained RouteNet whose encoder PoseNet reads (default: OUT/routenet.pt)")
+        p.set_defaults(func=_run_net)
+    p = sub.add_parser("all", help="the prior (unless --prior is given), then GoalNet, RouteNet, PoseNet")
+    _common(p)
+    p.add_argument("--prior", type=Path, default=None, help="use this pose prior instead of training one")
+    p.set_defaults(func=_run_all)
     return ap
 
 
@@ -105,7 +206,7 @@ def main(argv=None) -> int:
         return 2
     try:
         return a.func(a, cfg, procs)
-    except (ConfigError, DatasetFormatError, TrainError) as exc:
+    except (ConfigError, DatasetFormatError, TrainError, CheckpointError, PriorCheckpointError, InputError) as exc:
         log.error("%s", exc)
         return 2
     finally:

@@ -31,6 +31,7 @@ class NetTrainConfig:
     seed: int = 0                    # init, shuffling and sampling noise; the same seed gives the same run
     checkpoint_every: int = 1        # epochs between resumable checkpoints (the last epoch always writes one)
     num_workers: int = 0             # DataLoader worker processes per training process
+    store_fp16: bool = False         # NAME.pt holds float16 weights (half the size; widened to float32 on load)
 
     def __post_init__(self) -> None:
         if not self.lr > 0:
