@@ -156,7 +156,8 @@ def test_a_missing_dataset_is_a_clear_error(tmp_path, caplog):
     assert "no dataset there" in caplog.text
 
 
-def test_the_shipped_settings_keep_the_paper_values():
+def test_the_shipped_settings_keep_the_paper_values_but_posenets_lr():
     cfg = TrainConfig.from_config()
-    assert (cfg.goalnet.lr, cfg.routenet.lr, cfg.posenet.lr) == (1e-3, 1e-3, 3e-6)
+    assert (cfg.goalnet.lr, cfg.routenet.lr, cfg.posenet.lr) == (1e-3, 1e-3, 1e-4)   # paper PoseNet: 3e-6
+    assert cfg == TrainConfig()
     assert not (cfg.goalnet.store_fp16 or cfg.routenet.store_fp16 or cfg.posenet.store_fp16)

@@ -135,13 +135,17 @@ def _objective(name: str, cfg: NetsConfig, prior: Optional[VPoser], route_net: O
     num_points = cfg.scene.num_points
     lambda1 = cfg.loss.lambdas[0]
 
+    def no_future_pose(batch):
+        """GoalNet and RouteNet never read P_{1:k}: the prior does not encode it for them."""
+        return {k: v for k, v in batch.items() if k not in ("pose", "latent", "hand")}
+
     def goal(net, batch):
-        x, _ = network_inputs(batch, prior, num_points)
+        x, _ = network_inputs(no_future_pose(batch), prior, num_points)
         total, terms = goal_loss(net(x), x, lambda1)                                 # L_goal
         return total, _floats(total, terms)
 
     def route(net, batch):
-        x, _ = network_inputs(batch, prior, num_points)
+        x, _ = network_inputs(no_future_pose(batch), prior, num_points)
         t_hat, r_hat = net(x)                                                        # (B, K, 3), (B, K, 6)
         total, terms = route_loss(t_hat, r_hat, x)                                   # L_route
         return total, _floats(total, terms)
