@@ -150,6 +150,17 @@ def test_posenet_without_a_trained_routenet_is_a_clear_error(trained, tiny_datas
     assert "RouteNet" in caplog.text and "routenet.pt" in caplog.text
 
 
+def test_all_on_a_dataset_with_latents_needs_the_prior_that_wrote_them(trained, tmp_path, caplog):
+    ds = tmp_path / "latent_ds"
+    cfg = DatasetConfig(motion_seconds=3.0, test_fraction=0.5, stride=20, prior_checkpoint=str(trained / "prior.pt"))
+    generate_dataset(ds, num_scenes=2, motions_per_scene=1, seed=4, workers=1, source="synthetic", cfg=cfg,
+                     progress=False)
+    assert _train("all", ds, tmp_path / "ck", _config(tmp_path)) == 2
+    assert "latents" in caplog.text and "prior.pt" in caplog.text and not (tmp_path / "ck" / "prior.pt").exists()
+    # with the stored latents GoalNet needs no prior at all
+    assert _train("goalnet", ds, tmp_path / "ck2", _config(tmp_path, "goalnet", 1)) == 0
+
+
 def test_a_missing_dataset_is_a_clear_error(tmp_path, caplog):
     for cmd in ("goalnet", "all"):
         assert _train(cmd, tmp_path / "nothing", tmp_path / "ck", _config(tmp_path, "goalnet", 1)) == 2

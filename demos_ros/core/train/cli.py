@@ -16,7 +16,8 @@ The networks (:mod:`demos_ros.core.train.networks`) read the pose prior from
 ``--prior`` (default ``CKPT_DIR/prior.pt`` when it exists); ``posenet`` reads the
 trained RouteNet from ``--routenet`` (default ``CKPT_DIR/routenet.pt``); ``all``
 trains the prior first unless ``--prior`` names one, then the three networks
-into one directory.
+into one directory (a dataset that stores θp latents needs ``--prior``: the
+prior that wrote them).
 Exit status 2: a bad configuration, a missing dataset, prior or RouteNet, or a
 refused resume (the message says which).
 """
@@ -24,6 +25,7 @@ from __future__ import annotations
 
 import argparse
 import dataclasses
+import json
 import logging
 import sys
 import time
@@ -153,6 +155,12 @@ def _run_all(a: argparse.Namespace, cfg: TrainConfig, procs: Processes) -> int:
 
     With --resume every stage that left a state file continues and the others start."""
     prior_path = a.prior
+    if prior_path is None and DatasetReader(a.dataset).has_latent:
+        manifest = json.loads((Path(a.dataset) / "manifest.json").read_text()) \
+            if (Path(a.dataset) / "manifest.json").is_file() else {}
+        written = manifest.get("config", {}).get("dataset", {}).get("prior_checkpoint") or "(not recorded)"
+        raise TrainError(f"{a.dataset} stores θp latents written by the prior {written}; a newly trained prior "
+                         "would not match them: pass that prior with --prior")
     if prior_path is None:
         rc = _run_prior(argparse.Namespace(**{**vars(a), "resume": a.resume and state_file(a.out, prior.NAME)
                                               .exists()}), cfg, procs)
