@@ -1,6 +1,10 @@
 """`python -m demos_ros.core.train goalnet|routenet|posenet|all`: checkpoints, curves, resume, errors."""
 import csv
 import json
+import os
+import subprocess
+import sys
+from pathlib import Path
 
 import pytest
 import torch
@@ -42,6 +46,7 @@ PRIOR = """  prior:
     num_neurons: 16
 """
 CLASSES = {"goalnet": GoalNet, "routenet": RouteNet, "posenet": PoseNet}
+REPO = Path(__file__).resolve().parents[1]
 
 
 @pytest.fixture(scope="module")
@@ -159,6 +164,23 @@ def test_all_on_a_dataset_with_latents_needs_the_prior_that_wrote_them(trained, 
     assert "latents" in caplog.text and "prior.pt" in caplog.text and not (tmp_path / "ck" / "prior.pt").exists()
     # with the stored latents GoalNet needs no prior at all
     assert _train("goalnet", ds, tmp_path / "ck2", _config(tmp_path, "goalnet", 1)) == 0
+
+
+def test_all_under_torchrun_with_two_gloo_processes(tiny_dataset, tmp_path):
+    cfg = _config(tmp_path)
+    cfg.write_text(cfg.read_text().replace("train:\n", "train:\n  device: cpu\n", 1))
+    out = tmp_path / "ck"
+    env = {**os.environ, "PYTHONPATH": str(REPO), "OMP_NUM_THREADS": "1"}
+    p = subprocess.run([sys.executable, "-m", "torch.distributed.run", "--standalone", "--nnodes", "1",
+                        "--nproc-per-node", "2", "-m", "demos_ros.core.train", "all", "--dataset", str(tiny_dataset),
+                        "--out", str(out), "--config", str(cfg), "--quiet"],
+                       capture_output=True, text=True, timeout=300, env=env, cwd=REPO)
+    assert p.returncode == 0, p.stdout + p.stderr
+    for name, cls in CLASSES.items():
+        losses = json.loads((out / f"{name}_losses.json").read_text())
+        digests = losses["replica_digests"]
+        assert losses["world_size"] == 2 and len(digests) == 2 and digests[0] == digests[1]
+        cls.from_checkpoint(out / f"{name}.pt")
 
 
 def test_a_missing_dataset_is_a_clear_error(tmp_path, caplog):
