@@ -25,7 +25,7 @@ train:
     store_fp16: false
   posenet:
     optimizer: adam       # Adam (paper §4.1)
-    lr: 1.0e-4            # step size (paper §4.1: 3e-6, which leaves L_pose flat here: README "Training")
+    lr: 1.0e-3            # step size (paper §4.1: 3e-6, which leaves L_pose flat here: README "Training")
     weight_decay: 0.0
     epochs: 20            # paper §4.1: 20
     batch_size: 32

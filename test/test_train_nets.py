@@ -191,6 +191,6 @@ def test_a_missing_dataset_is_a_clear_error(tmp_path, caplog):
 
 def test_the_shipped_settings_keep_the_paper_values_but_posenets_lr():
     cfg = TrainConfig.from_config()
-    assert (cfg.goalnet.lr, cfg.routenet.lr, cfg.posenet.lr) == (1e-3, 1e-3, 1e-4)   # paper PoseNet: 3e-6
+    assert (cfg.goalnet.lr, cfg.routenet.lr, cfg.posenet.lr) == (1e-3, 1e-3, 1e-3)   # paper PoseNet: 3e-6
     assert cfg == TrainConfig()
     assert not (cfg.goalnet.store_fp16 or cfg.routenet.store_fp16 or cfg.posenet.store_fp16)

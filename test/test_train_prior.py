@@ -55,7 +55,7 @@ def _train(ds, out, config, *extra):
 
 def test_train_config_holds_the_paper_values():
     cfg = TrainConfig.from_config()
-    assert (cfg.goalnet.lr, cfg.routenet.lr, cfg.posenet.lr) == (1e-3, 1e-3, 1e-4)   # PoseNet: README "Training"
+    assert (cfg.goalnet.lr, cfg.routenet.lr, cfg.posenet.lr) == (1e-3, 1e-3, 1e-3)   # PoseNet: README "Training"
     assert {cfg.goalnet.optimizer, cfg.routenet.optimizer, cfg.posenet.optimizer} == {"adam"}
     assert cfg.goalnet.epochs == cfg.routenet.epochs == cfg.posenet.epochs == 20
     assert cfg.prior == PriorTrainConfig.from_config() and cfg.prior.latent_dim == BODY_LATENT_DIM

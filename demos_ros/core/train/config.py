@@ -2,7 +2,7 @@
 
 One :class:`NetTrainConfig` per network (GoalNet, RouteNet, PoseNet: Adam with
 the paper's learning rates {1e-3, 1e-3, 3e-6} and 20 epochs, §4.1; PoseNet ships
-with 1e-4 because 3e-6 does not move L_pose on the generated data) and the pose
+with 1e-3 because 3e-6 does not move L_pose on the generated data) and the pose
 prior's :class:`~demos_ros.core.body.prior.PriorTrainConfig` (``train.prior``).
 Every network section states its learning rate: a partial section in a YAML
 file never falls back to another network's value.
@@ -25,7 +25,7 @@ class NetTrainConfig:
     """What the shared loop needs to train one network (``train.goalnet`` etc.)."""
 
     lr: float                        # Adam step size (paper §4.1: 1e-3 GoalNet, 1e-3 RouteNet, 3e-6 PoseNet;
-                                     # shipped PoseNet: 1e-4, 3e-6 leaves L_pose flat on the generated data)
+                                     # shipped PoseNet: 1e-3, 3e-6 leaves L_pose flat on the generated data)
     optimizer: Literal["adam"] = "adam"   # the paper trains every network with Adam (§4.1)
     weight_decay: float = 0.0        # L2 on the weights (paper: none stated)
     epochs: int = 20                 # passes over the training samples (paper §4.1: 20)
@@ -57,7 +57,7 @@ class TrainConfig:
     device: str = "auto"             # auto (cuda when present, else cpu), cpu or cuda
     goalnet: NetTrainConfig = field(default_factory=lambda: NetTrainConfig(lr=1e-3))    # paper: 1e-3
     routenet: NetTrainConfig = field(default_factory=lambda: NetTrainConfig(lr=1e-3))   # paper: 1e-3
-    posenet: NetTrainConfig = field(default_factory=lambda: NetTrainConfig(lr=1e-4))    # paper: 3e-6 (flat here)
+    posenet: NetTrainConfig = field(default_factory=lambda: NetTrainConfig(lr=1e-3))    # paper: 3e-6 (flat here)
     prior: PriorTrainConfig = field(default_factory=PriorTrainConfig)  # VPoser-architecture pose prior
 
     def __post_init__(self) -> None:
