@@ -1,0 +1,156 @@
+"""Trained networks as rows of the evaluation: loading a checkpoint directory, predicting, sampling.
+
+A checkpoint directory holds one network each, as written by
+:func:`demos_ros.core.nets.checkpoint.save_network` (``python -m
+demos_ros.core.train`` writes them under these names)::
+
+    goalnet.pt  routenet.pt  posenet.pt  [prior.pt]
+
+``prior.pt`` is the pose prior (VPoser architecture) the networks' θp latents
+belong to; it decodes θ̂p to the SMPL-X body pose.
+
+    nets = load_networks("Ours", "/tmp/ckpt")                 # CheckpointError names a missing/corrupt file
+    x, frame = network_inputs(batch, prior, nets.num_points)
+    m = predict(nets, x, frame)                               # world route, θ̂p, θ̂h (z^p = 0)
+    m0 = predict(nets, zero_scene(x, perception_cfg), frame)  # the same networks without the scene
+
+Conventions: given the recorded goal (as in the paper's tables) RouteNet
+predicts the route and PoseNet the poses with ``z^p = 0`` -- the mean of its
+prior N(0, I), one deterministic prediction per sample; the sampling
+diversity draws ``z^g``, ``z^p ~ N(0, I)`` with a seeded ``torch.Generator``.
+Outputs go back to the world with :func:`demos_ros.core.nets.inputs.to_world`.
+"""
+from __future__ import annotations
+
+import dataclasses
+import os
+import pickle
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Optional
+
+import numpy as np
+import torch
+
+from demos_ros.core.body.prior import PriorCheckpointError, VPoser
+from demos_ros.core.constants import BODY_LATENT_DIM, NUM_HAND_PCA, START_POSE_DIM
+from demos_ros.core.nets.checkpoint import CheckpointError
+from demos_ros.core.nets.goalnet import GoalNet
+from demos_ros.core.nets.inputs import BodyFrame, NetInputs, to_world
+from demos_ros.core.nets.posenet import PoseNet
+from demos_ros.core.nets.routenet import RouteNet
+from demos_ros.core.perception import PerceptionConfig
+
+__all__ = ["GOAL_FILE", "POSE_FILE", "PRIOR_FILE", "ROUTE_FILE", "Networks", "WorldMotion", "load_networks",
+           "load_prior", "predict", "sample_goals", "sample_poses", "zero_scene"]
+
+GOAL_FILE, ROUTE_FILE, POSE_FILE, PRIOR_FILE = "goalnet.pt", "routenet.pt", "posenet.pt", "prior.pt"
+
+
+@dataclass
+class Networks:
+    """GoalNet, RouteNet and PoseNet of one checkpoint directory (one row of the table)."""
+
+    name: str
+    directory: Path
+    goal: GoalNet
+    route: RouteNet
+    pose: PoseNet
+
+    @property
+    def num_points(self) -> int:
+        """Scene points the scene encoder reads (the nearest K1)."""
+        return int(self.route.config.scene.num_points)
+
+
+def load_networks(name: str, directory: os.PathLike | str) -> Networks:
+    """The three networks of ``directory`` (eval mode); :class:`CheckpointError` names a missing,
+    corrupt or mismatched file."""
+    d = Path(directory)
+    if not d.is_dir():
+        raise CheckpointError(f"checkpoint directory {d} does not exist")
+    goal = GoalNet.from_checkpoint(d / GOAL_FILE)
+    route = RouteNet.from_checkpoint(d / ROUTE_FILE)
+    pose = PoseNet.from_checkpoint(d / POSE_FILE)
+    want = sum(route.condition_dim) + START_POSE_DIM + pose.config.pose.route_feature
+    if pose.cond_dim != want:
+        raise CheckpointError(f"{d / POSE_FILE}: PoseNet reads a {pose.cond_dim}-d condition but "
+                              f"{d / ROUTE_FILE} gives f_s ⊕ f_g of {route.condition_dim} (+ f_sp, f_r = {want}); "
+                              "the two were not trained together")
+    return Networks(name, d, goal, route, pose)
+
+
+def load_prior(path: os.PathLike | str) -> VPoser:
+    """The pose prior that decodes θ̂p; :class:`CheckpointError` naming the file when it cannot be read."""
+    p = Path(path)
+    if not p.exists():
+        raise CheckpointError(f"pose prior {p} does not exist (pass --prior, or put {PRIOR_FILE} beside the networks)")
+    try:
+        return VPoser.from_checkpoint(p).eval()
+    except (PriorCheckpointError, RuntimeError, EOFError, pickle.UnpicklingError, KeyError, ValueError) as exc:
+        raise CheckpointError(f"pose prior {p}: unreadable ({type(exc).__name__}: {str(exc).splitlines()[0]})") from exc
+
+
+def zero_scene(x: NetInputs, perception: PerceptionConfig = PerceptionConfig()) -> NetInputs:
+    """``x`` with every scene input replaced by its empty value: SAP bins at ``sap_empty_depth``,
+    BEP bins at ``C0 - bep_empty_depth`` (what perception writes where it saw no point), both masks
+    False, scene points zero and masked out.  The body, goal and route inputs are unchanged."""
+    out = {}
+    if x.sap is not None:
+        out["sap"] = torch.full_like(x.sap, perception.sap_empty_depth)
+        out["sap_mask"] = torch.zeros_like(x.sap, dtype=torch.bool)
+    if x.bep is not None:
+        out["bep"] = torch.full_like(x.bep, perception.C0 - perception.bep_empty_depth)
+        out["bep_mask"] = torch.zeros_like(x.bep, dtype=torch.bool)
+    if x.points is not None:
+        out["points"] = torch.zeros_like(x.points)
+        out["points_mask"] = torch.zeros(x.points.shape[:2], dtype=torch.bool)
+    return dataclasses.replace(x, **out)
+
+
+@dataclass(frozen=True)
+class WorldMotion:
+    """A hypothesised motion of K frames in the world (numpy, float32)."""
+
+    t: np.ndarray          # (B, K, 3) world pelvis t̂, m
+    r6: np.ndarray         # (B, K, 6) world root orientation r̂, 6-D (raw)
+    latent: np.ndarray     # (B, K, 32) θ̂p
+    hand: np.ndarray       # (B, K, 2, 12) θ̂h, left then right
+
+
+def _world_motion(frame: BodyFrame, t_hat: torch.Tensor, r_hat: torch.Tensor, pose: torch.Tensor) -> WorldMotion:
+    B, K, _ = pose.shape
+    tw, rw = to_world(frame, t_hat, r_hat)                                             # (B, K, 3), (B, K, 6)
+    latent = pose[..., :BODY_LATENT_DIM]                                               # (B, K, 32) θ̂p
+    hand = pose[..., BODY_LATENT_DIM:].reshape(B, K, 2, NUM_HAND_PCA)                  # (B, K, 2, 12) θ̂h
+    return WorldMotion(*(a.detach().float().numpy() for a in (tw, rw, latent, hand)))
+
+
+def predict(nets: Networks, x: NetInputs, frame: BodyFrame, z: Optional[torch.Tensor] = None) -> WorldMotion:
+    """Route (RouteNet, recorded goal in ``x``) and poses (PoseNet with ``z (B, latent)``, default 0) in the world."""
+    with torch.no_grad():
+        cond = nets.route.encode(x)
+        t_hat, r_hat = nets.route.decode(cond)                                         # (B, K, 3), (B, K, 6)
+        f_c = nets.pose.condition(cond, t_hat, r_hat)                                  # (B, cond) f_c^p
+        if z is None:
+            z = torch.zeros(f_c.shape[0], nets.pose.latent_dim, dtype=f_c.dtype)      # (B, 64) mean of N(0, I)
+        out = nets.pose.decode(x, cond, f_c, z, t_hat, r_hat)
+    return _world_motion(frame, t_hat, r_hat, out.pose)
+
+
+def sample_goals(nets: Networks, x: NetInputs, frame: BodyFrame, S: int, generator: torch.Generator) -> np.ndarray:
+    """``(B, S, 3)`` world goal positions t̂_g, S GoalNet samples (z^g ~ N(0, I)) per condition."""
+    goals = []
+    with torch.no_grad():
+        for _ in range(S):
+            g = nets.goal.sample(x, generator)
+            tw, _ = to_world(frame, g.t, g.r)                                          # (B, 3)
+            goals.append(tw.float().numpy())
+    return np.stack(goals, 1)                                                          # (B, S, 3)
+
+
+def sample_poses(nets: Networks, x: NetInputs, frame: BodyFrame, S: int,
+                 generator: torch.Generator) -> list[WorldMotion]:
+    """S PoseNet samples (z^p ~ N(0, I)) per condition along RouteNet's route for the recorded goal."""
+    B = x.batch_size
+    return [predict(nets, x, frame, torch.randn(B, nets.pose.latent_dim, generator=generator)) for _ in range(S)]
