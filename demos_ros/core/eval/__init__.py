@@ -7,7 +7,8 @@
 * :mod:`~demos_ros.core.eval.driver` — all of them over ground truth vs predictions
   (:func:`~demos_ros.core.eval.driver.evaluate`, a typed ``EvalResult``, a markdown table);
 * :mod:`~demos_ros.core.eval.baseline` — constant-velocity and static predictors;
-* ``python -m demos_ros.core.eval baseline --dataset DIR`` (:mod:`~demos_ros.core.eval.cli`).
+* :mod:`~demos_ros.core.eval.nets` — trained networks as rows (checkpoint directories, scene zeroing, sampling);
+* ``python -m demos_ros.core.eval baseline|nets --dataset DIR ...`` (:mod:`~demos_ros.core.eval.cli`).
 
 Settings: ``config/eval.yaml`` (:class:`~demos_ros.core.eval.config.EvalConfig`).
 """

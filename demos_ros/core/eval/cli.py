@@ -1,6 +1,8 @@
 """Command line of the evaluation.
 
     python -m demos_ros.core.eval baseline --dataset DIR [--split test] [--max-samples N] [--json PATH]
+    python -m demos_ros.core.eval nets --dataset DIR --checkpoints [NAME=]DIR ... [--prior CKPT]
+        [--split test] [--max-samples N] [--samples S] [--seed N] [--no-scene-zeroed] [--json PATH]
 
 ``baseline`` evaluates, on a generated dataset's split (default ``test``:
 scenes never seen in training), given the recorded start body of every
@@ -13,12 +15,26 @@ sample, three rows that need no network:
   last observed frame, the pose is held (:mod:`demos_ros.core.eval.baseline`);
 * **Static** — the body stays as it is.
 
+``nets`` evaluates trained networks (:mod:`demos_ros.core.eval.nets`) in the
+same table as P-GT and constant velocity: per checkpoint directory a row
+``NAME`` — given the recorded goal (as in the paper's tables) RouteNet
+predicts the route and PoseNet the poses with z^p = 0 (the mean of its prior;
+deterministic), mapped back to the world with ``nets.inputs.to_world``, θ̂p
+decoded by the pose prior and the body model — and a row ``NAME (scene
+zeroed)``: the same networks with SAP/BEP maps and scene points replaced by
+their empty values.  With ``--samples S`` (default ``eval.diversity_samples``)
+the ``NAME`` row also carries the sampling diversity of GoalNet (S goals per
+condition, m) and PoseNet (S pose samples along the route, joints in mm and
+θp), drawn with ``--seed``.  Several ``NAME=DIR`` give the ablation rows.
+
 Bodies come from the body model of ``config/body_model.yaml``; the scene SDF
 of each test scene is built from its stored ``scene.json`` with
 ``config/world.yaml``'s grid.  Pose L1 and the FD features use θp when the
 dataset stores latents, the axis-angle body pose otherwise (marked ``*`` in
-the table).  Prints a markdown table (the paper's column order) and, with
-``--json``, writes every value.  Evaluating trained networks comes with them.
+the table; for the networks, the prior's decoding of θ̂p).  Prints a
+markdown table (the paper's column order) and, with ``--json``, writes every
+value.  A bad dataset, checkpoint or prior is one error line naming the file
+and exit status 2.
 """
 from __future__ import annotations
 
