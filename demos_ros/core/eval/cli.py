@@ -111,7 +111,8 @@ class EvalBatch:
 Predictor = Callable[[EvalBatch], MotionArrays]
 
 
-def ground_truth(samples: list[dict], model: BodyModel, cfg: EvalConfig, latent: bool) -> tuple[MotionArrays, StartBodies]:
+def ground_truth(samples: list[dict], model: BodyModel, cfg: EvalConfig,
+                 latent: bool) -> tuple[MotionArrays, StartBodies]:
     """The recorded future of ``samples`` (frame T and the K future frames in one body-model pass)."""
     t0, r0, betas = _stack(samples, "t0"), _stack(samples, "r0"), _stack(samples, "betas")
     gt_t = np.concatenate([t0[:, None], _stack(samples, "route_t")], 1)                       # (B, 1 + K, 3)
@@ -330,8 +331,8 @@ def _nets(a: argparse.Namespace) -> int:
     if len(indices) == 0:
         log.error("%s has no %s samples", a.dataset, a.split)
         return 2
-    if samples == 1:
-        log.error("--samples: the diversity needs at least 2 samples per condition (0: none)")
+    if samples == 1 or samples < 0:
+        log.error("--samples %d: the diversity needs at least 2 samples per condition (0: none)", samples)
         return 2
     model = BodyModel.from_config(a.config)
     torch.manual_seed(a.seed)
