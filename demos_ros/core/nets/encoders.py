@@ -38,12 +38,15 @@ ROUTE_FRAME_DIM = 3 + ROT6D_DIM      # one route frame R = (t, r): 9 numbers
 
 
 def mlp(sizes: Sequence[int], final_activation: bool = False) -> nn.Sequential:
-    """Linear layers of ``sizes`` (in, hidden..., out) with ReLU between them."""
+    """Linear layers of ``sizes`` (in, hidden..., out) with ReLU between them.
+
+    The ReLUs work in place: each one acts on the fresh output of its Linear,
+    which nothing else holds (autograd keeps the ReLU's output, not its input)."""
     layers: list[nn.Module] = []
     for i, (a, b) in enumerate(zip(sizes[:-1], sizes[1:])):
         layers.append(nn.Linear(a, b))
         if i < len(sizes) - 2 or final_activation:
-            layers.append(nn.ReLU())
+            layers.append(nn.ReLU(inplace=True))
     return nn.Sequential(*layers)
 
 
@@ -116,8 +119,17 @@ class BEPEncoder(nn.Module):
 class PointEncoder(nn.Module):
     """Scene points ``(B, N, 3)`` + mask ``(B, N)`` -> ``f_p (B, out_dim)`` (shared MLP, masked max pool).
 
-    The point features end in a ReLU, so zeroing the padded points before the
-    max is the masked max (0 when a body has no point at all)."""
+    The point features are ``relu(W a_n + b)`` of the last hidden layer ``a_n``;
+    since ``relu(· + b)`` is monotone, their max over the real points is
+    ``relu(max_n W a_n + b)``: the max is taken before the bias and the ReLU,
+    which then act on ``(B, W)`` instead of ``(B, N, W)``, and padded points
+    enter it as ``-inf`` (a body with no point at all gets 0).
+
+    Speed: the bodies go through the point MLP one at a time.  One body's
+    ``(N, W)`` features (1.3 MB at 2 500 points) stay in the core's cache while
+    the matmul writes them and the max reads them back; a batch of 8 (10 MB)
+    does not, and took twice as long on one thread (bench/networks.py).
+    """
 
     def __init__(self, widths: Sequence[int] = (64, 128), out_dim: int = 128) -> None:
         super().__init__()
@@ -126,8 +138,18 @@ class PointEncoder(nn.Module):
         self.out_dim = out_dim
 
     def forward(self, points: torch.Tensor, mask: torch.Tensor) -> torch.Tensor:
-        h = self.point_mlp(points)                                        # (B, N, W), >= 0 (ReLU)
-        h = (h * mask[..., None].to(h.dtype)).amax(1)                     # (B, W) max over real points
+        *hidden, last, _ = self.point_mlp                                 # (Linear, ReLU)..., Linear, ReLU
+        w = last.weight.t()                                               # (W_{L-1}, W)
+        pooled = []
+        for b in range(points.shape[0]):                                  # one body at a time (cache)
+            h = points[b]                                                 # (N, 3)
+            for layer in hidden:
+                h = layer(h)                                              # (N, W_l)
+            a = h @ w                                                     # (N, W) W a_n, no bias yet
+            if not bool(mask[b].all()):
+                a = a.masked_fill_(~mask[b, :, None], float("-inf"))      # padded points never win
+            pooled.append(a.amax(0))                                      # (W,) max over real points
+        h = F.relu(torch.stack(pooled) + last.bias)                       # (B, W) = max_n relu(W a_n + b)
         return F.relu(self.fc(h))                                         # (B, out_dim) f_p
 
 

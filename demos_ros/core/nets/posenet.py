@@ -70,7 +70,12 @@ class MixtureOfExperts(nn.Module):
     all experts are stored side by side, ``(in, E, out)``, so one matmul
     evaluates every expert and one batched ``(1, E) @ (E, out)`` product per
     frame blends them.  The first layer's input is ``x_const ⊕ x_frame``; its
-    constant part is multiplied once per body.
+    constant part ``u_e = W_e^c x_const + b_e`` is multiplied once per body and
+    blended per frame as ``α_i @ u`` (a ``(K, E) @ (E, H)`` product per body),
+    and its 12-number per-frame part is blended before the product:
+    ``Σ_e α_e W_e^f x = (α ⊗ x) @ [W_1^f; …; W_E^f]``, one ``(BK, E·12) @ (E·12, H)``
+    matmul instead of every expert's ``(BK, E, H)`` output (a third of the
+    mixture's time at batch 8).
     """
 
     def __init__(self, const_dim: int, frame_dim: int, hidden: Sequence[int], out_dim: int, num_experts: int) -> None:
@@ -93,13 +98,14 @@ class MixtureOfExperts(nn.Module):
         return (h @ w.reshape(I, E * O)).reshape(h.shape[0], E, O)
 
     def forward(self, x_const: torch.Tensor, x_frame: torch.Tensor, alpha: torch.Tensor) -> torch.Tensor:
-        B, K, _ = x_frame.shape
+        B, K, Df = x_frame.shape
         E = self.num_experts
-        a = alpha.reshape(B * K, 1, E)                                          # (BK, 1, E)
         u = self._experts(x_const, self.w0_const) + self.b0                     # (B, E, H0) once per body
-        v = self._experts(x_frame.reshape(B * K, -1), self.w0_frame)            # (BK, E, H0)
-        y = (v.reshape(B, K, E, -1) + u[:, None]).reshape(B * K, E, -1)         # (BK, E, H0) every expert
-        h = torch.bmm(a, y)[:, 0]                                               # (BK, H0) blended
+        h = torch.bmm(alpha, u).reshape(B * K, -1)                              # (BK, H0) Σ_e α_e u_e
+        ax = (alpha[..., :, None] * x_frame[..., None, :]).reshape(B * K, E * Df)   # (BK, E·Df) α ⊗ x
+        w0f = self.w0_frame.transpose(0, 1).reshape(E * Df, -1)                 # (E·Df, H0) [W_1^f; …; W_E^f]
+        h = h.addmm_(ax, w0f)                                                   # (BK, H0) blended
+        a = alpha.reshape(B * K, 1, E)                                          # (BK, 1, E)
         for w, b in zip(self.weights, self.biases):
             y = self._experts(F.elu(h), w) + b                                  # (BK, E, out)
             h = torch.bmm(a, y)[:, 0]                                           # (BK, out)
