@@ -6,7 +6,8 @@ nets:
     use_sap: true             # f_a, spherical angular perception (+SAP)
     use_bep: true             # f_b, BEV elevation perception (+BEP)
     num_points: 2500          # nearest scene points fed to f_p (paper K1 = 2500)
-    point_widths: [64, 128]   # per-point MLP widths before max pooling (not given)
+    point_widths: [32, 64]    # per-point MLP widths before max pooling (not given; [64, 128] has 4x the
+                              #   multiply-adds per point and makes a batch-8 tick ~15 % slower)
     f_p_dim: 128              # f_p size (not given)
     sap_shape: [36, 18]       # L1 longitude x L2 latitude bins (paper 36 x 18; = perception L1, L2)
     sap_channels: [16, 32, 32]   # channels of the spherical conv layers (not given)

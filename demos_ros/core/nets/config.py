@@ -37,7 +37,8 @@ class SceneConfig:
     use_sap: bool = True             # f_a, spherical angular perception (+SAP)
     use_bep: bool = True             # f_b, BEV elevation perception (+BEP)
     num_points: int = 2500           # nearest scene points fed to f_p (paper K1 = 2500)
-    point_widths: tuple[int, ...] = (64, 128)   # per-point MLP widths before max pooling (not given)
+    point_widths: tuple[int, ...] = (32, 64)    # per-point MLP widths before max pooling (not given;
+    # (64, 128) has 4x the multiply-adds per point and makes a batch-8 tick ~15 % slower)
     f_p_dim: int = 128               # f_p size (not given)
     sap_shape: tuple[int, int] = (36, 18)       # L1 longitude x L2 latitude bins (paper 36 x 18)
     sap_channels: tuple[int, ...] = (16, 32, 32)  # spherical conv layer channels (not given)
