@@ -104,7 +104,7 @@ class MixtureOfExperts(nn.Module):
         h = torch.bmm(alpha, u).reshape(B * K, -1)                              # (BK, H0) Σ_e α_e u_e
         ax = (alpha[..., :, None] * x_frame[..., None, :]).reshape(B * K, E * Df)   # (BK, E·Df) α ⊗ x
         w0f = self.w0_frame.transpose(0, 1).reshape(E * Df, -1)                 # (E·Df, H0) [W_1^f; …; W_E^f]
-        h = h.addmm_(ax, w0f)                                                   # (BK, H0) blended
+        h = torch.addmm(h, ax, w0f)                                             # (BK, H0) blended
         a = alpha.reshape(B * K, 1, E)                                          # (BK, 1, E)
         for w, b in zip(self.weights, self.biases):
             y = self._experts(F.elu(h), w) + b                                  # (BK, E, out)
