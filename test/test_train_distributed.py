@@ -1,9 +1,5 @@
 """torchrun with 2 CPU processes (gloo): the prior trains, both ranks end with the same weights."""
 import json
-import os
-import subprocess
-import sys
-from pathlib import Path
 
 import torch
 
@@ -11,8 +7,7 @@ from demos_ros.core.body.prior import VPoser
 from demos_ros.core.dataset.config import DatasetConfig
 from demos_ros.core.dataset.generate import generate_dataset
 from demos_ros.core.train.loop import weights_digest
-
-REPO = Path(__file__).resolve().parents[1]
+from torchrun import train_two_processes
 
 
 def test_two_gloo_processes_train_the_prior_and_agree(tmp_path):
@@ -23,11 +18,7 @@ def test_two_gloo_processes_train_the_prior_and_agree(tmp_path):
     cfg = tmp_path / "tiny.yaml"
     cfg.write_text("train:\n  device: cpu\n  prior:\n    epochs: 2\n    batch_size: 16\n    num_neurons: 16\n")
     out = tmp_path / "ck"
-    env = {**os.environ, "PYTHONPATH": str(REPO), "OMP_NUM_THREADS": "1"}
-    p = subprocess.run([sys.executable, "-m", "torch.distributed.run", "--standalone", "--nnodes", "1",
-                        "--nproc-per-node", "2", "-m", "demos_ros.core.train", "prior", "--dataset", str(ds),
-                        "--out", str(out), "--config", str(cfg), "--quiet"],
-                       capture_output=True, text=True, timeout=300, env=env, cwd=REPO)
+    p = train_two_processes("prior", "--dataset", str(ds), "--out", str(out), "--config", str(cfg), "--quiet")
     assert p.returncode == 0, p.stdout + p.stderr
     losses = json.loads((out / "prior_losses.json").read_text())
     assert losses["world_size"] == 2 and len(losses["history"]) == 2

@@ -1,9 +1,6 @@
 """`python -m demos_ros.core.train goalnet|routenet|posenet|all`: checkpoints, curves, resume, errors."""
 import csv
 import json
-import os
-import subprocess
-import sys
 from pathlib import Path
 
 import pytest
@@ -17,6 +14,7 @@ from demos_ros.core.nets.posenet import PoseNet
 from demos_ros.core.nets.routenet import RouteNet
 from demos_ros.core.train import cli
 from demos_ros.core.train.config import TrainConfig
+from torchrun import train_two_processes
 
 # Tiny widths for every network, 2 epochs, fp16 storage; the body model and perception as shipped.
 TINY = """train:
@@ -46,7 +44,6 @@ PRIOR = """  prior:
     num_neurons: 16
 """
 CLASSES = {"goalnet": GoalNet, "routenet": RouteNet, "posenet": PoseNet}
-REPO = Path(__file__).resolve().parents[1]
 
 
 @pytest.fixture(scope="module")
@@ -170,11 +167,7 @@ def test_all_under_torchrun_with_two_gloo_processes(tiny_dataset, tmp_path):
     cfg = _config(tmp_path)
     cfg.write_text(cfg.read_text().replace("train:\n", "train:\n  device: cpu\n", 1))
     out = tmp_path / "ck"
-    env = {**os.environ, "PYTHONPATH": str(REPO), "OMP_NUM_THREADS": "1"}
-    p = subprocess.run([sys.executable, "-m", "torch.distributed.run", "--standalone", "--nnodes", "1",
-                        "--nproc-per-node", "2", "-m", "demos_ros.core.train", "all", "--dataset", str(tiny_dataset),
-                        "--out", str(out), "--config", str(cfg), "--quiet"],
-                       capture_output=True, text=True, timeout=300, env=env, cwd=REPO)
+    p = train_two_processes("all", "--dataset", str(tiny_dataset), "--out", str(out), "--config", str(cfg), "--quiet")
     assert p.returncode == 0, p.stdout + p.stderr
     for name, cls in CLASSES.items():
         losses = json.loads((out / f"{name}_losses.json").read_text())

@@ -22,7 +22,7 @@ import hashlib
 import io
 import os
 from pathlib import Path
-from typing import Any, Optional, TypeVar
+from typing import Any, Iterable, Optional, TypeVar
 
 import torch
 
@@ -102,3 +102,17 @@ def load_network(path: os.PathLike | str, cls: type[N]) -> N:
         raise CheckpointError(f"{path}: weights do not fit {cls.__name__} built from the stored config: "
                               f"{str(exc).splitlines()[0]}") from exc
     return net.eval()
+
+
+class ConfiguredNetwork:
+    """The loading classmethods of a network class that defines ``build(cls, cfg: NetsConfig)``."""
+
+    @classmethod
+    def from_config(cls, paths: Iterable[os.PathLike | str] | None = None, **overrides):
+        """Build from section ``nets`` of the config files (overrides: its keys)."""
+        return cls.build(NetsConfig.from_config(paths, **overrides))
+
+    @classmethod
+    def from_checkpoint(cls, path: os.PathLike | str):
+        """Load a network written by :func:`save_network` (checksum checked)."""
+        return load_network(path, cls)

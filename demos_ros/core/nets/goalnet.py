@@ -12,15 +12,14 @@ back).
 """
 from __future__ import annotations
 
-import os
 from dataclasses import dataclass
-from typing import Iterable, Optional
+from typing import Optional
 
 import torch
 from torch import nn
 
 from demos_ros.core.constants import NUM_BETAS, ROT6D_DIM, START_POSE_DIM
-from demos_ros.core.nets.checkpoint import load_network
+from demos_ros.core.nets.checkpoint import ConfiguredNetwork
 from demos_ros.core.nets.config import NetsConfig
 from demos_ros.core.nets.encoders import ROUTE_FRAME_DIM, SceneEncoder, mlp
 from demos_ros.core.nets.inputs import NetInputs
@@ -53,7 +52,7 @@ class GoalOutput:
     log_sigma: Optional[torch.Tensor] = None     # (B, 32) log σ^g (training)
 
 
-class GoalNet(nn.Module):
+class GoalNet(ConfiguredNetwork, nn.Module):
     """CVAE goal network; see the module docstring."""
 
     def __init__(self, scene: SceneEncoder, cond_dim: int = 128, goal_feature: int = 256,
@@ -74,15 +73,6 @@ class GoalNet(nn.Module):
         net.config = cfg
         return net
 
-    @classmethod
-    def from_config(cls, paths: Iterable[os.PathLike | str] | None = None, **overrides) -> "GoalNet":
-        """Build from section ``nets`` of the config files (overrides: its keys)."""
-        return cls.build(NetsConfig.from_config(paths, **overrides))
-
-    @classmethod
-    def from_checkpoint(cls, path: os.PathLike | str) -> "GoalNet":
-        """Load a network written by :func:`demos_ros.core.nets.checkpoint.save_network`."""
-        return load_network(path, cls)
 
     def condition(self, x: NetInputs) -> torch.Tensor:
         """f_c^g (B, cond_dim) from f_s and the start body."""

@@ -30,9 +30,8 @@ before its activation.
 from __future__ import annotations
 
 import math
-import os
 from dataclasses import dataclass
-from typing import Iterable, Optional, Sequence
+from typing import Optional, Sequence
 
 import torch
 from torch import nn
@@ -40,7 +39,7 @@ from torch.nn import functional as F
 
 from demos_ros.core import rotations
 from demos_ros.core.constants import HORIZON, NUM_BETAS, NUM_STATES, START_POSE_DIM
-from demos_ros.core.nets.checkpoint import load_network
+from demos_ros.core.nets.checkpoint import ConfiguredNetwork
 from demos_ros.core.nets.config import NetsConfig
 from demos_ros.core.nets.encoders import ROUTE_FRAME_DIM, mlp
 from demos_ros.core.nets.goalnet import reparameterise
@@ -125,7 +124,7 @@ class PoseOutput:
     log_sigma: Optional[torch.Tensor] = None   # (B, 64) log σ^p (training)
 
 
-class PoseNet(nn.Module):
+class PoseNet(ConfiguredNetwork, nn.Module):
     """Pose network; see the module docstring.  ``scene_dim`` and ``goal_dim`` are the sizes of
     the :class:`RouteCondition` it reads (``route_net.condition_dim``)."""
 
@@ -168,15 +167,6 @@ class PoseNet(nn.Module):
         net.config = cfg
         return net
 
-    @classmethod
-    def from_config(cls, paths: Iterable[os.PathLike | str] | None = None, **overrides) -> "PoseNet":
-        """Build from section ``nets`` of the config files (overrides: its keys)."""
-        return cls.build(NetsConfig.from_config(paths, **overrides))
-
-    @classmethod
-    def from_checkpoint(cls, path: os.PathLike | str) -> "PoseNet":
-        """Load a network written by :func:`demos_ros.core.nets.checkpoint.save_network`."""
-        return load_network(path, cls)
 
     # -- parts -------------------------------------------------------------------------
     def condition(self, c: RouteCondition, route_t: torch.Tensor, route_r: torch.Tensor) -> torch.Tensor:

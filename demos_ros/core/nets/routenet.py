@@ -11,15 +11,13 @@ computes them once and PoseNet reuses them::
 """
 from __future__ import annotations
 
-import os
 from dataclasses import dataclass
-from typing import Iterable
 
 import torch
 from torch import nn
 
 from demos_ros.core.constants import HORIZON, START_POSE_DIM
-from demos_ros.core.nets.checkpoint import load_network
+from demos_ros.core.nets.checkpoint import ConfiguredNetwork
 from demos_ros.core.nets.config import NetsConfig
 from demos_ros.core.nets.encoders import ROUTE_FRAME_DIM, SceneEncoder, StartGoalEncoder, mlp
 from demos_ros.core.nets.inputs import NetInputs
@@ -41,7 +39,7 @@ class RouteCondition:
         return RouteCondition(self.f_s.detach(), self.f_g.detach(), self.f_sp.detach(), self.r0.detach())
 
 
-class RouteNet(nn.Module):
+class RouteNet(ConfiguredNetwork, nn.Module):
     """Route network; see the module docstring."""
 
     def __init__(self, scene: SceneEncoder, start_goal: StartGoalEncoder, hidden: tuple[int, ...] = (512, 512),
@@ -59,15 +57,6 @@ class RouteNet(nn.Module):
         net.config = cfg
         return net
 
-    @classmethod
-    def from_config(cls, paths: Iterable[os.PathLike | str] | None = None, **overrides) -> "RouteNet":
-        """Build from section ``nets`` of the config files (overrides: its keys)."""
-        return cls.build(NetsConfig.from_config(paths, **overrides))
-
-    @classmethod
-    def from_checkpoint(cls, path: os.PathLike | str) -> "RouteNet":
-        """Load a network written by :func:`demos_ros.core.nets.checkpoint.save_network`."""
-        return load_network(path, cls)
 
     @property
     def condition_dim(self) -> tuple[int, int]:
