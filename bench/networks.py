@@ -176,6 +176,14 @@ def _stats(samples_s: list[float], rounds: list[list[float]]) -> dict:
             "round_p50_ms": [float(np.median(np.asarray(r) * 1e3)) for r in rounds], "n": int(a.size)}
 
 
+def _no_grad_call(fn, args):
+    """A zero-argument callable running ``fn(*args)`` under ``torch.no_grad``."""
+    def call():
+        with torch.no_grad():
+            return fn(*args)
+    return call
+
+
 def time_interleaved(fns: dict[str, Callable[[], object]], rounds: int, repeats: int, warmup: int = 5) -> dict:
     """Each repetition calls every function once, in turn; stats per function."""
     for _ in range(warmup):
@@ -336,22 +344,13 @@ def bench_batch(cfg, nets, B: int, rounds: int, repeats: int, use_compile: bool)
             return hypothesise(route, pose, xg, gen)
 
     paths = {"eager": eager, BASELINE: eager_first}
-    if traced is not None:
+    for key, label, fast in (("torchscript_trace", "torchscript trace + freeze", traced),
+                             ("torch_compile", "torch.compile", compiled)):
+        if fast is None:
+            continue
         with torch.no_grad():
-            res["torchscript_trace"]["max_abs_diff"] = max_abs_diff(traced(*args), ref)
-
-        def run_traced():
-            with torch.no_grad():
-                return traced(*args)
-        paths["torchscript trace + freeze"] = run_traced
-    if compiled is not None:
-        with torch.no_grad():
-            res["torch_compile"]["max_abs_diff"] = max_abs_diff(compiled(*args), ref)
-
-        def run_compiled():
-            with torch.no_grad():
-                return compiled(*args)
-        paths["torch.compile"] = run_compiled
+            res[key]["max_abs_diff"] = max_abs_diff(fast(*args), ref)
+        paths[label] = _no_grad_call(fast, args)
     paths["GoalNet.sample"] = goalnet
     paths["GoalNet + tick"] = goal_and_tick
     res["paths"] = time_interleaved(paths, rounds, repeats)

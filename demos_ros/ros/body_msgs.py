@@ -14,6 +14,7 @@ ROS quaternions are ``(x, y, z, w)``; ``demos_ros.core.rotations`` uses
 """
 from __future__ import annotations
 
+import math
 from typing import Sequence
 
 import numpy as np
@@ -37,16 +38,34 @@ def _pose(t: np.ndarray, q_wxyz: np.ndarray) -> Pose:
     return pose
 
 
-def _pose_arrays(pose: Pose) -> tuple[np.ndarray, np.ndarray]:
-    """(t (3,), r6 (6,)) of a Pose; the quaternion is normalised first."""
-    t = np.array([pose.position.x, pose.position.y, pose.position.z], np.float64)
-    o = pose.orientation
-    q = np.array([o.w, o.x, o.y, o.z], np.float64)
-    n = np.linalg.norm(q)
-    if not np.isfinite(n) or n < 1e-9:
-        raise ValueError(f"pose orientation {q.tolist()} (w, x, y, z) is not a rotation: zero or non-finite quaternion")
-    r6 = rotations.matrix_to_rot6d(rotations.quaternion_to_matrix(q / n))
-    return t, r6
+class PoseMessageError(ValueError):
+    """A ``geometry_msgs/Pose`` that is no rigid pose; ``part`` is "position" or "orientation"."""
+
+    def __init__(self, part: str, problem: str) -> None:
+        super().__init__(f"pose {part}: {problem}")
+        self.part = part
+
+
+def pose_arrays(pose: Pose) -> tuple[np.ndarray, np.ndarray]:
+    """(t (3,) float64 position, R (3, 3) rotation) of a ``geometry_msgs/Pose``.
+
+    The quaternion is normalised first.  Raises :class:`PoseMessageError` for a
+    non-finite position or a quaternion that cannot be normalised (zero, or a
+    norm or unit quaternion that is not finite, e.g. (1e200, 1e200, 0, 0)).
+    """
+    p, o = pose.position, pose.orientation
+    t = np.array([p.x, p.y, p.z], np.float64)  # (3,)
+    if not np.isfinite(t).all():
+        raise PoseMessageError("position", f"{t.tolist()} is not finite")
+    q = np.array([o.w, o.x, o.y, o.z], np.float64)  # (4,) w, x, y, z
+    with np.errstate(over="ignore", invalid="ignore"):
+        n = float(np.linalg.norm(q))
+        unit = q / n if math.isfinite(n) and n > 1e-9 else np.full(4, np.nan)
+    if not np.isfinite(unit).all():
+        raise PoseMessageError(
+            "orientation", f"quaternion (x, y, z, w) = {[o.x, o.y, o.z, o.w]} cannot be normalised "
+            f"(norm {n:g}); send a rotation, e.g. (0, 0, sin(yaw/2), cos(yaw/2))")
+    return t, rotations.quaternion_to_matrix(unit)
 
 
 def add_time(stamp: Time, seconds: float) -> Time:
@@ -161,11 +180,11 @@ def motion_to_msg(motion: Motion, stamp: Time, frame_id: str, body_id: str) -> M
 
 def msg_to_motion(msg: MotionMsg) -> Motion:
     """The core :class:`Motion` of a ``Motion`` message."""
-    goal_t, goal_r6 = _pose_arrays(msg.goal)
+    goal_t, R_goal = pose_arrays(msg.goal)
     return Motion(
         frames=msgs_to_frames(msg.frames, frame_rate=msg.frame_rate),
         goal_t=goal_t,
-        goal_r6=goal_r6,
+        goal_r6=rotations.matrix_to_rot6d(R_goal),
         goal_state=msg.goal_state,
         kind=msg.kind,
     )

@@ -47,6 +47,7 @@ from demos_ros.core.perception.bev import bin_centres
 from demos_ros.core.perception.config import PerceptionConfig
 from demos_ros.core.perception.pblsp import Perception
 from demos_ros.core.perception.spherical import bin_centre_directions
+from demos_ros.ros.body_msgs import PoseMessageError, pose_arrays
 from demos_ros.ros.pointcloud2 import create_cloud
 
 __all__ = [
@@ -63,37 +64,17 @@ __all__ = [
 ]
 
 
-class PoseMessageError(ValueError):
-    """A Pose that is no body pose; ``part`` is "position" or "orientation"."""
-
-    def __init__(self, part: str, problem: str) -> None:
-        super().__init__(f"pose {part}: {problem}")
-        self.part = part
-
-
 # ---------------------------------------------------------------- reading
 
 
 def body_pose_arrays(pose: Pose) -> tuple[np.ndarray, float]:
     """(root (3,) float64 world position, body heading (rad)) of a ``geometry_msgs/Pose``.
 
-    The quaternion is normalised first.  Raises :class:`PoseMessageError` for a
-    non-finite position or a quaternion that cannot be normalised (zero, or a
-    norm or unit quaternion that is not finite).
+    The pose is read by :func:`demos_ros.ros.body_msgs.pose_arrays`, which
+    raises :class:`PoseMessageError` for a non-finite position or a quaternion
+    that cannot be normalised.
     """
-    p, o = pose.position, pose.orientation
-    root = np.array([p.x, p.y, p.z], np.float64)  # (3,)
-    if not np.isfinite(root).all():
-        raise PoseMessageError("position", f"{root.tolist()} is not finite")
-    q = np.array([o.w, o.x, o.y, o.z], np.float64)  # (4,) w, x, y, z
-    with np.errstate(over="ignore", invalid="ignore"):
-        n = float(np.linalg.norm(q))
-        unit = q / n if math.isfinite(n) and n > 1e-9 else np.full(4, np.nan)
-    if not np.isfinite(unit).all():
-        raise PoseMessageError(
-            "orientation", f"quaternion (x, y, z, w) = {[o.x, o.y, o.z, o.w]} cannot be normalised "
-            f"(norm {n:g}); send a rotation, e.g. (0, 0, sin(yaw/2), cos(yaw/2))")
-    R = rotations.quaternion_to_matrix(unit)  # (3, 3)
+    root, R = pose_arrays(pose)  # (3,), (3, 3)
     return root, float(rotations.body_heading(R))
 
 

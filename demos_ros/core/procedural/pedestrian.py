@@ -64,17 +64,21 @@ class Pedestrian:
     t0: float              # s, scenario time of frame 0
     fps: float             # frames per second of ``points``
 
+    def __post_init__(self) -> None:
+        self.points.setflags(write=False)   # points_at hands out views of it
+
     def points_at(self, t: float) -> np.ndarray:
         """World points (M, 3) float32 at scenario time ``t`` (held before the first / after the last frame).
 
         Between frames the two neighbours are blended; a time on a frame
-        (within 1e-6 of a frame interval) returns that frame exactly.
+        (within 1e-6 of a frame interval) returns that stored frame itself, as
+        a read-only view (no copy on the stream's path).
         """
         F = len(self.points)
         u = min(max((float(t) - self.t0) * self.fps, 0.0), F - 1.0)
         k = int(round(u))
         if abs(u - k) < 1e-6:
-            return self.points[k].copy()
+            return self.points[k]
         k = int(u)
         w = np.float32(u - k)
         return self.points[k] + w * (self.points[k + 1] - self.points[k])
