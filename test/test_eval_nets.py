@@ -13,6 +13,7 @@ from demos_ros.core.dataset.config import DatasetConfig
 from demos_ros.core.dataset.generate import generate_dataset
 from demos_ros.core.eval import cli
 from demos_ros.core.eval import nets as evalnets
+from demos_ros.core.nets import bundle
 from demos_ros.core.nets.checkpoint import CheckpointError, save_network
 from demos_ros.core.nets.goalnet import GoalNet
 from demos_ros.core.nets.inputs import network_inputs
@@ -26,10 +27,10 @@ def _save_set(d, seed):
     """Tiny untrained networks and a tiny prior, saved as a checkpoint directory."""
     torch.manual_seed(seed)
     cfg = tiny_config()
-    save_network(GoalNet.build(cfg), d / evalnets.GOAL_FILE)
-    save_network(RouteNet.build(cfg), d / evalnets.ROUTE_FILE)
-    save_network(PoseNet.build(cfg), d / evalnets.POSE_FILE)
-    torch.save(VPoser(num_neurons=32).state_dict(), d / evalnets.PRIOR_FILE)
+    save_network(GoalNet.build(cfg), d / bundle.GOAL_FILE)
+    save_network(RouteNet.build(cfg), d / bundle.ROUTE_FILE)
+    save_network(PoseNet.build(cfg), d / bundle.POSE_FILE)
+    torch.save(VPoser(num_neurons=32).state_dict(), d / bundle.PRIOR_FILE)
     return d
 
 
@@ -94,7 +95,7 @@ def test_scene_zeroed_row_differs_from_the_network_row(first_run):
 
 def test_zero_scene_removes_the_scene_and_changes_the_prediction(setup):
     torch.manual_seed(0)
-    nets = evalnets.load_networks("a", setup[2])
+    nets = bundle.load_networks(setup[2], name="a")
     pcfg = PerceptionConfig()
     x1, frame1 = network_inputs(synthetic_batch(3, seed=1), num_points=nets.num_points)
     x2, _ = network_inputs(synthetic_batch(3, seed=2), num_points=nets.num_points)
@@ -125,14 +126,14 @@ def test_results_are_deterministic_for_a_seed(setup, first_run, capsys):
 def test_a_missing_or_corrupt_checkpoint_is_an_error_naming_the_file(setup, tmp_path, caplog, damage):
     d = tmp_path / "ck"
     shutil.copytree(setup[2], d)
-    f = d / evalnets.POSE_FILE
+    f = d / bundle.POSE_FILE
     if damage == "missing":
         f.unlink()
     else:
         data = f.read_bytes()
         f.write_bytes(data[: len(data) // 2])
     with pytest.raises(CheckpointError, match=str(f)):
-        evalnets.load_networks("x", d)
+        bundle.load_networks(d)
     rc = cli.main(["nets", "--dataset", str(setup[1]), "--checkpoints", str(d), "--quiet"])
     assert rc == 2 and str(f) in caplog.text
 

@@ -1,5 +1,6 @@
 """`python -m demos_ros.core.train goalnet|routenet|posenet|all`: checkpoints, curves, resume, errors."""
 import csv
+import dataclasses
 import json
 from pathlib import Path
 
@@ -185,5 +186,41 @@ def test_a_missing_dataset_is_a_clear_error(tmp_path, caplog):
 def test_the_shipped_settings_keep_the_paper_values_but_posenets_lr():
     cfg = TrainConfig.from_config()
     assert (cfg.goalnet.lr, cfg.routenet.lr, cfg.posenet.lr) == (1e-3, 1e-3, 1e-3)   # paper PoseNet: 3e-6
-    assert cfg == TrainConfig()
+    # the prior trains longer and with a lighter KL term than VPoser v2's defaults (README "Training")
+    assert (cfg.prior.epochs, cfg.prior.kl_weight) == (100, 5e-4)
+    assert cfg == dataclasses.replace(TrainConfig(), prior=dataclasses.replace(TrainConfig().prior, epochs=100,
+                                                                               kl_weight=5e-4))
     assert not (cfg.goalnet.store_fp16 or cfg.routenet.store_fp16 or cfg.posenet.store_fp16)
+
+
+def test_an_ablation_variant_trains_with_its_scene_feature_and_losses(trained, tiny_dataset, tmp_path):
+    out = tmp_path / "backbone"
+    assert _train("all", tiny_dataset, out, _config(tmp_path, epochs=1), "--prior", str(trained / "prior.pt"),
+                  "--variant", "backbone") == 0
+    for name in CLASSES:
+        ck = read_checkpoint(out / f"{name}.pt")
+        assert ck["meta"]["variant"] == "backbone"
+        scene = ck["config"].scene
+        assert (scene.use_points, scene.use_sap, scene.use_bep) == (True, False, False)
+        assert ck["config"].loss.lambdas[5:] == (0.0, 0.0)
+    rows = list(csv.DictReader(open(out / "posenet_losses.csv")))
+    assert float(rows[-1]["state"]) > 0            # logged, but weighs nothing in L_pose
+
+
+def test_ship_writes_a_float16_set_with_checksums_that_loads(trained, tmp_path, capsys):
+    from demos_ros.core.nets import bundle
+    dst = tmp_path / "weights"
+    assert cli.main(["ship", "--from", str(trained), "--to", str(dst)]) == 0
+    assert "SHA256SUMS" in capsys.readouterr().out
+    assert sorted(bundle.verify_manifest(dst)) == sorted(bundle.NETWORK_FILES)
+    record = json.loads((dst / "training.json").read_text())
+    assert set(record["networks"]) == set(CLASSES) and record["networks"]["posenet"]["epochs"] == 2
+    assert record["networks"]["routenet"]["last"]["val_loss"] > 0 and record["prior"]["eval"]["mpjpe_mm_mean"] > 0
+    nets = bundle.load_networks(dst)
+    src = bundle.load_networks(trained)
+    for a, b in ((nets.route, src.route), (nets.pose, src.pose), (nets.prior, src.prior)):
+        for (ka, va), (kb, vb) in zip(a.state_dict().items(), b.state_dict().items()):
+            assert ka == kb and torch.allclose(va.float(), vb.float(), atol=1e-2, rtol=1e-2)
+    assert torch.load(dst / "prior.pt", weights_only=True)["encoder_net.2.weight"].dtype == torch.float16
+    # shipping into the training directory itself is refused
+    assert cli.main(["ship", "--from", str(trained), "--to", str(trained)]) == 2

@@ -64,6 +64,7 @@ from demos_ros.core.eval import nets as evalnets
 from demos_ros.core.eval.config import EvalConfig
 from demos_ros.core.eval.driver import (EvalAccumulator, EvalResult, MotionArrays, StartBodies, evaluate_batch,
                                         evaluate_diversity, format_table, motion_bodies)
+from demos_ros.core.nets.bundle import GOAL_FILE, POSE_FILE, PRIOR_FILE, ROUTE_FILE, Networks, load_networks, load_prior
 from demos_ros.core.nets.checkpoint import CheckpointError
 from demos_ros.core.nets.inputs import network_inputs
 from demos_ros.core.perception import PerceptionConfig
@@ -210,14 +211,14 @@ class NetRows:
                                   latent_samples=cat(self.latent_samples))
 
 
-def net_rows(reader: DatasetReader, split: str, sets: Sequence[tuple[evalnets.Networks, VPoser]], model: BodyModel,
+def net_rows(reader: DatasetReader, split: str, sets: Sequence[Networks], model: BodyModel,
              cfg: EvalConfig, perception: PerceptionConfig, samples: int, seed: int,
              scene_zeroed: bool = True) -> NetRows:
     """Per checkpoint set a row ``NAME`` (recorded goal, RouteNet route, PoseNet poses at z^p = 0) and
     ``NAME (scene zeroed)`` (the same with :func:`~demos_ros.core.eval.nets.zero_scene` inputs);
     with ``samples`` S >= 2, S GoalNet goals and S PoseNet samples per condition for the diversity.
     Sampling uses one ``torch.Generator`` per set seeded with ``seed`` (batches in a fixed order)."""
-    ds = DemosDataset(reader.root, split, crop_points=max(n.num_points for n, _ in sets),
+    ds = DemosDataset(reader.root, split, crop_points=max(n.num_points for n in sets),
                       perception="stored" if reader.has_perception else "compute", perception_cfg=perception)
     latent = reader.has_latent
     cache: dict = {}
@@ -230,7 +231,8 @@ def net_rows(reader: DatasetReader, split: str, sets: Sequence[tuple[evalnets.Ne
         return cache[key]
 
     rows = NetRows({}, {}, {}, {})
-    for nets, prior in sets:
+    for nets in sets:
+        prior = nets.prior
         gen = torch.Generator().manual_seed(seed)
         for d in (rows.goal_samples, rows.joint_samples, rows.latent_samples):
             d[nets.name] = []
@@ -319,12 +321,8 @@ def _nets(a: argparse.Namespace) -> int:
         specs = parse_checkpoints(a.checkpoints)
         reader = DatasetReader(a.dataset)
         indices = pick_samples(len(reader.split_index(a.split)), a.max_samples)
-        shared_prior = evalnets.load_prior(a.prior) if a.prior is not None else None
-        sets = []
-        for name, d in specs:
-            nets = evalnets.load_networks(name, d)
-            prior = shared_prior if shared_prior is not None else evalnets.load_prior(d / evalnets.PRIOR_FILE)
-            sets.append((nets, prior))
+        shared_prior = load_prior(a.prior) if a.prior is not None else None
+        sets = [load_networks(d, name=name, prior=shared_prior) for name, d in specs]
     except (DatasetFormatError, CheckpointError, ValueError) as exc:
         log.error("%s", exc)
         return 2
@@ -344,7 +342,7 @@ def _nets(a: argparse.Namespace) -> int:
     predictors.update(rows.predictors)
     results = evaluate_rows(reader, a.split, indices, predictors, model, cfg, WorldConfig.from_config(a.config),
                             progress=not a.quiet, desc="eval nets")
-    for nets, _ in sets:
+    for nets in sets:
         results[nets.name] = dataclasses.replace(results[nets.name], diversity=rows.diversity(nets.name))
     wall = time.perf_counter() - t
     r = next(iter(results.values()))
@@ -379,10 +377,10 @@ def build_parser() -> argparse.ArgumentParser:
                                     "beside the ground truth and constant velocity")
     _common(n)
     n.add_argument("--checkpoints", required=True, nargs="+", metavar="NAME=DIR",
-                   help=f"checkpoint directories ({evalnets.GOAL_FILE}, {evalnets.ROUTE_FILE}, {evalnets.POSE_FILE}"
-                        f" [, {evalnets.PRIOR_FILE}]), one row each (ablations: Backbone=DIR1 +SAP=DIR2 ...)")
+                   help=f"checkpoint directories ({GOAL_FILE}, {ROUTE_FILE}, {POSE_FILE}"
+                        f" [, {PRIOR_FILE}]), one row each (ablations: Backbone=DIR1 +SAP=DIR2 ...)")
     n.add_argument("--prior", type=Path, default=None,
-                   help=f"pose prior decoding θp for every row (default: {evalnets.PRIOR_FILE} in each directory)")
+                   help=f"pose prior decoding θp for every row (default: {PRIOR_FILE} in each directory)")
     n.add_argument("--samples", type=int, default=None,
                    help="GoalNet goals and PoseNet poses drawn per condition for the diversity "
                         "(default: eval.diversity_samples; 0: no diversity)")

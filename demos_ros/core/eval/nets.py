@@ -1,16 +1,11 @@
-"""Trained networks as rows of the evaluation: loading a checkpoint directory, predicting, sampling.
+"""Trained networks as rows of the evaluation: predicting and sampling with a loaded set.
 
-A checkpoint directory holds one network each, as written by
-:func:`demos_ros.core.nets.checkpoint.save_network` (``python -m
-demos_ros.core.train`` writes them under these names)::
+A row is a :class:`~demos_ros.core.nets.bundle.Networks` set (GoalNet,
+RouteNet, PoseNet and the pose prior that decodes θ̂p), loaded by
+:func:`demos_ros.core.nets.bundle.load_networks`::
 
-    goalnet.pt  routenet.pt  posenet.pt  [prior.pt]
-
-``prior.pt`` is the pose prior (VPoser architecture) the networks' θp latents
-belong to; it decodes θ̂p to the SMPL-X body pose.
-
-    nets = load_networks("Ours", "/tmp/ckpt")                 # CheckpointError names a missing/corrupt file
-    x, frame = network_inputs(batch, prior, nets.num_points)
+    nets = load_networks("/tmp/ckpt", name="Ours")            # CheckpointError names a missing/corrupt file
+    x, frame = network_inputs(batch, nets.prior, nets.num_points)
     m = predict(nets, x, frame)                               # world route, θ̂p, θ̂h (z^p = 0)
     m0 = predict(nets, zero_scene(x, perception_cfg), frame)  # the same networks without the scene
 
@@ -23,72 +18,18 @@ Outputs go back to the world with :func:`demos_ros.core.nets.inputs.to_world`.
 from __future__ import annotations
 
 import dataclasses
-import os
-import pickle
 from dataclasses import dataclass
-from pathlib import Path
 from typing import Optional
 
 import numpy as np
 import torch
 
-from demos_ros.core.body.prior import PriorCheckpointError, VPoser
-from demos_ros.core.constants import BODY_LATENT_DIM, NUM_HAND_PCA, START_POSE_DIM
-from demos_ros.core.nets.checkpoint import CheckpointError
-from demos_ros.core.nets.goalnet import GoalNet
+from demos_ros.core.constants import BODY_LATENT_DIM, NUM_HAND_PCA
+from demos_ros.core.nets.bundle import Networks
 from demos_ros.core.nets.inputs import BodyFrame, NetInputs, to_world
-from demos_ros.core.nets.posenet import PoseNet
-from demos_ros.core.nets.routenet import RouteNet
 from demos_ros.core.perception import PerceptionConfig
 
-__all__ = ["GOAL_FILE", "POSE_FILE", "PRIOR_FILE", "ROUTE_FILE", "Networks", "WorldMotion", "load_networks",
-           "load_prior", "predict", "sample_goals", "sample_poses", "zero_scene"]
-
-GOAL_FILE, ROUTE_FILE, POSE_FILE, PRIOR_FILE = "goalnet.pt", "routenet.pt", "posenet.pt", "prior.pt"
-
-
-@dataclass
-class Networks:
-    """GoalNet, RouteNet and PoseNet of one checkpoint directory (one row of the table)."""
-
-    name: str
-    directory: Path
-    goal: GoalNet
-    route: RouteNet
-    pose: PoseNet
-
-    @property
-    def num_points(self) -> int:
-        """Scene points the scene encoder reads (the nearest K1)."""
-        return int(self.route.config.scene.num_points)
-
-
-def load_networks(name: str, directory: os.PathLike | str) -> Networks:
-    """The three networks of ``directory`` (eval mode); :class:`CheckpointError` names a missing,
-    corrupt or mismatched file."""
-    d = Path(directory)
-    if not d.is_dir():
-        raise CheckpointError(f"checkpoint directory {d} does not exist")
-    goal = GoalNet.from_checkpoint(d / GOAL_FILE)
-    route = RouteNet.from_checkpoint(d / ROUTE_FILE)
-    pose = PoseNet.from_checkpoint(d / POSE_FILE)
-    want = sum(route.condition_dim) + START_POSE_DIM + pose.config.pose.route_feature
-    if pose.cond_dim != want:
-        raise CheckpointError(f"{d / POSE_FILE}: PoseNet reads a {pose.cond_dim}-d condition but "
-                              f"{d / ROUTE_FILE} gives f_s ⊕ f_g of {route.condition_dim} (+ f_sp, f_r = {want}); "
-                              "the two were not trained together")
-    return Networks(name, d, goal, route, pose)
-
-
-def load_prior(path: os.PathLike | str) -> VPoser:
-    """The pose prior that decodes θ̂p; :class:`CheckpointError` naming the file when it cannot be read."""
-    p = Path(path)
-    if not p.exists():
-        raise CheckpointError(f"pose prior {p} does not exist (pass --prior, or put {PRIOR_FILE} beside the networks)")
-    try:
-        return VPoser.from_checkpoint(p).eval()
-    except (PriorCheckpointError, RuntimeError, EOFError, pickle.UnpicklingError, KeyError, ValueError) as exc:
-        raise CheckpointError(f"pose prior {p}: unreadable ({type(exc).__name__}: {str(exc).splitlines()[0]})") from exc
+__all__ = ["WorldMotion", "predict", "sample_goals", "sample_poses", "zero_scene"]
 
 
 def zero_scene(x: NetInputs, perception: PerceptionConfig = PerceptionConfig()) -> NetInputs:

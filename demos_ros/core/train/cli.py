@@ -4,11 +4,14 @@
     python -m demos_ros.core.train goalnet|routenet --dataset DIR --out CKPT_DIR [--prior CKPT] [--resume]
     python -m demos_ros.core.train posenet --dataset DIR --out CKPT_DIR [--prior CKPT] [--routenet CKPT]
     python -m demos_ros.core.train all --dataset DIR --out CKPT_DIR [--prior CKPT]   # prior, GoalNet, RouteNet, PoseNet
+    python -m demos_ros.core.train all --dataset DIR --out CKPT_DIR --prior CKPT --variant backbone|abs|sap|bep
+    python -m demos_ros.core.train ship --from CKPT_DIR --to demos_ros/weights      # float16 + SHA256SUMS
     torchrun --standalone --nproc-per-node 2 -m demos_ros.core.train prior --dataset DIR --out CKPT_DIR
 
 Settings come from section ``train`` of the config files (``--config``,
 default every shipped ``config/*.yaml``; :class:`~demos_ros.core.train.config.TrainConfig`);
-``--epochs`` replaces the network's epoch count.  A subcommand registers
+``--epochs`` replaces the network's epoch count; ``--variant`` trains one of
+the paper's ablation rows (:mod:`demos_ros.core.train.ablation`).  A subcommand registers
 itself in :func:`build_parser` with its own ``add_*`` function and a ``run``
 function ``(args, TrainConfig, Processes) -> int``; the process group, torch
 threads, config errors and missing datasets are handled here once for all.
@@ -38,12 +41,14 @@ from demos_ros.core.body.prior import PriorCheckpointError
 from demos_ros.core.config import ConfigError
 from demos_ros.core.dataset.format import DatasetFormatError
 from demos_ros.core.dataset.reader import DatasetReader
+from demos_ros.core.nets import bundle
 from demos_ros.core.nets.checkpoint import CheckpointError
 from demos_ros.core.nets.config import NetsConfig
 from demos_ros.core.nets.inputs import InputError
 from demos_ros.core.nets.routenet import RouteNet
 from demos_ros.core.perception import PerceptionConfig
-from demos_ros.core.train import distributed, networks, prior
+from demos_ros.core.train import distributed, networks, prior, ship
+from demos_ros.core.train.ablation import VARIANTS, ablation_config
 from demos_ros.core.train.config import TrainConfig
 from demos_ros.core.train.distributed import Processes
 from demos_ros.core.train.loop import TrainError, state_file
@@ -58,6 +63,12 @@ def _common(p: argparse.ArgumentParser) -> None:
     p.add_argument("--epochs", type=int, default=None, help="replace the configured number of epochs")
     p.add_argument("--resume", action="store_true", help="continue the run saved in --out")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
+
+
+def _variant(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--variant", choices=sorted(VARIANTS), default=None,
+                   help="an ablation row of the paper instead of the configured networks: "
+                        + ", ".join(f"{k} ({v[0]})" for k, v in VARIANTS.items()))
 
 
 def _with_epochs(section, epochs):
@@ -110,6 +121,9 @@ def _train_net(name: str, a: argparse.Namespace, cfg: TrainConfig, procs: Proces
                resume: bool) -> int:
     settings = _with_epochs(getattr(cfg, name), a.epochs)
     nets_cfg = NetsConfig.from_config(a.config)
+    variant = getattr(a, "variant", None)
+    if variant is not None:
+        nets_cfg = ablation_config(nets_cfg, variant)
     data = networks.open_data(a.dataset, nets_cfg.scene, PerceptionConfig.from_config(a.config))
     pose_prior = None
     if prior_path is not None:
@@ -133,7 +147,7 @@ def _train_net(name: str, a: argparse.Namespace, cfg: TrainConfig, procs: Proces
     t0 = time.perf_counter()
     result = networks.train_network(name, data, nets_cfg, settings, a.out, procs, prior=pose_prior,
                                     route_net=route_net, body_model=body_model, resume=resume,
-                                    progress=not a.quiet, meta={"prior": str(prior_path)})
+                                    progress=not a.quiet, meta={"prior": str(prior_path), "variant": variant})
     seconds = time.perf_counter() - t0
     networks.barrier(procs)                # NAME.pt is on disk for every rank
     if procs.is_main and result.history:
@@ -175,6 +189,19 @@ def _run_all(a: argparse.Namespace, cfg: TrainConfig, procs: Processes) -> int:
     return 0
 
 
+# -- ship ------------------------------------------------------------------------
+def _run_ship(a: argparse.Namespace) -> int:
+    try:
+        nets = ship.ship(a.source, a.to)
+    except CheckpointError as exc:
+        log.error("%s", exc)
+        return 2
+    total = sum((nets.directory / f).stat().st_size for f in bundle.NETWORK_FILES)
+    print(f"shipped {a.source} -> {nets.directory}: {', '.join(bundle.NETWORK_FILES)} ({total / 1e6:.1f} MB, "
+          f"float16), {bundle.MANIFEST_FILE}, {ship.RECORD_FILE}")
+    return 0
+
+
 def build_parser() -> argparse.ArgumentParser:
     ap = argparse.ArgumentParser(prog="python -m demos_ros.core.train", description=__doc__.splitlines()[0])
     sub = ap.add_subparsers(dest="command", required=True)
@@ -188,6 +215,7 @@ def build_parser() -> argparse.ArgumentParser:
         p = sub.add_parser(name, help=helps[name])
         _common(p)
         p.add_argument("--prior", type=Path, default=None, help="pose prior checkpoint (default: OUT/prior.pt)")
+        _variant(p)
         if name == "posenet":
             p.add_argument("--routenet", type=Path, default=None,
                            help="trained RouteNet whose encoder PoseNet reads (default: OUT/routenet.pt)")
@@ -195,13 +223,20 @@ def build_parser() -> argparse.ArgumentParser:
     p = sub.add_parser("all", help="the prior (unless --prior is given), then GoalNet, RouteNet, PoseNet")
     _common(p)
     p.add_argument("--prior", type=Path, default=None, help="use this pose prior instead of training one")
+    _variant(p)
     p.set_defaults(func=_run_all)
+    p = sub.add_parser("ship", help="write a trained set as float16 weights with SHA256SUMS and training.json")
+    p.add_argument("--from", dest="source", type=Path, required=True, help="training directory (train all --out)")
+    p.add_argument("--to", type=Path, required=True, help="directory to write (e.g. demos_ros/weights)")
+    p.set_defaults(func=_run_ship, standalone=True)
     return ap
 
 
 def main(argv=None) -> int:
     logging.basicConfig(level=logging.INFO, format="%(levelname)s %(name)s: %(message)s")
     a = build_parser().parse_args(argv)
+    if getattr(a, "standalone", False):
+        return a.func(a)
     try:
         cfg = TrainConfig.from_config(a.config)
         if not (a.dataset / "index.json").is_file():
