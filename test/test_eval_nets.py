@@ -144,3 +144,20 @@ def test_a_corrupt_prior_is_an_error_naming_it(setup, tmp_path, caplog):
     rc = cli.main(["nets", "--dataset", str(setup[1]), "--checkpoints", str(setup[2]), "--prior", str(bad),
                    "--quiet"])
     assert rc == 2 and str(bad) in caplog.text
+
+
+def test_show_draws_the_prediction_beside_the_recorded_motion(setup, tmp_path, capsys):
+    root, ds, a, _ = setup
+    out = tmp_path / "show"
+    rc = cli.main(["show", "--dataset", str(ds), "--sample", "1", "--checkpoints", str(a), "--out", str(out),
+                   "--every", "20"])
+    assert rc == 0 and "side_by_side.png" in capsys.readouterr().out
+    info = json.loads((out / "show.json").read_text())
+    assert info["sample"] == 1 and info["transl_l1_m"] > 0 and sum(info["predicted_states"]) == 60
+    for name in ("prediction", "recorded"):
+        assert len(list((out / name).glob("frame_*.png"))) == 4          # T, T+20, T+40, T+60
+    from PIL import Image
+    w, h = Image.open(out / "side_by_side.png").size
+    assert w > h                                                         # three frames wide, two motions high
+    assert cli.main(["show", "--dataset", str(ds), "--sample", "999", "--checkpoints", str(a),
+                     "--out", str(out)]) == 2

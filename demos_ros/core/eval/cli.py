@@ -3,6 +3,7 @@
     python -m demos_ros.core.eval baseline --dataset DIR [--split test] [--max-samples N] [--json PATH]
     python -m demos_ros.core.eval nets --dataset DIR --checkpoints [NAME=]DIR ... [--prior CKPT]
         [--split test] [--max-samples N] [--samples S] [--seed N] [--no-scene-zeroed] [--json PATH]
+    python -m demos_ros.core.eval show --dataset DIR --sample N --out DIR [--checkpoints DIR] [--split test]
 
 ``baseline`` evaluates, on a generated dataset's split (default ``test``:
 scenes never seen in training), given the recorded start body of every
@@ -33,7 +34,10 @@ of each test scene is built from its stored ``scene.json`` with
 dataset stores latents, the axis-angle body pose otherwise (marked ``*`` in
 the table; for the networks, the prior's decoding of θ̂p).  Prints a
 markdown table (the paper's column order) and, with ``--json``, writes every
-value.  A bad dataset, checkpoint or prior is one error line naming the file
+value.
+
+``show`` draws one sample's predicted and recorded motion (:mod:`demos_ros.core.eval.show`).
+A bad dataset, checkpoint or prior is one error line naming the file
 and exit status 2.
 """
 from __future__ import annotations
@@ -61,6 +65,7 @@ from demos_ros.core.dataset.reader import DatasetReader
 from demos_ros.core.dataset.torch_dataset import DemosDataset
 from demos_ros.core.eval import baseline
 from demos_ros.core.eval import nets as evalnets
+from demos_ros.core.eval import show
 from demos_ros.core.eval.config import EvalConfig
 from demos_ros.core.eval.driver import (EvalAccumulator, EvalResult, MotionArrays, StartBodies, evaluate_batch,
                                         evaluate_diversity, format_table, motion_bodies)
@@ -367,6 +372,21 @@ def _common(p: argparse.ArgumentParser) -> None:
     p.add_argument("--quiet", action="store_true", help="no progress bar")
 
 
+def _show(a: argparse.Namespace) -> int:
+    torch.set_num_threads(a.threads)
+    try:
+        reader = DatasetReader(a.dataset)
+        nets = load_networks(a.checkpoints, prior=a.prior)
+        info = show.show_sample(reader, a.split, a.sample, nets, BodyModel.from_config(a.config), a.out, a.every)
+    except (DatasetFormatError, CheckpointError, IndexError) as exc:
+        log.error("%s", exc)
+        return 2
+    print(f"{info['scene']} {a.split} sample {a.sample} with {nets.directory}: route L1 {info['transl_l1_m'] * 100:.1f} cm, "
+          f"final position off by {info['final_position_error_m'] * 100:.1f} cm; wrote {a.out}/side_by_side.png, "
+          f"prediction/ and recorded/ frames" + (" and MP4s" if info["videos"]["prediction"] else ""))
+    return 0
+
+
 def build_parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(prog="python -m demos_ros.core.eval", description=__doc__.split("\n\n")[0])
     sub = p.add_subparsers(dest="command", required=True)
@@ -387,6 +407,18 @@ def build_parser() -> argparse.ArgumentParser:
     n.add_argument("--seed", type=int, default=0, help="seed of the diversity samples")
     n.add_argument("--no-scene-zeroed", action="store_true", help="leave out the scene-zeroed rows")
     n.set_defaults(func=_nets)
+    s = sub.add_parser("show", help="draw the networks' motion for one sample beside the recorded one (PNG, MP4)")
+    s.add_argument("--dataset", type=Path, required=True, help="dataset directory (python -m demos_ros.core.dataset)")
+    s.add_argument("--sample", type=int, default=0, help="sample index in --split")
+    s.add_argument("--split", default="test", choices=("train", "test"))
+    s.add_argument("--checkpoints", type=Path, default=None,
+                   help="directory of the networks and prior (default: the shipped demos_ros/weights)")
+    s.add_argument("--prior", type=Path, default=None, help="pose prior (default: prior.pt beside the networks)")
+    s.add_argument("--out", type=Path, required=True, help="output directory")
+    s.add_argument("--every", type=int, default=3, help="draw every n-th frame")
+    s.add_argument("--config", nargs="*", default=None, help="YAML files (default: the shipped config/*.yaml)")
+    s.add_argument("--threads", type=int, default=1, help="torch threads (default 1)")
+    s.set_defaults(func=_show)
     return p
 
 

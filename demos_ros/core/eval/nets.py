@@ -27,6 +27,7 @@ import torch
 from demos_ros.core.constants import BODY_LATENT_DIM, NUM_HAND_PCA
 from demos_ros.core.nets.bundle import Networks
 from demos_ros.core.nets.inputs import BodyFrame, NetInputs, to_world
+from demos_ros.core.nets.posenet import PoseOutput
 from demos_ros.core.perception import PerceptionConfig
 
 __all__ = ["WorldMotion", "predict", "sample_goals", "sample_poses", "zero_scene"]
@@ -57,14 +58,17 @@ class WorldMotion:
     r6: np.ndarray         # (B, K, 6) world root orientation r̂, 6-D (raw)
     latent: np.ndarray     # (B, K, 32) θ̂p
     hand: np.ndarray       # (B, K, 2, 12) θ̂h, left then right
+    state: np.ndarray      # (B, K) int64 most probable anchor state of ŝ
+    phase: np.ndarray      # (B, K) p̂ in [0, 1)
 
 
-def _world_motion(frame: BodyFrame, t_hat: torch.Tensor, r_hat: torch.Tensor, pose: torch.Tensor) -> WorldMotion:
-    B, K, _ = pose.shape
+def _world_motion(frame: BodyFrame, t_hat: torch.Tensor, r_hat: torch.Tensor, out: PoseOutput) -> WorldMotion:
+    B, K, _ = out.pose.shape
     tw, rw = to_world(frame, t_hat, r_hat)                                             # (B, K, 3), (B, K, 6)
-    latent = pose[..., :BODY_LATENT_DIM]                                               # (B, K, 32) θ̂p
-    hand = pose[..., BODY_LATENT_DIM:].reshape(B, K, 2, NUM_HAND_PCA)                  # (B, K, 2, 12) θ̂h
-    return WorldMotion(*(a.detach().float().numpy() for a in (tw, rw, latent, hand)))
+    latent = out.pose[..., :BODY_LATENT_DIM]                                           # (B, K, 32) θ̂p
+    hand = out.pose[..., BODY_LATENT_DIM:].reshape(B, K, 2, NUM_HAND_PCA)              # (B, K, 2, 12) θ̂h
+    return WorldMotion(*(a.detach().float().numpy() for a in (tw, rw, latent, hand)),
+                       state=out.state_prob.argmax(-1).numpy(), phase=out.phase.detach().float().numpy())
 
 
 def predict(nets: Networks, x: NetInputs, frame: BodyFrame, z: Optional[torch.Tensor] = None) -> WorldMotion:
@@ -76,7 +80,7 @@ def predict(nets: Networks, x: NetInputs, frame: BodyFrame, z: Optional[torch.Te
         if z is None:
             z = torch.zeros(f_c.shape[0], nets.pose.latent_dim, dtype=f_c.dtype)      # (B, 64) mean of N(0, I)
         out = nets.pose.decode(x, cond, f_c, z, t_hat, r_hat)
-    return _world_motion(frame, t_hat, r_hat, out.pose)
+    return _world_motion(frame, t_hat, r_hat, out)
 
 
 def sample_goals(nets: Networks, x: NetInputs, frame: BodyFrame, S: int, generator: torch.Generator) -> np.ndarray:
