@@ -1,0 +1,114 @@
+"""The networks' inputs for live bodies in a live cloud, built as the training samples were.
+
+A training sample (:mod:`demos_ros.core.dataset.torch_dataset`) gives the
+networks the K1 stored scene points nearest to the current pelvis, from the
+scene cloud voxel down-sampled at ``dataset.cloud_voxel`` (0.05 m), and the
+SAP/BEP maps computed by :func:`demos_ros.core.perception.perceive_batch` on
+the cloud at the perception voxel (``perception.voxel_size``, 0.1 m).  A live
+tick must show them the same densities, so :class:`TickScene` keeps one
+:class:`~demos_ros.core.perception.SceneCloud` of each, built once per new
+cloud; :func:`tick_inputs` then makes the dict a DemosDataset batch holds for
+B bodies and hands it to :func:`demos_ros.core.nets.inputs.network_inputs`
+(one conversion into the body frame for training and synthesis alike).
+
+    scene = TickScene.from_points(points, perception_cfg, crop_voxel=0.05)   # once per cloud
+    x, frame = tick_inputs(scene, bodies, goal_t, goal_r, num_points=2500)  # every tick
+"""
+from __future__ import annotations
+
+import dataclasses
+from dataclasses import dataclass
+from typing import Optional
+
+import numpy as np
+import torch
+
+from demos_ros.core import rotations
+from demos_ros.core.constants import BODY_LATENT_DIM, HAND_PCA_DIM, NUM_BETAS
+from demos_ros.core.nets.inputs import BodyFrame, NetInputs, network_inputs
+from demos_ros.core.perception import PerceptionConfig, SceneCloud, perceive_batch
+from demos_ros.core.perception.cloud import voxel_downsample
+
+__all__ = ["BodyState", "TickScene", "tick_inputs"]
+
+
+@dataclass(frozen=True)
+class BodyState:
+    """B current bodies (the execution frames) as the networks read them, world frame."""
+
+    t: np.ndarray          # (B, 3) pelvis, m
+    r6: np.ndarray         # (B, 6) root orientation, 6-D
+    betas: np.ndarray      # (B, 10) β
+    latent: np.ndarray     # (B, 32) θp
+    hand: np.ndarray       # (B, 24) θh, left then right PCA
+    phase: np.ndarray      # (B,) p in [0, 1)
+
+    def __post_init__(self) -> None:
+        B = np.shape(self.t)[0]
+        want = {"t": (B, 3), "r6": (B, 6), "betas": (B, NUM_BETAS), "latent": (B, BODY_LATENT_DIM),
+                "hand": (B, HAND_PCA_DIM), "phase": (B,)}
+        for name, shape in want.items():
+            v = np.asarray(getattr(self, name))
+            if v.shape != shape:
+                raise ValueError(f"BodyState.{name}: expected shape {shape}, got {v.shape}")
+            if not np.all(np.isfinite(v)):
+                raise ValueError(f"BodyState.{name}: holds NaN or inf")
+
+    def __len__(self) -> int:
+        return int(np.shape(self.t)[0])
+
+
+@dataclass(frozen=True)
+class TickScene:
+    """One cloud, indexed twice: at the perception voxel (maps) and at the training crop voxel (points)."""
+
+    perception: SceneCloud      # perception_cfg's voxel (SAP, BEP)
+    crop: SceneCloud            # crop_voxel (the K1 nearest points of f_p)
+    cfg: PerceptionConfig
+
+    @classmethod
+    def from_points(cls, points: np.ndarray, cfg: PerceptionConfig = PerceptionConfig(),
+                    crop_voxel: float = 0.05) -> "TickScene":
+        """Index an (N, 3) cloud; ``crop_voxel`` = ``dataset.cloud_voxel`` of the training data."""
+        pts = np.asarray(points, np.float32)
+        crop_pts = voxel_downsample(pts, crop_voxel) if crop_voxel > 0 else pts
+        return cls(SceneCloud.from_points(pts, cfg),
+                   SceneCloud.from_points(crop_pts, dataclasses.replace(cfg, voxel_size=0.0)), cfg)
+
+
+def _nearest(cloud: SceneCloud, root: np.ndarray, P: int) -> tuple[np.ndarray, np.ndarray]:
+    """(P, 3) points nearest to ``root``, nearest first, zero-padded, and their (P,) mask."""
+    nb = cloud.knn(root, P)
+    order = np.argsort(nb.d2)                                         # nearest first
+    n = len(order)
+    pts = np.zeros((P, 3), np.float32)
+    pts[:n] = np.stack([nb.x[order], nb.y[order], nb.z[order]], -1)
+    mask = np.zeros(P, bool)
+    mask[:n] = True
+    return pts, mask
+
+
+def tick_inputs(scene: TickScene, bodies: BodyState, goal_t: Optional[np.ndarray] = None,
+                goal_r: Optional[np.ndarray] = None, num_points: int = 2500,
+                use_maps: bool = True) -> tuple[NetInputs, BodyFrame]:
+    """NetInputs and body frames of B bodies in ``scene`` (goal ``(B, 3)``, ``(B, 6)`` world, optional).
+
+    The maps are computed at every body's pelvis and heading (one
+    ``perceive_batch`` call); the point crop per body (``cloud.knn``).
+    """
+    B = len(bodies)
+    t0 = np.asarray(bodies.t, np.float64)
+    yaw = np.asarray(rotations.body_heading(rotations.rot6d_to_matrix(np.asarray(bodies.r6, np.float64))))
+    batch = {"t0": bodies.t, "r0": bodies.r6, "betas": bodies.betas, "latent0": bodies.latent,
+             "hand0": bodies.hand, "phase0": bodies.phase}
+    if goal_t is not None:
+        batch["goal_t"], batch["goal_r"] = goal_t, goal_r
+    if use_maps:
+        p = perceive_batch(scene.perception, t0, yaw, scene.cfg)
+        batch.update(sap=p.sap, sap_mask=p.sap_mask, bep=p.bep, bep_mask=p.bep_mask)
+    if num_points > 0:
+        crops = [_nearest(scene.crop, t0[b], num_points) for b in range(B)]   # B <= a few bodies
+        batch["cloud"] = np.stack([c[0] for c in crops])                       # (B, P, 3)
+        batch["cloud_mask"] = np.stack([c[1] for c in crops])                  # (B, P)
+    tensors = {k: torch.from_numpy(np.ascontiguousarray(v)) for k, v in batch.items()}
+    return network_inputs(tensors, None, num_points)
