@@ -1,0 +1,82 @@
+"""Settings of the online synthesis: section ``synthesis`` of ``config/synthesis.yaml``.
+
+One frozen dataclass per part, gathered in :class:`SynthesisConfig`; the
+perception settings are those of section ``perception`` (the networks were
+trained on maps made with them)::
+
+    cfg = SynthesisConfig.from_config()                                   # config/*.yaml
+    cfg = SynthesisConfig.from_config(loop={"on_goal": "next"})           # override a key
+"""
+from __future__ import annotations
+
+import dataclasses
+import math
+import os
+from dataclasses import dataclass, field
+from typing import Iterable
+
+from demos_ros.core.config import ConfigError, from_dict, load_section, read_yaml_sections, shipped_config_files
+from demos_ros.core.constants import FPS
+from demos_ros.core.perception import PerceptionConfig
+from demos_ros.core.synthesis.blending import BlendConfig
+from demos_ros.core.synthesis.elevation_graph import ElevationGraphConfig
+from demos_ros.core.synthesis.goals import GoalConfig
+from demos_ros.core.synthesis.no_skating import NoSkatingConfig
+from demos_ros.core.synthesis.route_correction import RouteCorrectionConfig
+
+__all__ = ["LoopConfig", "SynthesisConfig"]
+
+
+@dataclass(frozen=True)
+class LoopConfig:
+    """The tick loop: rate, goals, re-planning."""
+
+    rate_hz: float = FPS             # ticks per second; one executed frame per tick (paper: 30 FPS)
+    goal_tolerance: float = 0.3      # ε, m: a goal is reached within this horizontal distance (not given)
+    on_goal: str = "stop"            # stop: stay at the goal (idle); next: sample the next goal with GoalNet
+    sample_goals: bool = True        # bodies without a goal get one from GoalNet + the elevation filter
+    goal_state_from_map: bool = True  # the sampled goal's state from the cell under t̂_g (seat: sit, bed: lie)
+    replan_every: int = 15           # ticks between A* re-plans (also on a new cloud and on a new goal)
+    crop_voxel: float = 0.05         # m, voxel of the nearest-point crop (= dataset.cloud_voxel of the training data)
+
+    def __post_init__(self) -> None:
+        if not (math.isfinite(self.rate_hz) and self.rate_hz > 0):
+            raise ValueError(f"synthesis.loop.rate_hz must be > 0, got {self.rate_hz}")
+        if not (math.isfinite(self.goal_tolerance) and self.goal_tolerance > 0):
+            raise ValueError(f"synthesis.loop.goal_tolerance must be > 0 m, got {self.goal_tolerance}")
+        if self.on_goal not in ("stop", "next"):
+            raise ValueError(f"synthesis.loop.on_goal must be 'stop' or 'next', got {self.on_goal!r}")
+        if self.replan_every < 1:
+            raise ValueError(f"synthesis.loop.replan_every must be >= 1 tick, got {self.replan_every}")
+        if self.crop_voxel < 0:
+            raise ValueError(f"synthesis.loop.crop_voxel must be >= 0 m, got {self.crop_voxel}")
+
+
+@dataclass(frozen=True)
+class SynthesisConfig:
+    """Everything the synthesiser reads; see each part's module for its fields."""
+
+    loop: LoopConfig = field(default_factory=LoopConfig)
+    blend: BlendConfig = field(default_factory=BlendConfig)
+    route: RouteCorrectionConfig = field(default_factory=RouteCorrectionConfig)
+    no_skating: NoSkatingConfig = field(default_factory=NoSkatingConfig)
+    graph: ElevationGraphConfig = field(default_factory=ElevationGraphConfig)
+    goal: GoalConfig = field(default_factory=GoalConfig)
+    perception: PerceptionConfig = field(default_factory=PerceptionConfig)
+
+    @classmethod
+    def from_config(cls, paths: Iterable[os.PathLike | str] | None = None, **overrides) -> "SynthesisConfig":
+        """Section ``synthesis`` (its keys: loop, blend, route, no_skating, graph, goal) and section
+        ``perception`` of the config files; ``overrides`` replace whole keys of section ``synthesis``
+        (``loop={"on_goal": "next"}`` replaces the file's ``loop`` mapping)."""
+        files = list(paths) if paths is not None else shipped_config_files()
+        sections = read_yaml_sections(files)
+        where, data = "synthesis", {}
+        if "synthesis" in sections:
+            path, value = sections["synthesis"]
+            where, data = f"{path}:synthesis", dict(value or {})
+        data.update(overrides)
+        if "perception" in data:
+            raise ConfigError(f"{where}: perception settings live in section 'perception' (config/perception.yaml)")
+        cfg = from_dict(cls, data, where)
+        return dataclasses.replace(cfg, perception=load_section(PerceptionConfig, "perception", files))

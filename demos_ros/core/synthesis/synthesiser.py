@@ -1,0 +1,386 @@
+"""The online DEMOS loop (paper §3.4) for B bodies: perceive, hypothesise, blend, correct, execute.
+
+    synth = Synthesiser(nets, body_model, SynthesisConfig.from_config(), method="demos", seed=0)
+    synth.reset(starts, cloud)                 # starts: (B, 3) x, y, yaw on the floor (or BodyState)
+    synth.set_goal([(4.0, 2.0, 0.0)])          # a user goal per body, checked; None: GoalNet samples one
+    for _ in range(600):                       # 20 s at 30 FPS
+        if new_cloud: synth.update_scene(cloud, stamp)
+        out = synth.step()                     # the execution frame of every body (SynthesisFrame)
+
+One tick T with ``method = "demos"``:
+
+1. the current bodies are the execution frames of S̈_{T−1} (the reset bodies at T = 0);
+2. :func:`~demos_ros.core.synthesis.tick_inputs.tick_inputs` gives the networks the
+   perceived scene around each body (SAP, BEP, nearest points) and the goal;
+3. RouteNet and PoseNet hypothesise Ŝ_T (K = 60 future frames, z^p ~ N(0, I) from the
+   synthesiser's seeded generator), mapped back to the world;
+4. blending (Eq. blending, ν = 4): S̈_T = blend(S̈_{T−1}, Ŝ_T), S̈_0 = Ŝ_0;
+5. route correction towards the A* route on the elevation graph of the perceived cloud
+   (velocity spectra, low-pass, M_rot at m = 15), re-planned every ``loop.replan_every`` ticks,
+   on a new graph and on a new goal;
+6. no-skating: the anchored part of the execution frame (state and phase) is moved
+   κ = 0.6 of the way back to where it was in the previous execution frame;
+7. the execution frame S̈_T[0] is output; a body within ``loop.goal_tolerance`` of its goal
+   (horizontal distance) reports ``goal reached`` once and then stops there (``on_goal:
+   stop``: its goal stays, the networks keep it idle) or gets a new GoalNet goal (``next``).
+
+The paper's baselines run in the same API (``method``): ``concat`` -- one hypothesis executed
+frame by frame for K frames, then the next one from the last executed frame (no blending, no
+correction: the Responsiveness comparison) -- and ``iterative`` -- a hypothesis every tick of
+which only the first frame is executed (no buffer: the Stability comparison).
+
+Everything is deterministic for a seed: the generator draws z^g and z^p in a fixed order and
+the goal sampling uses a numpy Generator seeded from the same seed.
+"""
+from __future__ import annotations
+
+import enum
+import logging
+import time
+from dataclasses import dataclass, field
+from typing import Optional, Sequence
+
+import numpy as np
+import torch
+
+from demos_ros.core import rotations
+from demos_ros.core.body.model import BodyModel, BodyParams
+from demos_ros.core.constants import NUM_BETAS, NUM_STATES, START_POSE_DIM, AnchorState
+from demos_ros.core.nets.bundle import Networks
+from demos_ros.core.nets.inputs import to_world
+from demos_ros.core.synthesis.blending import blend
+from demos_ros.core.synthesis.body_joints import BodyJoints
+from demos_ros.core.synthesis.config import SynthesisConfig
+from demos_ros.core.synthesis.elevation_graph import ElevationGraph, Unreachable, plan
+from demos_ros.core.synthesis.goals import Goal, check_goal, sample_goal
+from demos_ros.core.synthesis.latent import LatentMotion
+from demos_ros.core.synthesis.no_skating import apply_offset, no_skating_offset
+from demos_ros.core.synthesis.route_correction import correct_route
+from demos_ros.core.synthesis.tick_inputs import BodyState, TickScene, tick_inputs
+
+__all__ = ["GoalStatus", "METHODS", "SynthesisError", "SynthesisFrame", "Synthesiser"]
+
+log = logging.getLogger(__name__)
+
+METHODS = ("demos", "concat", "iterative")
+
+
+class SynthesisError(RuntimeError):
+    """The synthesiser cannot run as asked (no scene yet, wrong batch size...); the message says what to do."""
+
+
+class GoalStatus(enum.IntEnum):
+    """Where a body stands with its goal (the ROS node's diagnostics print these names)."""
+
+    NONE = 0        # no goal (and none could be sampled)
+    ACTIVE = 1      # walking towards it
+    REACHED = 2     # within goal_tolerance; stopped there (on_goal = stop)
+    REFUSED = 3     # the last user goal was unreachable or invalid; the body holds its previous goal
+
+
+@dataclass
+class SynthesisFrame:
+    """The execution frame of B bodies at one tick, world frame."""
+
+    tick: int
+    stamp: float                    # s, scene time of the tick (tick / FPS after the last reset)
+    t: np.ndarray                   # (B, 3) pelvis, m
+    r6: np.ndarray                  # (B, 6) root orientation
+    latent: np.ndarray              # (B, 32) θp
+    hand: np.ndarray                # (B, 24) θh
+    body_pose: np.ndarray           # (B, 21, 3) axis-angle, decoded θp
+    betas: np.ndarray               # (B, 10)
+    joints: np.ndarray              # (B, 55, 3) SMPL-X joints, m
+    state: np.ndarray               # (B,) AnchorState of the execution frame
+    phase: np.ndarray               # (B,) p̂ in [0, 1)
+    goal_t: np.ndarray              # (B, 3) current goal pelvis position (NaN: none)
+    goal_status: list[GoalStatus]   # per body
+    events: list[str] = field(default_factory=list)          # "body 0: goal reached", refusals...
+    timings: dict[str, float] = field(default_factory=dict)  # s spent in perception, networks, blending, astar
+
+
+def _yaw_r6(yaw: np.ndarray) -> np.ndarray:
+    """(B, 6) 6-D of Rz(yaw)."""
+    return np.asarray(rotations.matrix_to_rot6d(rotations.matrix_from_yaw(np.asarray(yaw, np.float64))))
+
+
+class Synthesiser:
+    """The DEMOS loop and its two baselines over B bodies; see the module docstring."""
+
+    def __init__(self, nets: Networks, body_model: BodyModel, cfg: SynthesisConfig = SynthesisConfig(),
+                 method: str = "demos", seed: int = 0) -> None:
+        if method not in METHODS:
+            raise SynthesisError(f"unknown method {method!r}; one of {list(METHODS)}")
+        self.nets, self.cfg, self.method, self.seed = nets, cfg, method, int(seed)
+        self.body_model = body_model
+        self.joints_of = BodyJoints.build(body_model, nets.prior)
+        with torch.no_grad():                                   # θp of the rest (standing) pose
+            self._rest_latent = nets.prior.encode(torch.zeros(1, 21, 3)).mean[0].numpy().astype(np.float64)
+        self._scene: Optional[TickScene] = None
+        self._graph: Optional[ElevationGraph] = None
+        self._latent: Optional[LatentMotion] = None
+        self._hypothesis: Optional[LatentMotion] = None
+        self._bodies: Optional[BodyState] = None
+
+    # ------------------------------------------------------------------ inspection
+    @property
+    def latent(self) -> Optional[LatentMotion]:
+        """S̈_T, the latent motion buffer after the last tick (None before the first)."""
+        return self._latent
+
+    @property
+    def hypothesis(self) -> Optional[LatentMotion]:
+        """Ŝ_T, the networks' hypothesis of the last tick (world frame)."""
+        return self._hypothesis
+
+    @property
+    def graph(self) -> Optional[ElevationGraph]:
+        """The elevation graph of the last cloud (around body 0)."""
+        return self._graph
+
+    @property
+    def batch(self) -> int:
+        return 0 if self._bodies is None else len(self._bodies)
+
+    # ------------------------------------------------------------------ set-up
+    def reset(self, starts, cloud: np.ndarray, betas: Optional[np.ndarray] = None, stamp: float = 0.0) -> None:
+        """Start B bodies in ``cloud`` (N, 3).
+
+        ``starts`` is a :class:`BodyState` or (B, 3) ``(x, y, yaw)`` of bodies standing on the
+        floor under them (the rest pose; z from the elevation graph's floor and the body's
+        standing pelvis height).  ``betas`` (B, 10) shapes (default 0).
+        """
+        self._generator = torch.Generator().manual_seed(self.seed)
+        self._rng = np.random.default_rng(self.seed)
+        self._tick, self._t0 = 0, float(stamp)
+        self._latent = self._hypothesis = None
+        self._joints_prev = None
+        self._plan_age = 0
+        if isinstance(starts, BodyState):
+            bodies = starts
+        else:
+            s = np.asarray(starts, np.float64)
+            if s.ndim != 2 or s.shape[1] != 3 or not np.isfinite(s).all():
+                raise SynthesisError(f"reset: starts must be finite (B, 3) x, y, yaw, got shape {s.shape}")
+            B = len(s)
+            b = np.zeros((B, NUM_BETAS)) if betas is None else np.asarray(betas, np.float64).reshape(B, NUM_BETAS)
+            z = self._floor_under(np.asarray(cloud, np.float32), s[:, :2]) + self.standing_pelvis(b)
+            bodies = BodyState(t=np.concatenate([s[:, :2], z[:, None]], 1), r6=_yaw_r6(s[:, 2]), betas=b,
+                               latent=np.tile(self._rest_latent, (B, 1)), hand=np.zeros((B, 24)),
+                               phase=np.zeros(B))
+        self._bodies = bodies
+        B = len(bodies)
+        self._state0 = np.full(B, int(AnchorState.IDLE))
+        self._goal_t = np.full((B, 3), np.nan)
+        self._goal_r = np.tile(_yaw_r6(np.zeros(1))[0], (B, 1))
+        self._goal_status = [GoalStatus.NONE] * B
+        self._routes: list[Optional[np.ndarray]] = [None] * B
+        self._events: list[str] = []
+        self.update_scene(cloud, stamp)
+
+    def standing_pelvis(self, betas: np.ndarray) -> np.ndarray:
+        """(B,) pelvis height above the soles of bodies of shape ``betas`` standing in the rest pose, m."""
+        b = np.asarray(betas, np.float32)
+        B = len(b)
+        with torch.no_grad():
+            out = self.body_model.forward(BodyParams(t=np.zeros((B, 3), np.float32), r=_yaw_r6(np.zeros(B)).astype(np.float32),
+                                                     betas=b, body_pose=np.zeros((B, 21, 3), np.float32),
+                                                     hand_pose=np.zeros((B, 2, 12), np.float32)))
+        return -out.vertices[..., 2].min(-1).values.numpy().astype(np.float64)
+
+    @staticmethod
+    def _floor_under(cloud: np.ndarray, xy: np.ndarray) -> np.ndarray:
+        """(B,) floor height under each xy: the 2nd percentile of the cloud's z within 1 m (B is small)."""
+        out = np.empty(len(xy))
+        for b, p in enumerate(xy):
+            near = cloud[np.sum((cloud[:, :2] - p) ** 2, 1) < 1.0, 2]
+            out[b] = np.percentile(near if len(near) else cloud[:, 2], 2)
+        return out
+
+    def update_scene(self, cloud: np.ndarray, stamp: Optional[float] = None) -> None:
+        """A new cloud (N, 3) of the scene (static or with moving people): indexed for perception and
+        its elevation graph rebuilt around body 0; the routes are re-planned at the next tick."""
+        pts = np.asarray(cloud, np.float32)
+        if pts.ndim != 2 or pts.shape[1] != 3 or len(pts) == 0:
+            raise SynthesisError(f"update_scene: the cloud must be a non-empty (N, 3) array, got shape {pts.shape}")
+        pts = pts[np.isfinite(pts).all(1)]
+        if self._bodies is None:
+            raise SynthesisError("update_scene before reset: call reset(starts, cloud) first")
+        lp = self.cfg.loop
+        self._scene = TickScene.from_points(pts, self.cfg.perception, crop_voxel=lp.crop_voxel)
+        centre = self._current().t[0]
+        z_floor = float(self._floor_under(pts, centre[None, :2])[0])
+        self._graph = ElevationGraph.build(pts, centre, z_floor, self.cfg.graph)
+        self._plan_age = lp.replan_every                        # re-plan at the next tick
+
+    def set_goal(self, goals, state_hint: Optional[Sequence] = None) -> list[str]:
+        """User goals, one per body: ``(x, y)``, ``(x, y, yaw)`` or None (GoalNet samples one at the
+        next tick).  Each goal passes the reachability check; a refused goal is reported (the body
+        keeps its previous goal) and its reason returned, empty strings for accepted ones."""
+        B = self.batch
+        if self._graph is None:
+            raise SynthesisError("set_goal before reset: call reset(starts, cloud) first")
+        goals = list(goals) if isinstance(goals, (list, tuple)) else [goals] * B
+        if len(goals) != B:
+            raise SynthesisError(f"set_goal: {len(goals)} goals for {B} bodies")
+        hints = [None] * B if state_hint is None else list(state_hint)
+        cur = self._current()
+        reasons = []
+        for b, g in enumerate(goals):
+            if g is None:
+                self._goal_t[b] = np.nan
+                self._goal_status[b] = GoalStatus.NONE
+                reasons.append("")
+                continue
+            g = np.asarray(g, np.float64).ravel()
+            check = check_goal(self._graph, cur.t[b], g[:2] if len(g) >= 2 else g, hints[b], self.cfg.goal)
+            if not check.ok or check.goal is None:
+                msg = f"body {b}: goal refused: {check.reason}"
+                self._events.append(msg)
+                log.warning("%s", msg)
+                self._goal_status[b] = GoalStatus.REFUSED
+                reasons.append(check.reason)
+                continue
+            yaw = float(g[2]) if len(g) >= 3 and np.isfinite(g[2]) else check.goal.yaw
+            self._accept(b, check.goal, yaw)
+            reasons.append("")
+        return reasons
+
+    def _accept(self, b: int, goal: Goal, yaw: float) -> None:
+        self._goal_t[b] = goal.t
+        self._goal_r[b] = _yaw_r6(np.array([yaw]))[0]
+        self._routes[b] = np.asarray(goal.route.points, np.float64)
+        self._goal_status[b] = GoalStatus.ACTIVE
+        if goal.note:
+            self._events.append(f"body {b}: {goal.note}")
+
+    # ------------------------------------------------------------------ one tick
+    def _current(self) -> BodyState:
+        """The current bodies: the execution frames of S̈_{T−1} (the reset bodies before the first tick)."""
+        if self._latent is None:
+            return self._bodies
+        e = self._latent.execution_frame()
+        return BodyState(t=e.t, r6=e.r6, betas=self._bodies.betas, latent=e.pose[:, :32], hand=e.pose[:, 32:],
+                         phase=e.phase)
+
+    def _sample_goals(self, cur: BodyState, need: np.ndarray) -> None:
+        """GoalNet goals for the bodies in ``need`` (B,) bool, filtered by the elevation graph (§3.3)."""
+        x, frame = tick_inputs(self._scene, cur, num_points=self.nets.num_points)
+        with torch.no_grad():
+            g = self.nets.goal.sample(x, self._generator)
+            t_hat, _ = to_world(frame, g.t, g.r)                                         # (B, 3)
+        t_hat = t_hat.numpy().astype(np.float64)
+        for b in np.flatnonzero(need):
+            klass = int(self._graph.class_at(t_hat[b][None, :2])[0])
+            hint = {2: AnchorState.SITTING, 3: AnchorState.LYING}.get(klass, AnchorState.IDLE) \
+                if self.cfg.loop.goal_state_from_map else AnchorState.IDLE
+            try:
+                goal = sample_goal(self._graph, cur.t[b], t_hat[b], hint, self._rng, self.cfg.goal)
+            except (Unreachable, ValueError) as exc:
+                self._events.append(f"body {b}: no goal could be sampled: {exc}")
+                self._goal_status[b] = GoalStatus.NONE
+                continue
+            self._accept(b, goal, goal.yaw)
+            self._events.append(f"body {b}: sampled goal ({goal.t[0]:.2f}, {goal.t[1]:.2f}) {goal.state.name}")
+
+    def _replan(self, cur: BodyState) -> None:
+        for b in range(self.batch):
+            if self._goal_status[b] != GoalStatus.ACTIVE:
+                self._routes[b] = None
+                continue
+            try:
+                self._routes[b] = np.asarray(plan(self._graph, cur.t[b, :2], self._goal_t[b, :2]).points, np.float64)
+            except Unreachable as exc:
+                self._routes[b] = None
+                self._events.append(f"body {b}: no route to the goal now ({exc}); following the networks")
+
+    def _hypothesise(self, cur: BodyState, goal_t: np.ndarray, goal_r: np.ndarray, timings: dict) -> LatentMotion:
+        """Ŝ_T in the world: RouteNet's route and PoseNet's poses for the current bodies and goals."""
+        t0 = time.perf_counter()
+        x, frame = tick_inputs(self._scene, cur, goal_t, goal_r, num_points=self.nets.num_points)
+        t1 = time.perf_counter()
+        with torch.no_grad():
+            cond = self.nets.route.encode(x)
+            t_hat, r_hat = self.nets.route.decode(cond)                                  # (B, K, 3), (B, K, 6)
+            out = self.nets.pose.sample(x, cond, t_hat, r_hat, self._generator)
+            tw, rw = to_world(frame, t_hat, r_hat)
+        timings["perception"] += t1 - t0
+        timings["networks"] += time.perf_counter() - t1
+        r6 = np.asarray(rotations.matrix_to_rot6d(rotations.rot6d_to_matrix(rw.double().numpy())))  # orthonormal
+        return LatentMotion(t=tw.double().numpy(), r6=r6, pose=out.pose.double().numpy(),
+                            state_prob=out.state_prob.double().numpy(), phase=out.phase.double().numpy())
+
+    def step(self) -> SynthesisFrame:
+        """One tick: the execution frame of every body (see the module docstring)."""
+        if self._scene is None or self._bodies is None:
+            raise SynthesisError("step before reset: call reset(starts, cloud) first")
+        timings = {"perception": 0.0, "networks": 0.0, "blending": 0.0, "astar": 0.0}
+        lp = self.cfg.loop
+        cur = self._current()
+        prev_exec = None if self._latent is None else self._latent.execution_frame()
+        need = np.array([s == GoalStatus.NONE for s in self._goal_status])
+        if need.any() and lp.sample_goals:
+            t = time.perf_counter()
+            self._sample_goals(cur, need)
+            timings["networks"] += time.perf_counter() - t
+        goal_t = np.where(np.isnan(self._goal_t), cur.t, self._goal_t)                 # no goal: stay
+        goal_r = np.where(np.isnan(self._goal_t[:, :1]), cur.r6, self._goal_r)
+        if self.method == "demos" and self._plan_age >= lp.replan_every:
+            t = time.perf_counter()
+            self._replan(cur)
+            self._plan_age = 0
+            timings["astar"] += time.perf_counter() - t
+        self._plan_age += 1
+
+        if self.method == "concat" and self._latent is not None and self._exec_index < self._latent.horizon - 1:
+            latent = self._latent.shifted(1)                                            # execute the next frame
+            self._exec_index += 1
+        else:
+            hyp = self._hypothesise(cur, goal_t, goal_r, timings)
+            self._hypothesis = hyp
+            t = time.perf_counter()
+            if self.method == "demos":
+                latent = blend(self._latent, hyp, self.cfg.blend)                         # S̈_T
+                if any(r is not None for r in self._routes):
+                    latent = correct_route(latent, self._routes, self.cfg.route,
+                                           start=None if prev_exec is None else prev_exec.t).latent
+            else:
+                latent = hyp                                                            # concat / iterative
+            self._exec_index = 0
+            timings["blending"] += time.perf_counter() - t
+
+        e = latent.execution_frame()
+        joints = self.joints_of.joints(e.t, e.r6, self._bodies.betas, e.pose)
+        if self.method == "demos" and self._joints_prev is not None and prev_exec is not None:
+            t = time.perf_counter()
+            off = no_skating_offset(self._joints_prev, joints, prev_exec.state, prev_exec.phase, e.state, e.phase,
+                                    self.cfg.no_skating.kappa, self.cfg.no_skating.vertical)
+            latent = apply_offset(latent, off)
+            joints = joints + off[:, None, :]
+            e = latent.execution_frame()
+            timings["blending"] += time.perf_counter() - t
+        self._latent = latent
+        self._joints_prev = joints
+        self._check_goals(e.t)
+        events, self._events = self._events, []
+        frame = SynthesisFrame(tick=self._tick, stamp=self._t0 + self._tick / lp.rate_hz,
+                               t=e.t.copy(), r6=e.r6.copy(), latent=e.pose[:, :32].copy(), hand=e.pose[:, 32:].copy(),
+                               body_pose=self.joints_of.body_pose(e.pose), betas=self._bodies.betas.copy(),
+                               joints=joints, state=e.state.copy(), phase=e.phase.copy(), goal_t=self._goal_t.copy(),
+                               goal_status=list(self._goal_status), events=events, timings=timings)
+        self._tick += 1
+        return frame
+
+    def _check_goals(self, t: np.ndarray) -> None:
+        lp = self.cfg.loop
+        for b in range(self.batch):
+            if self._goal_status[b] != GoalStatus.ACTIVE:
+                continue
+            if np.linalg.norm(t[b, :2] - self._goal_t[b, :2]) <= lp.goal_tolerance:
+                self._events.append(f"body {b}: goal reached at tick {self._tick}")
+                if lp.on_goal == "next":
+                    self._goal_status[b] = GoalStatus.NONE
+                    self._goal_t[b] = np.nan
+                else:
+                    self._goal_status[b] = GoalStatus.REACHED
+                self._routes[b] = None
