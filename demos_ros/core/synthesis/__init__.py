@@ -1,0 +1,1 @@
+"""Motion synthesis in a perceived scene: elevation graph, routes and goals (DEMOS §3.3-3.4)."""
