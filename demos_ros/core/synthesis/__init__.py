@@ -1,6 +1,8 @@
-"""Motion synthesis (paper §3.4): the latent motion S̈_T, its time-variant blending with each new
-hypothesis Ŝ_T, the A*-guided route correction and the no-skating translation.
+"""Online DEMOS synthesis (paper §3.3-3.4) in a perceived, changing scene.
 
-Modules: :mod:`.latent` (LatentMotion), :mod:`.blending`, :mod:`.route_correction`,
-:mod:`.no_skating`.  Pure numpy, batch-first (B bodies, K = HORIZON frames), world frame (z up).
+:mod:`.synthesiser` runs the loop (and the paper's two baselines) over B bodies; its parts:
+:mod:`.tick_inputs` (the networks' inputs from a live cloud), :mod:`.latent` (the latent motion
+S̈_T), :mod:`.blending`, :mod:`.route_correction`, :mod:`.no_skating`, :mod:`.elevation_graph`
+(A* routes on the perceived cloud), :mod:`.goals` (goal sampling and checks), :mod:`.body_joints`;
+:mod:`.offline` and :mod:`.cli` synthesise whole motions.  Batch-first, world frame (z up).
 """

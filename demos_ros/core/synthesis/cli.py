@@ -91,7 +91,7 @@ def _floats(text: Optional[str], n: tuple[int, ...], what: str) -> Optional[tupl
     return v
 
 
-def make_source(a: argparse.Namespace, body_model: BodyModel, world: WorldConfig) -> SceneSource:
+def make_source(a: argparse.Namespace, body_model: BodyModel, world: WorldConfig, cfg: SynthesisConfig) -> SceneSource:
     start = _floats(a.start, (3,), "start")
     goal = _floats(a.goal, (2, 3), "goal")
     if a.cloud is not None:
@@ -99,7 +99,7 @@ def make_source(a: argparse.Namespace, body_model: BodyModel, world: WorldConfig
             raise SystemExit("--cloud needs --start X,Y,YAW (where the body stands in the cloud's frame)")
         return cloud_source(read_cloud(a.cloud), start, goal, name=a.cloud.name)
     if a.scene in STATIC_KINDS:
-        return room_source(a.seed, world, a.scene, start, goal)
+        return room_source(a.seed, world, a.scene, start, goal, cfg.graph)
     src = scenario_source(a.scene, a.seed, world, body_model)
     if start is not None or goal is not None:
         log.warning("--start/--goal are ignored for the scenario preset %s (it has its own)", a.scene)
@@ -155,7 +155,7 @@ def main(argv: Optional[Sequence[str]] = None) -> int:
         world = WorldConfig.from_config(a.config)
         body_model = BodyModel.from_config(a.config)
         nets = load_networks(a.weights)
-        source = make_source(a, body_model, world)
+        source = make_source(a, body_model, world, cfg)
         result = synthesise(source, nets, body_model, cfg, a.seconds, a.method, a.seed, a.cloud_every)
     except (CloudFileError, CheckpointError, ConfigError, ScenarioError, NoPathError, Unreachable,
             ElevationGraphError, SynthesisError) as exc:

@@ -21,6 +21,7 @@ from demos_ros.core.perception import PerceptionConfig
 from demos_ros.core.synthesis.blending import BlendConfig
 from demos_ros.core.synthesis.elevation_graph import ElevationGraphConfig
 from demos_ros.core.synthesis.goals import GoalConfig
+from demos_ros.core.synthesis.grounding import GroundingConfig
 from demos_ros.core.synthesis.no_skating import NoSkatingConfig
 from demos_ros.core.synthesis.route_correction import RouteCorrectionConfig
 
@@ -60,13 +61,14 @@ class SynthesisConfig:
     blend: BlendConfig = field(default_factory=BlendConfig)
     route: RouteCorrectionConfig = field(default_factory=RouteCorrectionConfig)
     no_skating: NoSkatingConfig = field(default_factory=NoSkatingConfig)
+    grounding: GroundingConfig = field(default_factory=GroundingConfig)
     graph: ElevationGraphConfig = field(default_factory=ElevationGraphConfig)
     goal: GoalConfig = field(default_factory=GoalConfig)
     perception: PerceptionConfig = field(default_factory=PerceptionConfig)
 
     @classmethod
     def from_config(cls, paths: Iterable[os.PathLike | str] | None = None, **overrides) -> "SynthesisConfig":
-        """Section ``synthesis`` (its keys: loop, blend, route, no_skating, graph, goal) and section
+        """Section ``synthesis`` (its keys: loop, blend, route, no_skating, grounding, graph, goal) and section
         ``perception`` of the config files; ``overrides`` replace whole keys of section ``synthesis``
         (``loop={"on_goal": "next"}`` replaces the file's ``loop`` mapping)."""
         files = list(paths) if paths is not None else shipped_config_files()

@@ -131,7 +131,7 @@ class ElevationGraphConfig:
     """Elevation grid, cell classes, walkability and routing."""
 
     cell: float = 0.2                # c, m, cell side (PerceptionConfig S / M = 8.2 / 41, the paper's BEV bin)
-    half_size: float = 6.0           # m, window half side around the body; 6 m covers a room from anywhere in it
+    half_size: float = 12.0          # m, largest window half side around the body (the synthesiser clips it to the scan)
     max_height: float = 1.9          # m above z_floor: higher points (ceilings, lamps, lintels) are walked under
     step: float = 0.12               # m, FLOOR is |h - z_floor| <= step; largest |Δh| of an edge (not given)
     seat_height: tuple[float, float] = (0.3, 0.6)   # m above z_floor, SEAT surfaces (paper: 0.3-0.6 m idle -> sit)

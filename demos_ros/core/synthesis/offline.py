@@ -25,10 +25,11 @@ from demos_ros.core.procedural.config import MotionConfig
 from demos_ros.core.procedural.pedestrian import Pedestrians
 from demos_ros.core.record import MotionRecord, phase_steps
 from demos_ros.core.synthesis.config import SynthesisConfig
+from demos_ros.core.synthesis.elevation_graph import ElevationGraph, ElevationGraphConfig, plan
 from demos_ros.core.synthesis.synthesiser import GoalStatus, SynthesisFrame, Synthesiser
 from demos_ros.core.world.config import WorldConfig
 from demos_ros.core.world.layout import generate_scene
-from demos_ros.core.world.planner import NoPathError, Planner
+from demos_ros.core.world.planner import NoPathError
 from demos_ros.core.world.scan import sample_scan
 from demos_ros.core.world.scenarios import WITH_PEOPLE, build_scenario
 
@@ -54,28 +55,37 @@ def cloud_source(points: np.ndarray, start, goal=None, name: str = "cloud") -> S
                        lambda t: None if goal is None else tuple(goal), pts)
 
 
-def room_source(seed: int, cfg: WorldConfig = WorldConfig(), kind: str = "room", start=None, goal=None) -> SceneSource:
-    """A procedural scene (scanned like a sensor would) with a start and a goal far apart on its floor
-    (drawn with the world's planner for ``seed`` unless given)."""
+def far_apart(points: np.ndarray, graph_cfg: ElevationGraphConfig, seed: int, start=None, goal=None,
+              name: str = "the cloud") -> tuple[tuple, tuple]:
+    """A start (x, y, yaw) and a goal (x, y) far apart in the largest walkable region of the
+    elevation graph of ``points`` (the graph the synthesiser plans on), facing along the route."""
+    z_floor = float(np.percentile(points[:, 2], 2))
+    lo, hi = np.percentile(points[:, :2], 0.1, axis=0) - 0.5, np.percentile(points[:, :2], 99.9, axis=0) + 0.5
+    graph = ElevationGraph.build(points, (lo + hi) / 2, z_floor, graph_cfg, bounds=(lo, hi))
+    comp = graph.component[graph.component >= 0]
+    if comp.size == 0:
+        raise NoPathError(f"{name}: no walkable floor in the scan; pass --start and --goal")
+    big = np.bincount(comp).argmax()
+    cells = np.argwhere(graph.component == big)                               # (F, 2)
+    rng = np.random.default_rng(seed)
+    xy = graph.centre(cells[rng.choice(len(cells), min(64, len(cells)), replace=False)])   # (S, 2)
+    d = np.linalg.norm(xy[:, None] - xy[None], axis=-1)                       # (S, S)
+    i, j = np.unravel_index(np.argmax(d), d.shape)
+    route = plan(graph, xy[i], xy[j])
+    first = route.points[min(3, len(route.points) - 1)] - route.points[0]
+    yaw = float(np.arctan2(first[1], first[0]))
+    return ((float(xy[i, 0]), float(xy[i, 1]), yaw) if start is None else start,
+            (float(xy[j, 0]), float(xy[j, 1])) if goal is None else goal)
+
+
+def room_source(seed: int, cfg: WorldConfig = WorldConfig(), kind: str = "room", start=None, goal=None,
+                graph_cfg: ElevationGraphConfig = ElevationGraphConfig()) -> SceneSource:
+    """A procedural scene (scanned like a sensor would) with a start and a goal far apart in its
+    largest walkable region (:func:`far_apart`, for ``seed``) unless given."""
     scene = generate_scene(seed, kind, cfg)
     pts = sample_scan(scene, cfg.scan, seed=seed).points.astype(np.float32)
     if start is None or goal is None:
-        planner = Planner.from_scene(scene, cfg.grid, cfg.planner)
-        cells = np.argwhere(planner.free)                                    # (F, 2) free cells
-        if len(cells) < 2:
-            raise NoPathError(f"{scene.scene_id}: no free floor to walk on; pass start and goal")
-        rng = np.random.default_rng(seed)
-        xy = planner.grid.cell_center(cells[rng.choice(len(cells), min(64, len(cells)), replace=False)])
-        d = np.linalg.norm(xy[:, None] - xy[None], axis=-1)                 # (64, 64)
-        for flat in np.argsort(d, axis=None)[::-1][:20]:                     # the farthest pair with a path
-            i, j = np.unravel_index(flat, d.shape)
-            path = planner.try_plan(xy[i], xy[j])
-            if path is not None:
-                break
-        else:
-            raise NoPathError(f"{scene.scene_id}: no path between far-apart free cells; pass start and goal")
-        start = (float(xy[i, 0]), float(xy[i, 1]), float(path.yaw[0])) if start is None else start
-        goal = (float(xy[j, 0]), float(xy[j, 1])) if goal is None else goal
+        start, goal = far_apart(pts, graph_cfg, seed, start, goal, scene.scene_id)
     return cloud_source(pts, start, goal, name=scene.scene_id)
 
 

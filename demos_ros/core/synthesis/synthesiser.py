@@ -19,7 +19,8 @@ One tick T with ``method = "demos"``:
    (velocity spectra, low-pass, M_rot at m = 15), re-planned every ``loop.replan_every`` ticks,
    on a new graph and on a new goal;
 6. no-skating: the anchored part of the execution frame (state and phase) is moved
-   κ = 0.6 of the way back to where it was in the previous execution frame;
+   κ = 0.6 of the way back to where it was in the previous execution frame; then, beyond the
+   paper, stance feet are grounded on the perceived floor (:mod:`.grounding`);
 7. the execution frame S̈_T[0] is output; a body within ``loop.goal_tolerance`` of its goal
    (horizontal distance) reports ``goal reached`` once and then stops there (``on_goal:
    stop``: its goal stays, the networks keep it idle) or gets a new GoalNet goal (``next``).
@@ -44,7 +45,7 @@ import numpy as np
 import torch
 
 from demos_ros.core import rotations
-from demos_ros.core.body.model import BodyModel, BodyParams
+from demos_ros.core.body.model import BodyModel
 from demos_ros.core.constants import NUM_BETAS, NUM_STATES, START_POSE_DIM, AnchorState
 from demos_ros.core.nets.bundle import Networks
 from demos_ros.core.nets.inputs import to_world
@@ -54,8 +55,10 @@ from demos_ros.core.synthesis.config import SynthesisConfig
 from demos_ros.core.synthesis.elevation_graph import ElevationGraph, Unreachable, plan
 from demos_ros.core.synthesis.goals import Goal, check_goal, sample_goal
 from demos_ros.core.synthesis.latent import LatentMotion
-from demos_ros.core.synthesis.no_skating import apply_offset, no_skating_offset
+from demos_ros.core.synthesis.grounding import floor_offset
+from demos_ros.core.synthesis.no_skating import anchor_weights, apply_offset, no_skating_offset
 from demos_ros.core.synthesis.route_correction import correct_route
+from demos_ros.core.synthesis.start_pose import standing_start
 from demos_ros.core.synthesis.tick_inputs import BodyState, TickScene, tick_inputs
 
 __all__ = ["GoalStatus", "METHODS", "SynthesisError", "SynthesisFrame", "Synthesiser"]
@@ -114,8 +117,6 @@ class Synthesiser:
         self.nets, self.cfg, self.method, self.seed = nets, cfg, method, int(seed)
         self.body_model = body_model
         self.joints_of = BodyJoints.build(body_model, nets.prior)
-        with torch.no_grad():                                   # θp of the rest (standing) pose
-            self._rest_latent = nets.prior.encode(torch.zeros(1, 21, 3)).mean[0].numpy().astype(np.float64)
         self._scene: Optional[TickScene] = None
         self._graph: Optional[ElevationGraph] = None
         self._latent: Optional[LatentMotion] = None
@@ -164,12 +165,18 @@ class Synthesiser:
                 raise SynthesisError(f"reset: starts must be finite (B, 3) x, y, yaw, got shape {s.shape}")
             B = len(s)
             b = np.zeros((B, NUM_BETAS)) if betas is None else np.asarray(betas, np.float64).reshape(B, NUM_BETAS)
-            z = self._floor_under(np.asarray(cloud, np.float32), s[:, :2]) + self.standing_pelvis(b)
+            stands = [standing_start(self.body_model, b[i]) for i in range(B)]        # quiet standing per shape
+            with torch.no_grad():
+                latent = self.nets.prior.encode(torch.as_tensor(np.stack([p for p, _ in stands]),
+                                                                dtype=torch.float32)).mean.double().numpy()
+            z = self._floor_under(np.asarray(cloud, np.float32), s[:, :2]) + np.array([h for _, h in stands])
             bodies = BodyState(t=np.concatenate([s[:, :2], z[:, None]], 1), r6=_yaw_r6(s[:, 2]), betas=b,
-                               latent=np.tile(self._rest_latent, (B, 1)), hand=np.zeros((B, 24)),
-                               phase=np.zeros(B))
+                               latent=latent, hand=np.zeros((B, 24)), phase=np.zeros(B))
         self._bodies = bodies
         B = len(bodies)
+        j = self.joints_of.joints(bodies.t, bodies.r6, bodies.betas, np.concatenate([bodies.latent, bodies.hand], 1))
+        feet = anchor_weights()[0]                                                    # (55,) both feet
+        self._foot_height = j[:, :, 2] @ feet - self._floor_under(np.asarray(cloud, np.float32), bodies.t[:, :2])
         self._state0 = np.full(B, int(AnchorState.IDLE))
         self._goal_t = np.full((B, 3), np.nan)
         self._goal_r = np.tile(_yaw_r6(np.zeros(1))[0], (B, 1))
@@ -177,16 +184,6 @@ class Synthesiser:
         self._routes: list[Optional[np.ndarray]] = [None] * B
         self._events: list[str] = []
         self.update_scene(cloud, stamp)
-
-    def standing_pelvis(self, betas: np.ndarray) -> np.ndarray:
-        """(B,) pelvis height above the soles of bodies of shape ``betas`` standing in the rest pose, m."""
-        b = np.asarray(betas, np.float32)
-        B = len(b)
-        with torch.no_grad():
-            out = self.body_model.forward(BodyParams(t=np.zeros((B, 3), np.float32), r=_yaw_r6(np.zeros(B)).astype(np.float32),
-                                                     betas=b, body_pose=np.zeros((B, 21, 3), np.float32),
-                                                     hand_pose=np.zeros((B, 2, 12), np.float32)))
-        return -out.vertices[..., 2].min(-1).values.numpy().astype(np.float64)
 
     @staticmethod
     def _floor_under(cloud: np.ndarray, xy: np.ndarray) -> np.ndarray:
@@ -210,7 +207,11 @@ class Synthesiser:
         self._scene = TickScene.from_points(pts, self.cfg.perception, crop_voxel=lp.crop_voxel)
         centre = self._current().t[0]
         z_floor = float(self._floor_under(pts, centre[None, :2])[0])
-        self._graph = ElevationGraph.build(pts, centre, z_floor, self.cfg.graph)
+        half = self.cfg.graph.half_size                          # the scanned extent, at most half_size around body 0
+        lo = np.maximum(np.percentile(pts[:, :2], 0.1, axis=0) - 0.5, centre[:2] - half)
+        hi = np.minimum(np.percentile(pts[:, :2], 99.9, axis=0) + 0.5, centre[:2] + half)
+        bounds = (lo, np.maximum(hi, lo + self.cfg.graph.cell))
+        self._graph = ElevationGraph.build(pts, centre, z_floor, self.cfg.graph, bounds=bounds)
         self._plan_age = lp.replan_every                        # re-plan at the next tick
 
     def set_goal(self, goals, state_hint: Optional[Sequence] = None) -> list[str]:
@@ -359,6 +360,11 @@ class Synthesiser:
             joints = joints + off[:, None, :]
             e = latent.execution_frame()
             timings["blending"] += time.perf_counter() - t
+        if self.cfg.grounding.enabled:
+            off = floor_offset(joints, e.state, e.phase, self._graph, self._foot_height, self.cfg.grounding.kappa)
+            latent = apply_offset(latent, off)
+            joints = joints + off[:, None, :]
+            e = latent.execution_frame()
         self._latent = latent
         self._joints_prev = joints
         self._check_goals(e.t)

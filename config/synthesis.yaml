@@ -1,0 +1,49 @@
+# Online synthesis (paper §3.4): demos_ros.core.synthesis.config.SynthesisConfig.
+# Every key is documented in demos_ros/core/synthesis/ (config.py LoopConfig, blending.py,
+# route_correction.py, no_skating.py, elevation_graph.py, goals.py). Comments: meaning (paper value).
+synthesis:
+  loop:
+    rate_hz: 30.0              # ticks per second, one executed frame per tick (paper 30 FPS)
+    goal_tolerance: 0.3        # ε, m, horizontal distance at which a goal counts as reached (not given)
+    on_goal: stop              # stop: stay (idle) at the goal; next: GoalNet samples the next goal
+    sample_goals: true         # bodies without a goal get one from GoalNet and the elevation filter F
+    goal_state_from_map: true  # a sampled goal on a seat cell is a sit, on a bed cell a lie
+    replan_every: 15           # ticks between A* re-plans (also on every new cloud and new goal)
+    crop_voxel: 0.05           # m, voxel of the point crop (= dataset.cloud_voxel the networks trained on)
+  blend:
+    nu: 4.0                    # ν of the time-variant blending weight α^ν (paper 4)
+  route:
+    cutoff_hz: 0.5             # low-pass l: velocity-spectrum bins <= this come from the A* path (not given)
+    m: 15                      # frame of the angle between T̈ and T̄ for M_rot (paper 15)
+    min_displacement: 0.05     # m over frames 0..m below which a body counts as standing (not given)
+    min_path_length: 0.05      # m, shorter A* paths correct nothing (not given)
+  no_skating:
+    kappa: 0.6                 # κ, share of the anchored part's drift taken back (paper 0.6)
+    vertical: true             # also take back the vertical drift (a stance foot neither sinks nor floats)
+  grounding:                   # beyond the paper: stance feet grounded on the perceived floor
+    enabled: true
+    kappa: 0.6                 # share of the gap to the floor closed per tick
+  graph:
+    cell: 0.2                  # m, elevation-graph cell (= perception S / M, the paper's BEV bin)
+    half_size: 12.0            # m, largest window half side around the body (clipped to the scan's extent)
+    max_height: 1.9            # m above the floor; higher points (ceilings, lamps, lintels) are walked under
+    step: 0.12                 # m, floor tolerance and largest height step of an edge
+    seat_height: [0.3, 0.6]    # m above the floor, seat surfaces (paper: idle -> sit at 0.3-0.6 m)
+    bed_height: [0.3, 0.7]     # m above the floor, lying surfaces (not given; tables at 0.72+ stay obstacles)
+    bed_size: [1.6, 0.8]       # m, smallest (length, width) of a bed region (not given)
+    body_radius: 0.3           # m, free radius around a walkable cell centre (not given)
+    unknown_blocks: true       # unscanned cells inside the window block like obstacles
+    top_band: 0.03             # m, points this close below a cell's top form its surface
+    min_coverage: 0.5          # share of a cell its top surface must cover to be a sit/lie goal
+    fill_min_known: 6          # a one-cell hole with this many known neighbours on one surface is filled
+    reach: 0.6                 # m, farthest walkable cell from which a body steps onto a seat
+    bed_reach: 1.0             # m, the same for a bed
+    snap_radius: 1.2           # m, a start off walkable floor snaps to the nearest walkable cell within
+    goal_snap_radius: 0.3      # m, a goal next to an obstacle snaps within this, else it is refused
+  goal:
+    sigma_t: 2.0               # σ_t, m, of N(t̂_g, σ_t² I) the goal is drawn from (paper 2)
+    standing_pelvis: 0.92      # m above the floor (procedural generator's median)
+    height_scale: 1.0          # body height / the procedural bodies' height
+    sitting_pelvis: 0.14       # m above the seat top (procedural median)
+    lying_pelvis: 0.12         # m above the mattress top (procedural median)
+    sit_on_beds: true          # sitting goals may also be bed edges no higher than a seat

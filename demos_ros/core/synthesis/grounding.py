@@ -1,0 +1,52 @@
+"""Floor grounding of stance feet: the vertical drift the networks' loop accumulates, taken out.
+
+In training every hypothesis starts from a recorded body; in the loop it starts from the last
+executed frame, so a small bias of RouteNet's vertical prediction (a few mm per frame) adds
+up tick after tick and the body rises off (or sinks into) the floor, and the paper's
+no-skating (:mod:`.no_skating`) only slows it: it anchors a part to where it *was*.  This step,
+beyond the paper, anchors the stance feet to where the floor *is*: while the execution
+frame's state has feet anchored (IDLE: both, LOCOMOTION: the stance foot by phase), the mean
+height of those foot joints is pulled ``kappa`` of the way to the perceived surface under
+them (:meth:`ElevationGraph.height_at`) plus the body's standing foot-joint height; the whole
+latent buffer moves by that vertical offset.  Nothing happens while sitting or lying, off the
+graph or on unknown ground.  Cost: tens of µs (B <= 8).
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from demos_ros.core.synthesis.elevation_graph import ElevationGraph
+from demos_ros.core.synthesis.no_skating import anchor_code, anchor_weights
+
+__all__ = ["GroundingConfig", "floor_offset"]
+
+
+@dataclass(frozen=True)
+class GroundingConfig:
+    """Settings of the floor grounding (not in the paper)."""
+
+    enabled: bool = True     # ground stance feet on the perceived floor each tick
+    kappa: float = 0.6       # share of the gap to the floor closed per tick (as no-skating's κ)
+
+    def __post_init__(self) -> None:
+        if not (np.isfinite(self.kappa) and 0.0 <= self.kappa <= 1.0):
+            raise ValueError(f"GroundingConfig.kappa must lie in [0, 1], got {self.kappa!r}")
+
+
+def floor_offset(joints: np.ndarray, state: np.ndarray, phase: np.ndarray, graph: ElevationGraph,
+                 foot_height: np.ndarray, kappa: float) -> np.ndarray:
+    """(B, 3) vertical offsets (x = y = 0) grounding the stance feet of ``joints (B, 55, 3)``.
+
+    ``foot_height (B,)`` is the mean height of a body's ankle and foot joints above the floor
+    when it stands (from its start pose)."""
+    code = anchor_code(state, phase)                                    # (B,)
+    W = anchor_weights()[code]                                          # (B, 55) mean over anchored joints
+    x = np.einsum("bj,bjc->bc", W, joints)                              # (B, 3) anchored part's mean position
+    surface = graph.height_at(x[:, :2])                                 # (B,) NaN off the graph
+    feet = code <= 2
+    dz = np.where(feet & np.isfinite(surface), kappa * (surface + foot_height - x[:, 2]), 0.0)
+    out = np.zeros((len(code), 3))
+    out[:, 2] = dz
+    return out

@@ -1,0 +1,114 @@
+"""The DEMOS loop and its baselines (`demos_ros.core.synthesis.synthesiser`), with tiny untrained networks.
+
+What these tests hold is the loop's contract, whatever the weights: shapes and determinism,
+the baselines' definitions, goal checks reported instead of walked into, feet kept on the floor.
+"""
+import numpy as np
+import pytest
+import torch
+
+from demos_ros.core.body.model import BodyModel
+from demos_ros.core.body.prior import VPoser
+from demos_ros.core.nets.bundle import Networks
+from demos_ros.core.nets.goalnet import GoalNet
+from demos_ros.core.nets.posenet import PoseNet
+from demos_ros.core.nets.routenet import RouteNet
+from demos_ros.core.synthesis.config import SynthesisConfig
+from demos_ros.core.synthesis.grounding import GroundingConfig
+from demos_ros.core.synthesis.synthesiser import GoalStatus, SynthesisError, Synthesiser
+from nets_samples import tiny_config
+from synthesis_scenes import BOX, furnished_cloud
+
+UNGROUNDED = SynthesisConfig(grounding=GroundingConfig(enabled=False))   # the baselines as the paper has them
+START = (-1.5, 0.0, 0.0)          # x, y, yaw on the furnished floor, BOX ahead at x 0.4..1.0
+
+
+@pytest.fixture(scope="module")
+def parts():
+    torch.manual_seed(0)
+    cfg = tiny_config()
+    nets = Networks("tiny", None, GoalNet.build(cfg).eval(), RouteNet.build(cfg).eval(), PoseNet.build(cfg).eval(),
+                    VPoser(num_neurons=32).eval())
+    return nets, BodyModel.from_config(), furnished_cloud()
+
+
+def _run(parts, method="demos", seed=0, ticks=12, goal=(2.0, -1.0), starts=(START,), cfg=SynthesisConfig()):
+    nets, body, cloud = parts
+    s = Synthesiser(nets, body, cfg, method=method, seed=seed)
+    s.reset(np.asarray(starts), cloud)
+    reasons = s.set_goal([goal] * len(starts)) if goal is not None else None
+    return s, reasons, [s.step() for _ in range(ticks)]
+
+
+def test_every_tick_gives_a_full_finite_body_for_every_body(parts):
+    s, reasons, frames = _run(parts, starts=(START, (-0.8, 2.4, 0.5)))
+    assert reasons == ["", ""]
+    f = frames[-1]
+    assert f.t.shape == (2, 3) and f.joints.shape == (2, 55, 3) and f.body_pose.shape == (2, 21, 3)
+    assert f.latent.shape == (2, 32) and f.hand.shape == (2, 24) and f.state.shape == (2,)
+    for name in ("t", "r6", "joints", "body_pose", "phase"):
+        assert np.isfinite(getattr(f, name)).all(), name
+    assert s.latent.t.shape == (2, 60, 3) and s.hypothesis.t.shape == (2, 60, 3)
+    assert [fr.tick for fr in frames] == list(range(12))
+    assert set(f.timings) == {"perception", "networks", "blending", "astar"}
+
+
+def test_the_same_seed_gives_the_same_motion_and_another_seed_another(parts):
+    a = _run(parts, seed=3)[2]
+    b = _run(parts, seed=3)[2]
+    c = _run(parts, seed=4)[2]
+    assert all(np.array_equal(x.t, y.t) and np.array_equal(x.latent, y.latent) for x, y in zip(a, b))
+    assert not np.allclose(a[-1].latent, c[-1].latent)
+
+
+def test_concat_executes_one_hypothesis_frame_by_frame(parts):
+    s, _, frames = _run(parts, method="concat", ticks=5, cfg=UNGROUNDED)
+    hyp = s.hypothesis                                    # made at tick 0, not since
+    for k, f in enumerate(frames):
+        assert np.allclose(f.t[0], hyp.t[0, k]) and np.allclose(f.latent[0], hyp.pose[0, k, :32])
+
+
+def test_iterative_executes_the_first_frame_of_each_new_hypothesis(parts):
+    s, _, frames = _run(parts, method="iterative", ticks=3, cfg=UNGROUNDED)
+    f = frames[-1]
+    assert np.allclose(f.t[0], s.hypothesis.t[0, 0]) and np.allclose(f.latent[0], s.hypothesis.pose[0, 0, :32])
+
+
+def test_demos_blends_the_buffer_with_each_hypothesis(parts):
+    s, _, frames = _run(parts, ticks=4)
+    # the last frame of the buffer is the hypothesis' (α^ν = 0 there) up to the rigid route correction
+    d_buf = np.linalg.norm(np.diff(s.latent.t[0, :, :2], axis=0), axis=-1)
+    d_hyp = np.linalg.norm(np.diff(s.hypothesis.t[0, :, :2], axis=0), axis=-1)
+    assert np.allclose(d_buf[-1], d_hyp[-1], atol=1e-6)
+
+
+def test_a_goal_inside_an_obstacle_or_at_nan_is_refused_and_reported(parts):
+    box_centre = ((BOX[0][0] + BOX[1][0]) / 2, (BOX[0][1] + BOX[1][1]) / 2)
+    s, reasons, frames = _run(parts, goal=box_centre, ticks=1)
+    assert reasons[0] and s._goal_status[0] == GoalStatus.REFUSED
+    assert any("goal refused" in e for e in frames[0].events)
+    assert s.set_goal([(np.nan, 1.0)])[0]
+
+
+def test_without_a_goal_goalnet_samples_one_on_walkable_floor(parts):
+    s, _, frames = _run(parts, goal=None, ticks=1)
+    assert frames[0].goal_status[0] == GoalStatus.ACTIVE
+    assert any("sampled goal" in e for e in frames[0].events)
+    g = frames[0].goal_t[0]
+    assert np.isfinite(g).all() and s.graph.class_at(g[None, :2])[0] in (1, 2, 3)   # FLOOR, SEAT or BED
+
+
+def test_calls_out_of_order_and_bad_input_are_clear_errors(parts):
+    nets, body, cloud = parts
+    s = Synthesiser(nets, body, SynthesisConfig())
+    with pytest.raises(SynthesisError, match="reset"):
+        s.step()
+    with pytest.raises(SynthesisError, match="method"):
+        Synthesiser(nets, body, SynthesisConfig(), method="teleport")
+    with pytest.raises(SynthesisError, match="starts"):
+        s.reset(np.array([[0.0, np.nan, 0.0]]), cloud)
+    s.reset(np.asarray([START]), cloud)
+    with pytest.raises(SynthesisError, match="cloud"):
+        s.update_scene(np.zeros((0, 3)))
+    with pytest.raises(SynthesisError, match="2 goals"):
+        s.set_goal([(1.0, 1.0), (2.0, 2.0)])
