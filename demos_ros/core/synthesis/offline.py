@@ -31,6 +31,7 @@ from demos_ros.core.world.config import WorldConfig
 from demos_ros.core.world.layout import generate_scene
 from demos_ros.core.world.planner import NoPathError
 from demos_ros.core.world.scan import sample_scan
+from demos_ros.core.world.scene import Scene
 from demos_ros.core.world.scenarios import WITH_PEOPLE, build_scenario
 
 __all__ = ["SceneSource", "SynthesisResult", "cloud_source", "room_source", "scenario_source", "synthesise"]
@@ -46,6 +47,7 @@ class SceneSource:
     goal_at: Callable[[float], Optional[tuple]]           # t (s) -> (x, y[, yaw]) or None (GoalNet samples)
     static_points: Optional[np.ndarray] = None            # (N, 3) the static part (for pictures)
     obstacles: list = field(default_factory=list)         # moving obstacles (world.dynamic), for metrics
+    scene: Optional[Scene] = None                         # the procedural scene (its SDF), for metrics
 
 
 def cloud_source(points: np.ndarray, start, goal=None, name: str = "cloud") -> SceneSource:
@@ -86,7 +88,9 @@ def room_source(seed: int, cfg: WorldConfig = WorldConfig(), kind: str = "room",
     pts = sample_scan(scene, cfg.scan, seed=seed).points.astype(np.float32)
     if start is None or goal is None:
         start, goal = far_apart(pts, graph_cfg, seed, start, goal, scene.scene_id)
-    return cloud_source(pts, start, goal, name=scene.scene_id)
+    src = cloud_source(pts, start, goal, name=scene.scene_id)
+    src.scene = scene
+    return src
 
 
 def scenario_source(name: str, seed: int = 0, cfg: WorldConfig = WorldConfig(),
@@ -98,7 +102,7 @@ def scenario_source(name: str, seed: int = 0, cfg: WorldConfig = WorldConfig(),
     sc = build_scenario(name, seed, cfg, people=people)
     static = sample_scan(sc.scene, cfg.scan, seed=seed).points.astype(np.float32)
     dyn = sc.dynamic(static)
-    return SceneSource(name, dyn.cloud_at, sc.start, sc.goal_at, static, list(sc.obstacles))
+    return SceneSource(name, dyn.cloud_at, sc.start, sc.goal_at, static, list(sc.obstacles), sc.scene)
 
 
 @dataclass

@@ -98,6 +98,7 @@ class SynthesisFrame:
     phase: np.ndarray               # (B,) p̂ in [0, 1)
     goal_t: np.ndarray              # (B, 3) current goal pelvis position (NaN: none)
     goal_status: list[GoalStatus]   # per body
+    plan_t: np.ndarray = None       # (B, K, 3) the planned route: pelvis positions of the latent buffer S̈_T
     events: list[str] = field(default_factory=list)          # "body 0: goal reached", refusals...
     timings: dict[str, float] = field(default_factory=dict)  # s spent in perception, networks, blending, astar
 
@@ -373,7 +374,8 @@ class Synthesiser:
                                t=e.t.copy(), r6=e.r6.copy(), latent=e.pose[:, :32].copy(), hand=e.pose[:, 32:].copy(),
                                body_pose=self.joints_of.body_pose(e.pose), betas=self._bodies.betas.copy(),
                                joints=joints, state=e.state.copy(), phase=e.phase.copy(), goal_t=self._goal_t.copy(),
-                               goal_status=list(self._goal_status), events=events, timings=timings)
+                               goal_status=list(self._goal_status), plan_t=latent.t.copy(), events=events,
+                               timings=timings)
         self._tick += 1
         return frame
 
