@@ -207,10 +207,11 @@ class Synthesiser:
         lp = self.cfg.loop
         self._scene = TickScene.from_points(pts, self.cfg.perception, crop_voxel=lp.crop_voxel)
         centre = self._current().t[0]
-        z_floor = float(self._floor_under(pts, centre[None, :2])[0])
+        sub = pts[:: max(1, len(pts) // 20000)]                  # ≤ 20 k points for the percentiles (ms, not 10s of ms)
+        z_floor = float(self._floor_under(sub, centre[None, :2])[0])
         half = self.cfg.graph.half_size                          # the scanned extent, at most half_size around body 0
-        lo = np.maximum(np.percentile(pts[:, :2], 0.1, axis=0) - 0.5, centre[:2] - half)
-        hi = np.minimum(np.percentile(pts[:, :2], 99.9, axis=0) + 0.5, centre[:2] + half)
+        lo = np.maximum(np.percentile(sub[:, :2], 0.1, axis=0) - 0.5, centre[:2] - half)
+        hi = np.minimum(np.percentile(sub[:, :2], 99.9, axis=0) + 0.5, centre[:2] + half)
         bounds = (lo, np.maximum(hi, lo + self.cfg.graph.cell))
         self._graph = ElevationGraph.build(pts, centre, z_floor, self.cfg.graph, bounds=bounds)
         self._plan_age = lp.replan_every                        # re-plan at the next tick
