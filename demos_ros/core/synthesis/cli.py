@@ -16,7 +16,9 @@ of ``--seed``, start and goal far apart on its floor unless given); ``--cloud`` 
     motion.mp4      the body in the scene (every ``--every``-th frame; needs imageio-ffmpeg)
     summary.json    goal reached, time to goal, refused goals, events, per-tick time p50/p99 by part
 
-A bad file, an unreachable start or goal, or bad weights is one error line and exit status 2.
+Numbers that start with a minus sign go after ``=`` (``--start=-1.5,0,0``), as argparse would
+read ``-1.5,0,0`` as an option.  A bad file, an unreachable start, or bad weights is one error
+line and exit status 2; a refused goal is logged and listed in ``summary.json``.
 """
 from __future__ import annotations
 

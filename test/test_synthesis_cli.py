@@ -1,0 +1,84 @@
+"""`python -m demos_ros.core.synthesis`: scans from files, procedural rooms, outputs, bad input."""
+import json
+
+import numpy as np
+import open3d as o3d
+import pytest
+import torch
+
+from demos_ros.core.body.prior import VPoser
+from demos_ros.core.nets import bundle
+from demos_ros.core.nets.checkpoint import save_network
+from demos_ros.core.nets.goalnet import GoalNet
+from demos_ros.core.nets.posenet import PoseNet
+from demos_ros.core.nets.routenet import RouteNet
+from demos_ros.core.synthesis import cli
+from nets_samples import tiny_config
+from synthesis_scenes import furnished_cloud
+
+
+@pytest.fixture(scope="module")
+def weights(tmp_path_factory):
+    torch.manual_seed(0)
+    d = tmp_path_factory.mktemp("weights")
+    cfg = tiny_config()
+    save_network(GoalNet.build(cfg), d / bundle.GOAL_FILE)
+    save_network(RouteNet.build(cfg), d / bundle.ROUTE_FILE)
+    save_network(PoseNet.build(cfg), d / bundle.POSE_FILE)
+    torch.save(VPoser(num_neurons=32).state_dict(), d / bundle.PRIOR_FILE)
+    return d
+
+
+@pytest.fixture(scope="module")
+def scans(tmp_path_factory):
+    d = tmp_path_factory.mktemp("scans")
+    pts = furnished_cloud()
+    np.save(d / "room.npy", pts)
+    pcd = o3d.geometry.PointCloud(o3d.utility.Vector3dVector(pts.astype(np.float64)))
+    o3d.io.write_point_cloud(str(d / "room.ply"), pcd)
+    o3d.io.write_point_cloud(str(d / "room.pcd"), pcd)
+    (d / "broken.ply").write_text("ply\nformat ascii 1.0\nelement vertex 3\nend_header\n1 2\n")
+    np.save(d / "flat.npy", np.zeros((10, 2)))
+    return d
+
+
+@pytest.mark.parametrize("name", ["room.npy", "room.ply", "room.pcd"])
+def test_a_scan_file_gives_a_motion_a_record_and_a_summary(weights, scans, tmp_path, name, capsys):
+    out = tmp_path / "out"
+    rc = cli.main(["--cloud", str(scans / name), "--start=-1.5,0,0", "--goal=2,-1", "--seconds", "0.5",
+                   "--weights", str(weights), "--out", str(out), "--no-video"])
+    assert rc == 0 and "wrote" in capsys.readouterr().out
+    rec = np.load(out / "motion.npz")
+    assert rec["t"].shape == (15, 3) and rec["body_pose"].shape == (15, 21, 3) and rec["joints"].shape == (15, 55, 3)
+    s = json.loads((out / "summary.json").read_text())
+    assert s["ticks"] == 15 and s["method"] == "demos" and s["goal"] == [2.0, -1.0] and not s["refused_goals"]
+    assert set(s["parts_ms"]) == {"perception", "networks", "blending", "astar"}
+
+
+def test_an_unreachable_goal_is_reported_in_the_summary(weights, scans, tmp_path):
+    out = tmp_path / "out"
+    assert cli.main(["--cloud", str(scans / "room.npy"), "--start=-1.5,0,0", "--goal", "0.7,0", "--seconds", "0.2",
+                     "--weights", str(weights), "--out", str(out), "--no-video", "--method", "concat"]) == 0
+    s = json.loads((out / "summary.json").read_text())
+    assert s["refused_goals"] and "obstacle" in s["refused_goals"][0] and not s["goal_reached"]
+
+
+@pytest.mark.parametrize("name, words", [("missing.ply", "does not exist"), ("broken.ply", "broken.ply"),
+                                         ("flat.npy", "(N, 3)"), ("room.txt", "does not exist")])
+def test_a_bad_scan_file_is_one_error_naming_it(weights, scans, tmp_path, caplog, name, words):
+    rc = cli.main(["--cloud", str(scans / name), "--start", "0,0,0", "--weights", str(weights),
+                   "--out", str(tmp_path / "o"), "--no-video"])
+    assert rc == 2 and words in caplog.text
+
+
+def test_missing_weights_are_one_error_naming_the_file(scans, tmp_path, caplog):
+    rc = cli.main(["--cloud", str(scans / "room.npy"), "--start", "0,0,0", "--weights", str(tmp_path / "none"),
+                   "--out", str(tmp_path / "o"), "--no-video"])
+    assert rc == 2 and str(tmp_path / "none") in caplog.text
+
+
+def test_a_procedural_room_renders_a_video(weights, tmp_path):
+    out = tmp_path / "room"
+    assert cli.main(["--scene", "room", "--seed", "1", "--seconds", "0.3", "--weights", str(weights),
+                     "--out", str(out), "--every", "3"]) == 0
+    assert (out / "motion.mp4").stat().st_size > 0
