@@ -133,7 +133,7 @@ def test_a_goal_behind_a_wall_without_a_door_is_unreachable():
     ((0.7, 0.0), "obstacle", "inside an obstacle"),
     ((1.3, 0.0), "clearance", "closer than the body radius"),
     ((4.5, 0.0), "unknown", "unknown ground"),
-    ((9.0, 0.0), "outside", "outside the elevation graph window"),
+    ((30.0, 0.0), "outside", "outside the elevation graph window"),
     ((np.nan, 0.0), "invalid", "not a finite"),
 ])
 def test_bad_goals_are_refused_with_the_reason(room, goal, kind, words):

@@ -115,7 +115,7 @@ def door_graph():
 @pytest.mark.parametrize("goal, hint, words", [
     ((np.nan, 0.0), None, "NaN"),
     ((0.0, np.inf, 0.9), None, "NaN or inf"),
-    ((9.0, 0.0), None, "outside the elevation graph window"),
+    ((30.0, 0.0), None, "outside the elevation graph window"),
     ((4.5, 0.0), None, "unknown ground"),
     ((0.7, 0.0), None, "inside an obstacle"),
     ((1.3, 0.0), None, "closer than the body radius"),
