@@ -8,9 +8,9 @@ model, networks, synthetic world) without ROS:
 
     pip install .            # core only; demos_ros.msg / demos_ros.ros need the ROS build
 
-It installs the demos_ros Python package and the default config files
-(share/demos_ros/config), with the dependencies pinned in
-requirements-core.txt.
+It installs the demos_ros Python package with the shipped network weights
+(demos_ros/weights) and the default config files (share/demos_ros/config),
+with the dependencies pinned in requirements-core.txt.
 """
 from pathlib import Path
 
@@ -42,6 +42,7 @@ setup(
     license="Apache-2.0",
     python_requires=">=3.11",
     packages=find_packages(include=["demos_ros", "demos_ros.*"]),
+    package_data={"demos_ros": ["weights/*.pt", "weights/SHA256SUMS", "weights/*.json", "weights/*.md"]},
     data_files=[("share/demos_ros/config", sorted(str(p.relative_to(HERE)) for p in (HERE / "config").glob("*.yaml")))],
     install_requires=[r for r in CORE if name_of(r) not in TEST_REQUIREMENTS],
     extras_require={"test": [r for r in CORE if name_of(r) in TEST_REQUIREMENTS]},

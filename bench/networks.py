@@ -2,10 +2,10 @@
 
     .venv/bin/python bench/networks.py [--json PATH] [--batches 1 8] [--rounds 3] [--no-compile] [--quick]
 
-On one torch thread, with GoalNet, RouteNet and PoseNet built from the
-``config/nets.yaml`` defaults and **untrained** weights (``torch.manual_seed(0)``;
-the cost of a forward does not depend on the weights' values), for batch 1
-and batch 8:
+On one torch thread, with the shipped GoalNet, RouteNet and PoseNet
+(``demos_ros/weights``; without them, untrained networks of the
+``config/nets.yaml`` defaults, ``torch.manual_seed(0)``: the cost of a
+forward does not depend on the weights' values), for batch 1 and batch 8:
 
 * **tick** = ``hypothesise``: RouteNet's condition features (scene feature
   f_s = f_p ⊕ f_a ⊕ f_b and the start-goal LSTM f_g, computed once and shared
@@ -71,6 +71,8 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1]))  # run from a sourc
 from _report import emit_json  # noqa: E402  (bench/_report.py)
 from demos_ros.core import rotations  # noqa: E402
 from demos_ros.core.constants import NUM_BETAS, START_POSE_DIM  # noqa: E402
+from demos_ros.core.nets.bundle import load_networks  # noqa: E402
+from demos_ros.core.nets.checkpoint import CheckpointError  # noqa: E402
 from demos_ros.core.nets.config import NetsConfig  # noqa: E402
 from demos_ros.core.nets.encoders import PointEncoder  # noqa: E402
 from demos_ros.core.nets.goalnet import GoalNet  # noqa: E402
@@ -80,6 +82,7 @@ from demos_ros.core.nets.posenet import MixtureOfExperts, PoseNet  # noqa: E402
 from demos_ros.core.nets.routenet import RouteNet  # noqa: E402
 
 torch.set_num_threads(1)
+torch.set_flush_denormal(True)   # as the synthesis entry points do: subnormal floats cost ~5 % of a tick
 
 INPUT_NAMES = ("r0", "betas", "start_pose", "phase0", "goal_t", "goal_r", "sap", "sap_mask", "bep", "bep_mask",
                "points", "points_mask")
@@ -108,6 +111,14 @@ def tick_inputs(cfg: NetsConfig, B: int, seed: int = 0) -> NetInputs:
 
 
 def build_networks(cfg: NetsConfig) -> tuple[RouteNet, PoseNet, GoalNet]:
+    """The shipped networks (demos_ros/weights) when they load and match ``cfg``, else untrained ones
+    of ``cfg`` (a forward costs the same whatever the weights' values)."""
+    try:
+        nets = load_networks()
+        if nets.route.config == cfg:
+            return nets.route, nets.pose, nets.goal
+    except CheckpointError:
+        pass
     torch.manual_seed(0)                                    # untrained weights: timing only
     route = RouteNet.build(cfg).eval()
     pose = PoseNet.build(cfg, *route.condition_dim).eval()
@@ -266,6 +277,14 @@ def _reset_peak_rss() -> bool:
         return False
 
 
+def _shipped_loads() -> bool:
+    try:
+        load_networks()
+        return True
+    except CheckpointError:
+        return False
+
+
 def memory_child(B: int) -> dict:
     """In a fresh process: peak RSS of the first eager tick and of 20 steady ticks over the RSS before them."""
     cfg = NetsConfig.from_config()
@@ -390,7 +409,8 @@ def main() -> None:
     route, pose, goal = nets
     count = lambda m: sum(p.numel() for p in m.parameters())  # noqa: E731
     out: dict = {"torch": torch.__version__, "torch_threads": torch.get_num_threads(),
-                 "weights": "untrained (torch.manual_seed(0)), config/nets.yaml defaults",
+                 "weights": ("shipped (demos_ros/weights)" if getattr(route, "config", None) == cfg and
+                             _shipped_loads() else "untrained (torch.manual_seed(0)), config/nets.yaml defaults"),
                  "parameters": {"RouteNet": count(route), "PoseNet": count(pose), "GoalNet": count(goal)},
                  "scene_inputs": {"sap": list(cfg.scene.sap_shape), "bep": cfg.scene.bep_size,
                                   "points": cfg.scene.num_points},
@@ -410,7 +430,7 @@ def main() -> None:
 
     p = out["parameters"]
     print(f"networks: RouteNet {p['RouteNet'] / 1e6:.2f} M, PoseNet {p['PoseNet'] / 1e6:.2f} M, GoalNet "
-          f"{p['GoalNet'] / 1e6:.2f} M parameters (untrained, config/nets.yaml); torch {out['torch']}, 1 thread; "
+          f"{p['GoalNet'] / 1e6:.2f} M parameters ({out['weights']}); torch {out['torch']}, 1 thread; "
           f"load average {out['load_average_start'][0]:.2f} -> {out['load_average_end'][0]:.2f}")
     print()
     print("| path | batch | p50 ms | p99 ms | round p50s ms | ratio to eager | target |")

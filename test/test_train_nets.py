@@ -222,5 +222,10 @@ def test_ship_writes_a_float16_set_with_checksums_that_loads(trained, tmp_path, 
         for (ka, va), (kb, vb) in zip(a.state_dict().items(), b.state_dict().items()):
             assert ka == kb and torch.allclose(va.float(), vb.float(), atol=1e-2, rtol=1e-2)
     assert torch.load(dst / "prior.pt", weights_only=True)["encoder_net.2.weight"].dtype == torch.float16
+    # with --data the set names the data in words, not the training machine's paths
+    labelled = tmp_path / "labelled"
+    assert cli.main(["ship", "--from", str(trained), "--to", str(labelled), "--data", "two synthetic scenes"]) == 0
+    text = (labelled / "training.json").read_text() + str(read_checkpoint(labelled / "posenet.pt")["meta"])
+    assert "two synthetic scenes" in text and str(trained.parent) not in text
     # shipping into the training directory itself is refused
     assert cli.main(["ship", "--from", str(trained), "--to", str(trained)]) == 2

@@ -5,7 +5,7 @@
     python -m demos_ros.core.train posenet --dataset DIR --out CKPT_DIR [--prior CKPT] [--routenet CKPT]
     python -m demos_ros.core.train all --dataset DIR --out CKPT_DIR [--prior CKPT]   # prior, GoalNet, RouteNet, PoseNet
     python -m demos_ros.core.train all --dataset DIR --out CKPT_DIR --prior CKPT --variant backbone|abs|sap|bep
-    python -m demos_ros.core.train ship --from CKPT_DIR --to demos_ros/weights      # float16 + SHA256SUMS
+    python -m demos_ros.core.train ship --from CKPT_DIR --to demos_ros/weights [--data TEXT]   # float16 + SHA256SUMS
     torchrun --standalone --nproc-per-node 2 -m demos_ros.core.train prior --dataset DIR --out CKPT_DIR
 
 Settings come from section ``train`` of the config files (``--config``,
@@ -192,7 +192,7 @@ def _run_all(a: argparse.Namespace, cfg: TrainConfig, procs: Processes) -> int:
 # -- ship ------------------------------------------------------------------------
 def _run_ship(a: argparse.Namespace) -> int:
     try:
-        nets = ship.ship(a.source, a.to)
+        nets = ship.ship(a.source, a.to, a.data)
     except CheckpointError as exc:
         log.error("%s", exc)
         return 2
@@ -228,6 +228,7 @@ def build_parser() -> argparse.ArgumentParser:
     p = sub.add_parser("ship", help="write a trained set as float16 weights with SHA256SUMS and training.json")
     p.add_argument("--from", dest="source", type=Path, required=True, help="training directory (train all --out)")
     p.add_argument("--to", type=Path, required=True, help="directory to write (e.g. demos_ros/weights)")
+    p.add_argument("--data", default=None, help="the training data in words (replaces the recorded local paths)")
     p.set_defaults(func=_run_ship, standalone=True)
     return ap
 

@@ -25,7 +25,7 @@ from __future__ import annotations
 import json
 import os
 from pathlib import Path
-from typing import Any
+from typing import Any, Optional
 
 import torch
 
@@ -55,19 +55,25 @@ def _losses(src: Path, name: str) -> dict[str, Any]:
             "first": pick(history[0]), "last": pick(history[-1])}
 
 
-def ship(src: os.PathLike | str, dst: os.PathLike | str) -> Networks:
-    """Write the float16 set of training directory ``src`` into ``dst`` (see the module docstring)."""
+def ship(src: os.PathLike | str, dst: os.PathLike | str, data: Optional[str] = None) -> Networks:
+    """Write the float16 set of training directory ``src`` into ``dst`` (see the module docstring).
+
+    ``data`` describes the training data in words (e.g. the generate command); it replaces the
+    local paths of the dataset, the prior and ``src`` that the checkpoints recorded, so that a
+    published set names no machine's directories."""
     src, dst = Path(src), Path(dst)
     if src.resolve() == dst.resolve():
         raise CheckpointError(f"ship: --from and --to are the same directory ({src}); ship into another one")
     dst.mkdir(parents=True, exist_ok=True)
-    record: dict[str, Any] = {"source": str(src), "networks": {}}
+    record: dict[str, Any] = {"source": str(src) if data is None else data, "networks": {}}
     for name, (file, cls) in _NETS.items():
         ck = read_checkpoint(src / file)
         if ck["kind"] != cls.__name__:
             raise CheckpointError(f"{src / file}: holds a {ck['kind']}, not a {cls.__name__}")
         net = cls.from_checkpoint(src / file)
-        meta = ck["meta"]
+        meta = dict(ck["meta"])
+        if data is not None:
+            meta.update(dataset=data, prior=f"{PRIOR_FILE} of this set")
         save_network(net, dst / file, ck["config"], half=True, meta=meta)
         record["networks"][name] = {"parameters": sum(p.numel() for p in net.parameters()),
                                     "bytes": (dst / file).stat().st_size,
@@ -80,6 +86,8 @@ def ship(src: os.PathLike | str, dst: os.PathLike | str) -> Networks:
                        "bytes": (dst / PRIOR_FILE).stat().st_size, **_losses(src, "prior")}
     if (src / "prior_eval.json").is_file():
         record["prior"]["eval"] = json.loads((src / "prior_eval.json").read_text())
+        if data is not None:
+            record["prior"]["eval"]["dataset"] = data
     (dst / RECORD_FILE).write_text(json.dumps(record, indent=1) + "\n")
     write_manifest(dst)
     return load_networks(dst)
