@@ -146,6 +146,7 @@ def main() -> int:
     ap.add_argument("--weights", type=Path, default=None)
     a = ap.parse_args()
     torch.set_num_threads(1)
+    torch.set_flush_denormal(True)       # subnormal floats slow the networks' CPU kernels
     world, cfg, body_model = WorldConfig.from_config(), SynthesisConfig.from_config(), BodyModel.from_config()
     nets = load_networks(a.weights)
     scenes = ["room"] + sorted(SCENARIOS)

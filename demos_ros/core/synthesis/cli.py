@@ -152,6 +152,7 @@ def main(argv: Optional[Sequence[str]] = None) -> int:
     logging.basicConfig(level=logging.INFO, format="%(levelname)s %(name)s: %(message)s")
     a = build_parser().parse_args(argv)
     torch.set_num_threads(1)
+    torch.set_flush_denormal(True)       # subnormal floats slow the networks' CPU kernels
     try:
         cfg = SynthesisConfig.from_config(a.config)
         world = WorldConfig.from_config(a.config)

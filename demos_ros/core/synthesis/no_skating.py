@@ -32,6 +32,7 @@ B = 8 (mostly the validation of the new LatentMotion).
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import Optional
 
 import numpy as np
 
@@ -52,6 +53,11 @@ class NoSkatingConfig:
     # Apply the vertical component of the translation too (the paper's translation is 3-D):
     # keeps a stance foot on its floor and a seated pelvis on its seat.
     vertical: bool = True
+    # m, beyond the paper: an anchored foot counts only while its ankle and foot joints are within
+    # this of their standing height above the perceived floor (a predicted phase that disagrees
+    # with the predicted poses would otherwise anchor the swinging foot and pull the body back);
+    # None turns the check off.
+    planted_margin: Optional[float] = 0.03
 
     def __post_init__(self) -> None:
         if not (np.isfinite(self.kappa) and 0.0 <= self.kappa <= 1.0):

@@ -56,7 +56,7 @@ from demos_ros.core.synthesis.elevation_graph import ElevationGraph, Unreachable
 from demos_ros.core.synthesis.goals import Goal, check_goal, sample_goal
 from demos_ros.core.synthesis.latent import LatentMotion
 from demos_ros.core.synthesis.grounding import floor_offset
-from demos_ros.core.synthesis.no_skating import anchor_weights, apply_offset, no_skating_offset
+from demos_ros.core.synthesis.no_skating import anchor_code, anchor_weights, apply_offset, no_skating_offset
 from demos_ros.core.synthesis.route_correction import correct_route
 from demos_ros.core.synthesis.start_pose import standing_start
 from demos_ros.core.synthesis.tick_inputs import BodyState, TickScene, tick_inputs
@@ -356,8 +356,11 @@ class Synthesiser:
         joints = self.joints_of.joints(e.t, e.r6, self._bodies.betas, e.pose)
         if self.method == "demos" and self._joints_prev is not None and prev_exec is not None:
             t = time.perf_counter()
+            ns = self.cfg.no_skating
             off = no_skating_offset(self._joints_prev, joints, prev_exec.state, prev_exec.phase, e.state, e.phase,
-                                    self.cfg.no_skating.kappa, self.cfg.no_skating.vertical)
+                                    ns.kappa, ns.vertical)
+            if ns.planted_margin is not None:
+                off = off * self._planted(joints, e.state, e.phase, ns.planted_margin)[:, None]
             latent = apply_offset(latent, off)
             joints = joints + off[:, None, :]
             e = latent.execution_frame()
@@ -379,6 +382,14 @@ class Synthesiser:
                                timings=timings)
         self._tick += 1
         return frame
+
+    def _planted(self, joints: np.ndarray, state: np.ndarray, phase: np.ndarray, margin: float) -> np.ndarray:
+        """(B,) False where the anchored part is a foot that is not on the perceived floor."""
+        code = anchor_code(state, phase)                                              # (B,)
+        x = np.einsum("bj,bjc->bc", anchor_weights()[code], joints)                   # (B, 3)
+        above = x[:, 2] - self._graph.height_at(x[:, :2])                             # NaN off the graph
+        feet = code <= 2
+        return ~feet | ~(above > self._foot_height + margin)
 
     def _check_goals(self, t: np.ndarray) -> None:
         lp = self.cfg.loop
