@@ -46,6 +46,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1]))  # run from a sourc
 from _report import emit_json  # noqa: E402
 from demos_ros.core.body.model import BodyModel, BodyParams  # noqa: E402
 from demos_ros.core.nets.bundle import load_networks  # noqa: E402
+from demos_ros.core.synthesis.cli import render_motion  # noqa: E402
 from demos_ros.core.synthesis.config import SynthesisConfig  # noqa: E402
 from demos_ros.core.synthesis.offline import room_source, scenario_source, synthesise  # noqa: E402
 from demos_ros.core.synthesis.synthesiser import METHODS  # noqa: E402
@@ -171,7 +172,6 @@ def main() -> int:
                       f"coll {m['collision_frames']:3d} skate95 {m['skating_p95_cm']:.1f} cm step {m['max_joint_step_cm']:.1f} cm "
                       f"tick {m['tick_ms']['p50']:.1f}/{m['tick_ms']['p99']:.1f} ms", flush=True)
                 if a.videos is not None and seed == 0:
-                    from demos_ros.core.synthesis.cli import render_motion  # noqa: PLC0415 (matplotlib only here)
                     out = a.videos / f"{scene}_{method}"
                     out.mkdir(parents=True, exist_ok=True)
                     render_motion(res, source, body_model, out, 2)
