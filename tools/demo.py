@@ -5,7 +5,10 @@ Starts ``scenario_node`` (a procedural scanned scene with moving people or
 vehicles and a scripted reference body) and ``perception_node`` (SAP + BEP
 maps) as separate processes, the way ``ros2 launch demos_ros demo.launch.py``
 does on a full ROS install, records every topic into a rosbag2 (MCAP) for
-``ros2 bag play`` + RViz elsewhere, and prints the rate and size of each topic.
+``ros2 bag play`` + RViz elsewhere, and prints the rate and size of each topic; then
+synthesises the scenario's motion offline with the shipped networks
+(``python -m demos_ros.core.synthesis``: motion.npz, motion.mp4, summary.json under
+``OUT/<scenario>_<seed>_synthesis``; ``--no-synthesis`` skips it).
 
     .venv/bin/python tools/demo.py [--scenario person_crossing] [--seconds 10] [--out out/demo]
 
@@ -48,6 +51,9 @@ def main() -> int:
                     help="how long to record once every topic has delivered a first message")
     ap.add_argument("--out", type=Path, default=REPO / "out" / "demo")
     ap.add_argument("--no-bag", action="store_true", help="only print the rates")
+    ap.add_argument("--no-synthesis", action="store_true",
+                    help="skip the offline synthesis of the scenario with the shipped networks")
+    ap.add_argument("--synthesis-seconds", type=float, default=8.0, help="length of the synthesised motion")
     args = ap.parse_args()
 
     os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
@@ -142,6 +148,18 @@ def main() -> int:
     missing = [t for t in TOPICS if counts[t] == 0]
     if failed or missing:
         print(f"demo FAILED: exit codes {failed}, topics without messages {missing}", file=sys.stderr)
+        return 1
+    if args.no_synthesis:
+        return 0
+    # The same scenario with a synthesised body (offline, the shipped networks, no training).
+    syn_dir = args.out / f"{args.scenario}_{args.seed}_synthesis"
+    print(f"\nsynthesising {args.synthesis_seconds:.0f} s of motion in '{args.scenario}' with the shipped networks "
+          f"-> {syn_dir}")
+    rc = subprocess.call([sys.executable, "-m", "demos_ros.core.synthesis", "--scene", args.scenario,
+                          "--seed", str(args.seed), "--seconds", str(args.synthesis_seconds), "--out", str(syn_dir),
+                          "--every", "3"])
+    if rc != 0:
+        print(f"demo FAILED: the offline synthesis exited with {rc}", file=sys.stderr)
         return 1
     return 0
 
