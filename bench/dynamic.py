@@ -16,7 +16,8 @@ tick (30 Hz ticks, one thread).  Per run, from the executed frames and their SMP
 * stance-foot skating p95 (horizontal speed of a foot joint below 5 cm over the floor), the
   largest frame-to-frame joint step, joint jerk p95 (third differences, m/s³);
 * divergence: the pelvis leaving a plausible height (0.2–1.3 m above the floor) or the
-  walkable floor of the world's planner, on any frame;
+  walkable floor of the world's planner, or a frame the synthesiser held because its pelvis
+  would have jumped more than ``synthesis.loop.max_step``;
 * responsiveness: for runs with moving obstacles, the time from an obstacle first coming
   within 1 m of the planned route (the latent buffer S̈_T, 2 s ahead) to the next second of
   the route moving by more than 10 cm from what was planned for it then;
@@ -108,6 +109,8 @@ def run_metrics(result, source, body_model, world: WorldConfig, fps: float) -> d
     else:
         foot_h = joints[:, FEET, 2] - np.percentile(source.cloud_at(0.0)[:, 2], 2)
         m["diverged"] = False
+    m["held_frames"] = sum("diverged" in e for f in frames for e in f.events)     # the synthesiser's own guard
+    m["diverged"] = bool(m["diverged"] or m["held_frames"])
     planted = (foot_h[1:] < 0.05) & (foot_h[:-1] < 0.05)                               # (T-1, 2)
     speed = np.linalg.norm(np.diff(joints[:, FEET, :2], axis=0), axis=-1)                # (T-1, 2) m/frame
     m["skating_p95_cm"] = float(np.percentile(speed[planted], 95) * 100) if planted.any() else float("nan")

@@ -1,11 +1,18 @@
-"""Tiny synthetic DemosDataset batches and a tiny network configuration for the nets tests."""
+"""Tiny synthetic DemosDataset batches, a tiny network configuration and tiny saved network sets for the tests."""
 import math
+from pathlib import Path
 
 import torch
 
 from demos_ros.core import rotations
+from demos_ros.core.body.prior import VPoser
 from demos_ros.core.constants import BODY_LATENT_DIM, HORIZON, NUM_BETAS, NUM_HAND_PCA, NUM_STATES
+from demos_ros.core.nets import bundle
+from demos_ros.core.nets.checkpoint import save_network
 from demos_ros.core.nets.config import GoalNetConfig, LossConfig, NetsConfig, PoseNetConfig, RouteNetConfig, SceneConfig
+from demos_ros.core.nets.goalnet import GoalNet
+from demos_ros.core.nets.posenet import PoseNet
+from demos_ros.core.nets.routenet import RouteNet
 
 K = HORIZON
 POINTS = 96
@@ -57,3 +64,19 @@ def synthetic_batch(B: int = 4, seed: int = 0) -> dict:
         "cloud": t0[:, None] + 2 * torch.randn(B, POINTS, 3, generator=g),
         "cloud_mask": torch.arange(POINTS)[None].expand(B, POINTS) < POINTS - 8,
     }
+
+
+def save_tiny_set(directory, seed: int = 0, manifest: bool = False):
+    """Tiny untrained GoalNet, RouteNet, PoseNet and a 32-wide prior saved as a networks directory
+    (:mod:`demos_ros.core.nets.bundle` layout; with ``manifest`` its SHA256SUMS too)."""
+    d = Path(directory)
+    d.mkdir(parents=True, exist_ok=True)
+    torch.manual_seed(seed)
+    cfg = tiny_config()
+    save_network(GoalNet.build(cfg), d / bundle.GOAL_FILE)
+    save_network(RouteNet.build(cfg), d / bundle.ROUTE_FILE)
+    save_network(PoseNet.build(cfg), d / bundle.POSE_FILE)
+    torch.save(VPoser(num_neurons=32).state_dict(), d / bundle.PRIOR_FILE)
+    if manifest:
+        bundle.write_manifest(d)
+    return d

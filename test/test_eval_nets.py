@@ -8,30 +8,17 @@ import numpy as np
 import pytest
 import torch
 
-from demos_ros.core.body.prior import VPoser
 from demos_ros.core.dataset.config import DatasetConfig
 from demos_ros.core.dataset.generate import generate_dataset
 from demos_ros.core.eval import cli
 from demos_ros.core.eval import nets as evalnets
 from demos_ros.core.nets import bundle
-from demos_ros.core.nets.checkpoint import CheckpointError, save_network
+from demos_ros.core.nets.checkpoint import CheckpointError
 from demos_ros.core.nets.goalnet import GoalNet
 from demos_ros.core.nets.inputs import network_inputs
 from demos_ros.core.nets.posenet import PoseNet
-from demos_ros.core.nets.routenet import RouteNet
 from demos_ros.core.perception import PerceptionConfig
-from nets_samples import synthetic_batch, tiny_config
-
-
-def _save_set(d, seed):
-    """Tiny untrained networks and a tiny prior, saved as a checkpoint directory."""
-    torch.manual_seed(seed)
-    cfg = tiny_config()
-    save_network(GoalNet.build(cfg), d / bundle.GOAL_FILE)
-    save_network(RouteNet.build(cfg), d / bundle.ROUTE_FILE)
-    save_network(PoseNet.build(cfg), d / bundle.POSE_FILE)
-    torch.save(VPoser(num_neurons=32).state_dict(), d / bundle.PRIOR_FILE)
-    return d
+from nets_samples import save_tiny_set, synthetic_batch
 
 
 @pytest.fixture(scope="module")
@@ -42,7 +29,7 @@ def setup(tmp_path_factory):
     generate_dataset(ds, num_scenes=2, motions_per_scene=1, seed=3, workers=1, source="synthetic",
                      cfg=DatasetConfig(motion_seconds=4.0, test_fraction=0.5, precompute_perception=True),
                      progress=False)
-    a, b = _save_set(root / "a", 0), _save_set(root / "b", 1)
+    a, b = save_tiny_set(root / "a", 0), save_tiny_set(root / "b", 1)
     return root, ds, a, b
 
 

@@ -2,28 +2,15 @@
 import shutil
 
 import pytest
-import torch
 
-from demos_ros.core.body.prior import VPoser
 from demos_ros.core.nets import bundle
-from demos_ros.core.nets.checkpoint import CheckpointError, save_network
-from demos_ros.core.nets.goalnet import GoalNet
-from demos_ros.core.nets.posenet import PoseNet
-from demos_ros.core.nets.routenet import RouteNet
-from nets_samples import tiny_config
+from demos_ros.core.nets.checkpoint import CheckpointError
+from nets_samples import save_tiny_set, tiny_config
 
 
 @pytest.fixture(scope="module")
 def tiny_set(tmp_path_factory):
-    torch.manual_seed(0)
-    d = tmp_path_factory.mktemp("set")
-    cfg = tiny_config()
-    save_network(GoalNet.build(cfg), d / bundle.GOAL_FILE)
-    save_network(RouteNet.build(cfg), d / bundle.ROUTE_FILE)
-    save_network(PoseNet.build(cfg), d / bundle.POSE_FILE)
-    torch.save(VPoser(num_neurons=32).state_dict(), d / bundle.PRIOR_FILE)
-    bundle.write_manifest(d)
-    return d
+    return save_tiny_set(tmp_path_factory.mktemp("set"), manifest=True)
 
 
 def test_a_set_loads_with_its_prior_and_names_itself(tiny_set):

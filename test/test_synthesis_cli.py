@@ -4,29 +4,15 @@ import json
 import numpy as np
 import open3d as o3d
 import pytest
-import torch
 
-from demos_ros.core.body.prior import VPoser
-from demos_ros.core.nets import bundle
-from demos_ros.core.nets.checkpoint import save_network
-from demos_ros.core.nets.goalnet import GoalNet
-from demos_ros.core.nets.posenet import PoseNet
-from demos_ros.core.nets.routenet import RouteNet
 from demos_ros.core.synthesis import cli
-from nets_samples import tiny_config
+from nets_samples import save_tiny_set
 from synthesis_scenes import furnished_cloud
 
 
 @pytest.fixture(scope="module")
 def weights(tmp_path_factory):
-    torch.manual_seed(0)
-    d = tmp_path_factory.mktemp("weights")
-    cfg = tiny_config()
-    save_network(GoalNet.build(cfg), d / bundle.GOAL_FILE)
-    save_network(RouteNet.build(cfg), d / bundle.ROUTE_FILE)
-    save_network(PoseNet.build(cfg), d / bundle.POSE_FILE)
-    torch.save(VPoser(num_neurons=32).state_dict(), d / bundle.PRIOR_FILE)
-    return d
+    return save_tiny_set(tmp_path_factory.mktemp("weights"))
 
 
 @pytest.fixture(scope="module")

@@ -3,6 +3,8 @@
 What these tests hold is the loop's contract, whatever the weights: shapes and determinism,
 the baselines' definitions, goal checks reported instead of walked into, feet kept on the floor.
 """
+import dataclasses
+
 import numpy as np
 import pytest
 import torch
@@ -112,3 +114,15 @@ def test_calls_out_of_order_and_bad_input_are_clear_errors(parts):
         s.update_scene(np.zeros((0, 3)))
     with pytest.raises(SynthesisError, match="2 goals"):
         s.set_goal([(1.0, 1.0), (2.0, 2.0)])
+
+
+def test_a_diverging_body_holds_its_last_frame_and_says_so(parts):
+    nets, body, cloud = parts
+    s = Synthesiser(nets, body, SynthesisConfig(), seed=0)
+    s.reset(np.asarray([START]), cloud)
+    s.set_goal([(2.0, -1.0)])
+    before = s.step()
+    far = dataclasses.replace(s.latent, t=s.latent.t + np.array([1e6, 0.0, 0.0]))   # as if the networks blew up
+    held = s._hold_diverged(far, s._current())
+    assert np.allclose(held.t, s.latent.t) and any("diverged" in e for e in s._events)
+    assert np.isfinite(before.t).all()

@@ -222,3 +222,15 @@ def load_section(
     if overrides:
         data.update(overrides)
     return from_dict(cls, data, where)
+
+
+def load_section_merged(cls: type[T], section: str, paths: Iterable[os.PathLike | str] | None = None,
+                        overrides: Mapping[str, Any] | None = None) -> T:
+    """:func:`load_section` where an override of a sub-mapping is merged into the file's one:
+    ``scene={"use_sap": False}`` changes that key of section ``nets``' ``scene`` only."""
+    files = list(paths) if paths is not None else shipped_config_files()
+    entry = read_yaml_sections(files).get(section)
+    data = entry[1] if entry is not None and isinstance(entry[1], Mapping) else {}
+    merged = {k: ({**data.get(k, {}), **v} if isinstance(v, Mapping) and isinstance(data.get(k), Mapping) else v)
+              for k, v in (overrides or {}).items()}
+    return load_section(cls, section, files, merged)

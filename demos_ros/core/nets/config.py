@@ -15,9 +15,9 @@ from __future__ import annotations
 
 import os
 from dataclasses import dataclass, field
-from typing import Iterable, Mapping
+from typing import Iterable
 
-from demos_ros.core.config import load_section, read_yaml_sections, shipped_config_files
+from demos_ros.core.config import load_section_merged
 
 __all__ = ["GoalNetConfig", "LossConfig", "NetsConfig", "PoseNetConfig", "RouteNetConfig", "SceneConfig"]
 
@@ -142,9 +142,4 @@ class NetsConfig:
 
         An override of a sub-section is merged into the file's, e.g.
         ``scene={"use_sap": False}`` changes that key only."""
-        files = list(paths) if paths is not None else shipped_config_files()
-        entry = read_yaml_sections(files).get("nets")
-        data = entry[1] if entry is not None and isinstance(entry[1], Mapping) else {}
-        merged = {k: ({**data.get(k, {}), **v} if isinstance(v, Mapping) and isinstance(data.get(k), Mapping) else v)
-                  for k, v in overrides.items()}
-        return load_section(cls, "nets", files, merged)
+        return load_section_merged(cls, "nets", paths, overrides)

@@ -15,7 +15,7 @@ import os
 from dataclasses import dataclass, field
 from typing import Iterable
 
-from demos_ros.core.config import ConfigError, from_dict, load_section, read_yaml_sections, shipped_config_files
+from demos_ros.core.config import ConfigError, load_section, load_section_merged, shipped_config_files
 from demos_ros.core.constants import FPS
 from demos_ros.core.perception import PerceptionConfig
 from demos_ros.core.synthesis.blending import BlendConfig
@@ -39,6 +39,7 @@ class LoopConfig:
     goal_state_from_map: bool = True  # the sampled goal's state from the cell under t̂_g (seat: sit, bed: lie)
     replan_every: int = 15           # ticks between A* re-plans (also on a new cloud and on a new goal)
     crop_voxel: float = 0.05         # m, voxel of the nearest-point crop (= dataset.cloud_voxel of the training data)
+    max_step: float = 0.5            # m, a larger pelvis jump in one tick counts as divergence: the body holds
 
     def __post_init__(self) -> None:
         if not (math.isfinite(self.rate_hz) and self.rate_hz > 0):
@@ -49,6 +50,8 @@ class LoopConfig:
             raise ValueError(f"synthesis.loop.on_goal must be 'stop' or 'next', got {self.on_goal!r}")
         if self.replan_every < 1:
             raise ValueError(f"synthesis.loop.replan_every must be >= 1 tick, got {self.replan_every}")
+        if not (math.isfinite(self.max_step) and self.max_step > 0):
+            raise ValueError(f"synthesis.loop.max_step must be > 0 m, got {self.max_step}")
         if self.crop_voxel < 0:
             raise ValueError(f"synthesis.loop.crop_voxel must be >= 0 m, got {self.crop_voxel}")
 
@@ -68,17 +71,11 @@ class SynthesisConfig:
 
     @classmethod
     def from_config(cls, paths: Iterable[os.PathLike | str] | None = None, **overrides) -> "SynthesisConfig":
-        """Section ``synthesis`` (its keys: loop, blend, route, no_skating, grounding, graph, goal) and section
-        ``perception`` of the config files; ``overrides`` replace whole keys of section ``synthesis``
-        (``loop={"on_goal": "next"}`` replaces the file's ``loop`` mapping)."""
+        """Section ``synthesis`` (its keys: loop, blend, route, no_skating, grounding, graph, goal) and
+        section ``perception`` of the config files; an override of a part is merged into the file's
+        (``loop={"on_goal": "next"}`` changes that key only)."""
+        if "perception" in overrides:
+            raise ConfigError("synthesis: perception settings live in section 'perception' (config/perception.yaml)")
         files = list(paths) if paths is not None else shipped_config_files()
-        sections = read_yaml_sections(files)
-        where, data = "synthesis", {}
-        if "synthesis" in sections:
-            path, value = sections["synthesis"]
-            where, data = f"{path}:synthesis", dict(value or {})
-        data.update(overrides)
-        if "perception" in data:
-            raise ConfigError(f"{where}: perception settings live in section 'perception' (config/perception.yaml)")
-        cfg = from_dict(cls, data, where)
+        cfg = load_section_merged(cls, "synthesis", files, overrides)
         return dataclasses.replace(cfg, perception=load_section(PerceptionConfig, "perception", files))

@@ -352,6 +352,7 @@ class Synthesiser:
             self._exec_index = 0
             timings["blending"] += time.perf_counter() - t
 
+        latent = self._hold_diverged(latent, cur)
         e = latent.execution_frame()
         joints = self.joints_of.joints(e.t, e.r6, self._bodies.betas, e.pose)
         if self.method == "demos" and self._joints_prev is not None and prev_exec is not None:
@@ -382,6 +383,27 @@ class Synthesiser:
                                timings=timings)
         self._tick += 1
         return frame
+
+    def _hold_diverged(self, latent: LatentMotion, cur: BodyState) -> LatentMotion:
+        """Bodies whose execution frame jumps more than ``loop.max_step`` from the current body (or
+        leaves the scene) keep the previous buffer -- they stand still -- and the event says so."""
+        step = np.linalg.norm(latent.t[:, 0] - cur.t, axis=-1)                          # (B,) m this tick
+        bad = ~(step <= self.cfg.loop.max_step)
+        if not bad.any():
+            return latent
+        for b in np.flatnonzero(bad):
+            self._events.append(f"body {b}: diverged (the next frame is {step[b]:.3g} m away); held at its last frame")
+        held = self._latent if self._latent is not None else self._static(cur)
+        return latent.select(~bad, held)
+
+    def _static(self, cur: BodyState) -> LatentMotion:
+        """K frames of the current bodies standing still (idle)."""
+        B, K = len(cur), self.nets.route.horizon
+        rep = lambda a: np.repeat(np.asarray(a, np.float64)[:, None], K, axis=1)  # noqa: E731 (B, K, ...)
+        prob = np.zeros((B, K, NUM_STATES))
+        prob[..., int(AnchorState.IDLE)] = 1.0
+        return LatentMotion(t=rep(cur.t), r6=rep(cur.r6), pose=rep(np.concatenate([cur.latent, cur.hand], 1)),
+                            state_prob=prob, phase=rep(cur.phase))
 
     def _planted(self, joints: np.ndarray, state: np.ndarray, phase: np.ndarray, margin: float) -> np.ndarray:
         """(B,) False where the anchored part is a foot that is not on the perceived floor."""
