@@ -25,6 +25,7 @@ synthesis:
   grounding:                   # beyond the paper: stance feet grounded on the perceived floor
     enabled: true
     kappa: 0.6                 # share of the gap to the floor closed per tick
+    upright_kappa: 0.0         # share of a walking body's root tilt taken out per tick (0: off; not settled)
   graph:
     cell: 0.2                  # m, elevation-graph cell (= perception S / M, the paper's BEV bin)
     half_size: 12.0            # m, largest window half side around the body (clipped to the scan's extent)

@@ -4,7 +4,7 @@ import numpy as np
 from demos_ros.core.body.joints import JOINT_INDEX
 from demos_ros.core.constants import AnchorState
 from demos_ros.core.synthesis.elevation_graph import ElevationGraph
-from demos_ros.core.synthesis.grounding import floor_offset
+from demos_ros.core.synthesis.grounding import floor_offset, upright_rotation
 from synthesis_scenes import furnished_cloud
 
 FEET = [JOINT_INDEX[n] for n in ("left_ankle", "left_foot", "right_ankle", "right_foot")]
@@ -38,3 +38,14 @@ def test_nothing_moves_while_sitting_or_off_the_graph():
     sit = floor_offset(_joints(0.5, 0.5), np.array([AnchorState.SITTING]), np.zeros(1), g, np.array([0.08]), 0.6)
     off = floor_offset(_joints(0.5, 0.5, x=40.0), np.array([AnchorState.IDLE]), np.zeros(1), g, np.array([0.08]), 0.6)
     assert np.allclose(sit, 0) and np.allclose(off, 0)
+
+
+def test_a_tilted_walker_is_turned_towards_upright_and_a_sitter_is_left_alone():
+    from demos_ros.core import rotations
+    tilt = rotations.axis_angle_to_matrix(np.array([[0.0, 0.4, 0.0]]))            # 0.4 rad forward lean
+    r6 = rotations.matrix_to_rot6d(tilt)
+    Q = upright_rotation(r6, np.array([AnchorState.LOCOMOTION]), 0.5)
+    up = (Q @ tilt)[0, :, 2]
+    assert np.isclose(np.arccos(up[2]), 0.2, atol=1e-6)                           # half the lean taken out
+    assert np.allclose(upright_rotation(r6, np.array([AnchorState.SITTING]), 0.5), np.eye(3))
+    assert np.allclose(upright_rotation(rotations.matrix_to_rot6d(np.eye(3)[None]), np.array([0]), 0.5), np.eye(3))

@@ -126,3 +126,12 @@ def test_a_diverging_body_holds_its_last_frame_and_says_so(parts):
     held = s._hold_diverged(far, s._current())
     assert np.allclose(held.t, s.latent.t) and any("diverged" in e for e in s._events)
     assert np.isfinite(before.t).all()
+
+
+def test_the_full_upright_correction_leaves_standing_and_walking_frames_upright(parts):
+    from demos_ros.core import rotations
+    cfg = SynthesisConfig(grounding=GroundingConfig(upright_kappa=1.0))
+    _, _, frames = _run(parts, ticks=20, cfg=cfg)
+    up = np.stack([np.asarray(rotations.rot6d_to_matrix(f.r6))[0, :, 2] for f in frames])     # (20, 3)
+    feet = np.array([f.state[0] in (0, 1) for f in frames])                                    # idle or walking
+    assert feet.any() and np.allclose(up[feet], [0.0, 0.0, 1.0], atol=1e-6)

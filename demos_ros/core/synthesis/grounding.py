@@ -17,10 +17,12 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from demos_ros.core import rotations
+from demos_ros.core.constants import AnchorState
 from demos_ros.core.synthesis.elevation_graph import ElevationGraph
 from demos_ros.core.synthesis.no_skating import anchor_code, anchor_weights
 
-__all__ = ["GroundingConfig", "floor_offset"]
+__all__ = ["GroundingConfig", "floor_offset", "upright_rotation"]
 
 
 @dataclass(frozen=True)
@@ -29,10 +31,14 @@ class GroundingConfig:
 
     enabled: bool = True     # ground stance feet on the perceived floor each tick
     kappa: float = 0.6       # share of the gap to the floor closed per tick (as no-skating's κ)
+    upright_kappa: float = 0.0   # share of a standing or walking body's root tilt taken out per tick (0: off; 0.3
+    # keeps walkers upright, but in person_crossing the body then stands instead of walking: not settled)
 
     def __post_init__(self) -> None:
-        if not (np.isfinite(self.kappa) and 0.0 <= self.kappa <= 1.0):
-            raise ValueError(f"GroundingConfig.kappa must lie in [0, 1], got {self.kappa!r}")
+        for name in ("kappa", "upright_kappa"):
+            v = getattr(self, name)
+            if not (np.isfinite(v) and 0.0 <= v <= 1.0):
+                raise ValueError(f"GroundingConfig.{name} must lie in [0, 1], got {v!r}")
 
 
 def floor_offset(joints: np.ndarray, state: np.ndarray, phase: np.ndarray, graph: ElevationGraph,
@@ -50,3 +56,23 @@ def floor_offset(joints: np.ndarray, state: np.ndarray, phase: np.ndarray, graph
     out = np.zeros((len(code), 3))
     out[:, 2] = dz
     return out
+
+
+def upright_rotation(r6: np.ndarray, state: np.ndarray, kappa: float) -> np.ndarray:
+    """(B, 3, 3) world rotations taking ``kappa`` of the root tilt out of standing and walking bodies.
+
+    The root's up axis (third column of R(r6 (B, 6)): world z for an upright body, as the
+    start bodies stand) is turned towards world z by ``kappa`` of the angle between them, about
+    their common perpendicular; identity while sitting or lying (their tilt is the posture) or
+    when already upright.  The same loop drift as the height's tilts the body forward a few
+    tenths of a degree per tick otherwise.
+    """
+    R = np.asarray(rotations.rot6d_to_matrix(np.asarray(r6, np.float64)))      # (B, 3, 3)
+    up = R[:, :, 2]                                                             # (B, 3) root up axis, world
+    axis = np.cross(up, np.array([0.0, 0.0, 1.0]))                              # (B, 3) |axis| = sin θ
+    s = np.linalg.norm(axis, axis=-1)
+    theta = np.arctan2(s, up[:, 2])                                             # (B,) tilt angle
+    upright_state = (np.asarray(state) == AnchorState.IDLE) | (np.asarray(state) == AnchorState.LOCOMOTION)
+    angle = np.where(upright_state & (s > 1e-9), kappa * theta, 0.0)
+    unit = axis / np.maximum(s, 1e-12)[:, None]
+    return np.asarray(rotations.axis_angle_to_matrix(unit * angle[:, None]))   # (B, 3, 3)

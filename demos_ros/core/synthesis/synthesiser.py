@@ -35,6 +35,7 @@ the goal sampling uses a numpy Generator seeded from the same seed.
 """
 from __future__ import annotations
 
+import dataclasses
 import enum
 import logging
 import time
@@ -55,7 +56,7 @@ from demos_ros.core.synthesis.config import SynthesisConfig
 from demos_ros.core.synthesis.elevation_graph import ElevationGraph, Unreachable, plan
 from demos_ros.core.synthesis.goals import Goal, check_goal, sample_goal
 from demos_ros.core.synthesis.latent import LatentMotion
-from demos_ros.core.synthesis.grounding import floor_offset
+from demos_ros.core.synthesis.grounding import floor_offset, upright_rotation
 from demos_ros.core.synthesis.no_skating import anchor_code, anchor_weights, apply_offset, no_skating_offset
 from demos_ros.core.synthesis.route_correction import correct_route
 from demos_ros.core.synthesis.start_pose import standing_start
@@ -367,9 +368,16 @@ class Synthesiser:
             e = latent.execution_frame()
             timings["blending"] += time.perf_counter() - t
         if self.cfg.grounding.enabled:
-            off = floor_offset(joints, e.state, e.phase, self._graph, self._foot_height, self.cfg.grounding.kappa)
+            g = self.cfg.grounding
+            off = floor_offset(joints, e.state, e.phase, self._graph, self._foot_height, g.kappa)
             latent = apply_offset(latent, off)
             joints = joints + off[:, None, :]
+            if g.upright_kappa > 0:
+                Q = upright_rotation(latent.r6[:, 0], e.state, g.upright_kappa)           # (B, 3, 3)
+                R = rotations.rot6d_to_matrix(latent.r6)                                  # (B, K, 3, 3)
+                latent = dataclasses.replace(latent, r6=np.asarray(rotations.matrix_to_rot6d(Q[:, None] @ R)))
+                t0 = latent.t[:, :1]                                                      # (B, 1, 3) pelvis
+                joints = t0 + np.einsum("bij,bnj->bni", Q, joints - t0)                  # the same turn about it
             e = latent.execution_frame()
         self._latent = latent
         self._joints_prev = joints
