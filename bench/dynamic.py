@@ -102,7 +102,7 @@ def run_metrics(result, source, body_model, world: WorldConfig, fps: float) -> d
         m["contact"] = float((d < 0.02).any(1).mean())
         foot_h = sdf.distance(joints[:, FEET].reshape(-1, 3)).reshape(T, 2)
         planner = Planner.from_scene(source.scene, world.grid, world.planner)
-        off_floor = ~planner.is_free(rec.t[:, :2]) if hasattr(planner, "is_free") else np.zeros(T, bool)
+        off_floor = ~planner.is_free(rec.t[:, :2])
         floor_z = np.percentile(source.static_points[:, 2], 2)
         h = rec.t[:, 2] - floor_z
         m["diverged"] = bool(((h < 0.2) | (h > 1.3)).any() or off_floor.mean() > 0.1)
@@ -133,9 +133,8 @@ def run_metrics(result, source, body_model, world: WorldConfig, fps: float) -> d
             elif entered is not None and np.linalg.norm(route[:NEAR] - ref[k - entered:k - entered + NEAR], axis=-1).max() > 0.10:
                 m["response_s"] = (k - entered) / fps
                 break
-    parts = result.summary["parts_ms"]
     m["tick_ms"] = result.summary["tick_ms"]
-    m["parts_ms"] = parts
+    m["parts_ms"] = result.summary["parts_ms"]
     return m
 
 

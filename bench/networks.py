@@ -52,7 +52,6 @@ import copy
 import dataclasses
 import importlib.util
 import json
-import math
 import resource
 import subprocess
 import sys

@@ -14,9 +14,7 @@ from demos_ros.core.eval import cli
 from demos_ros.core.eval import nets as evalnets
 from demos_ros.core.nets import bundle
 from demos_ros.core.nets.checkpoint import CheckpointError
-from demos_ros.core.nets.goalnet import GoalNet
 from demos_ros.core.nets.inputs import network_inputs
-from demos_ros.core.nets.posenet import PoseNet
 from demos_ros.core.perception import PerceptionConfig
 from nets_samples import save_tiny_set, synthetic_batch
 

@@ -10,7 +10,7 @@ from demos_ros.core.body.skinning import SkinningTables, farthest_point_subset, 
 from demos_ros.core.nets.inputs import network_inputs
 from demos_ros.core.nets.losses import PoseLoss, kl_divergence
 from demos_ros.core.nets.posenet import PoseOutput
-from nets_samples import K, synthetic_batch
+from nets_samples import synthetic_batch
 
 torch.set_num_threads(1)
 

@@ -6,7 +6,7 @@ import pytest
 
 from demos_ros.core.rotations import axis_angle_to_rot6d, rot6d_to_matrix
 from demos_ros.core.synthesis.blending import BlendConfig, blend, blend_weights
-from demos_ros.core.synthesis.latent import LatentError, LatentMotion
+from demos_ros.core.synthesis.latent import LatentError
 
 from synthesis_motions import walk
 

@@ -1,7 +1,7 @@
 """The DEMOS loop and its baselines (`demos_ros.core.synthesis.synthesiser`), with tiny untrained networks.
 
 What these tests hold is the loop's contract, whatever the weights: shapes and determinism,
-the baselines' definitions, goal checks reported instead of walked into, feet kept on the floor.
+the baselines' definitions, goal checks reported instead of walked into, divergence held, the upright correction.
 """
 import dataclasses
 

@@ -29,7 +29,7 @@ from __future__ import annotations
 import numpy as np
 
 from demos_ros.core.constants import ROT6D_DIM
-from demos_ros.core.eval.checks import EvalInputError, as_array, as_pair
+from demos_ros.core.eval.checks import EvalInputError, as_pair
 
 __all__ = ["transl_l1", "orient_l1", "pose_l1", "mpjpe", "mpvpe", "position_error_mm"]
 

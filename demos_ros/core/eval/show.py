@@ -18,7 +18,6 @@ from __future__ import annotations
 
 import json
 from pathlib import Path
-from typing import Optional
 
 import numpy as np
 import torch
@@ -26,7 +25,7 @@ from torch.utils.data import default_collate
 
 from demos_ros.core import rotations
 from demos_ros.core.body.model import BodyModel
-from demos_ros.core.constants import BODY_LATENT_DIM, NUM_BODY_JOINTS
+from demos_ros.core.constants import FPS, NUM_BODY_JOINTS
 from demos_ros.core.dataset.reader import DatasetReader
 from demos_ros.core.dataset.torch_dataset import DemosDataset
 from demos_ros.core.eval import nets as evalnets
@@ -90,7 +89,7 @@ def show_sample(reader: DatasetReader, split: str, sample: int, nets: Networks, 
     for name, motion in (("prediction", pred), ("recorded", rec)):
         title = f"{scene_id} {split} sample {sample}: {name}" + (f" ({nets.name})" if name == "prediction" else "")
         images = _draw(points, motion, title, body, out / name, every, view)
-        video = write_mp4(out / f"{name}.mp4", images, 30.0 / every)
+        video = write_mp4(out / f"{name}.mp4", images, FPS / every)
         videos[name] = None if video is None else str(video)
         strips.append(np.concatenate([images[0], images[len(images) // 2], images[-1]], axis=1))
     write_png(out / "side_by_side.png", np.concatenate(strips, axis=0))

@@ -2,13 +2,13 @@
 
     bj = BodyJoints.build(body_model, prior)
     joints = bj.joints(t (B, 3), r6 (B, 6), betas (B, 10), pose (B, 56))    # (B, 55, 3) world, m
-    body_pose = bj.body_pose(pose)                                          # (B, 21, 3) axis-angle
+    joints, body_pose = bj.joints_and_pose(t, r6, betas, pose)              # and the (B, 21, 3) axis-angle pose
 
 θp is decoded by the pose prior (its rotation matrices), θh through the body
 model's hand PCA, and the joints come from the exact skinning of
 :mod:`demos_ros.core.body.skinning` with no vertex (the rest joints are linear
 in β), equal to the body model's joints within 1e-6 m: ≈ 1.4 ms for B = 1
-on one thread (measured with both cores busy), most of it the prior's decoder.
+on one thread (measured with both cores busy).
 """
 from __future__ import annotations
 
@@ -49,17 +49,19 @@ class BodyJoints:
         return full_rotations(body, hands.reshape(B, 2, NUM_HAND_JOINTS, 3))
 
     @torch.no_grad()
-    def body_pose(self, pose: np.ndarray) -> np.ndarray:
-        """(B, 21, 3) axis-angle body pose decoded from θp of ``pose (B, 56)``."""
-        P = torch.as_tensor(np.asarray(pose)[:, :BODY_LATENT_DIM], dtype=torch.float32)
-        return self.prior.decode(P).reshape(-1, NUM_BODY_JOINTS, 3).numpy()
-
-    @torch.no_grad()
     def joints(self, t: np.ndarray, r6: np.ndarray, betas: np.ndarray, pose: np.ndarray) -> np.ndarray:
         """(B, 55, 3) world joints of bodies at pelvis ``t (B, 3)``, orientation ``r6 (B, 6)``."""
+        return self.joints_and_pose(t, r6, betas, pose)[0]
+
+    @torch.no_grad()
+    def joints_and_pose(self, t: np.ndarray, r6: np.ndarray, betas: np.ndarray, pose: np.ndarray
+                        ) -> tuple[np.ndarray, np.ndarray]:
+        """World joints (B, 55, 3) and the axis-angle body pose (B, 21, 3) decoded from θp of
+        ``pose (B, 56)``, from one pass of the prior's decoder."""
         rot = self.rotations(pose)                                                            # (B, 55, 3, 3)
         b = torch.as_tensor(np.asarray(betas), dtype=torch.float32)
         J, _ = skin(self.tables, b, rot)                                                      # (B, 55, 3) SMPL-X frame
         R = rotations.rot6d_to_matrix(torch.as_tensor(np.asarray(r6), dtype=torch.float32))  # (B, 3, 3)
         world = smplx_to_world(J, J[:, 0], R, torch.as_tensor(np.asarray(t), dtype=torch.float32))
-        return world.numpy().astype(np.float64)
+        body_pose = rotations.matrix_to_axis_angle(rot[:, 1:1 + NUM_BODY_JOINTS])             # (B, 21, 3)
+        return world.numpy().astype(np.float64), body_pose.numpy()

@@ -22,7 +22,7 @@ from demos_ros.core.constants import AnchorState
 from demos_ros.core.synthesis.elevation_graph import ElevationGraph
 from demos_ros.core.synthesis.no_skating import anchor_code, anchor_weights
 
-__all__ = ["GroundingConfig", "floor_offset", "upright_rotation"]
+__all__ = ["GroundingConfig", "anchor_on_floor", "floor_offset", "upright_rotation"]
 
 
 @dataclass(frozen=True)
@@ -41,21 +41,34 @@ class GroundingConfig:
                 raise ValueError(f"GroundingConfig.{name} must lie in [0, 1], got {v!r}")
 
 
+def _anchored_height(joints: np.ndarray, state: np.ndarray, phase: np.ndarray, graph: ElevationGraph):
+    """Anchor code (B,), anchored part's mean position (B, 3) and its height above the perceived
+    surface under it (B,) (NaN off the graph)."""
+    code = anchor_code(state, phase)                                    # (B,)
+    W = anchor_weights()[code]                                          # (B, 55) mean over anchored joints
+    x = np.einsum("bj,bjc->bc", W, joints)                              # (B, 3) anchored part's mean position
+    return code, x, x[:, 2] - graph.height_at(x[:, :2])
+
+
 def floor_offset(joints: np.ndarray, state: np.ndarray, phase: np.ndarray, graph: ElevationGraph,
                  foot_height: np.ndarray, kappa: float) -> np.ndarray:
     """(B, 3) vertical offsets (x = y = 0) grounding the stance feet of ``joints (B, 55, 3)``.
 
     ``foot_height (B,)`` is the mean height of a body's ankle and foot joints above the floor
     when it stands (from its start pose)."""
-    code = anchor_code(state, phase)                                    # (B,)
-    W = anchor_weights()[code]                                          # (B, 55) mean over anchored joints
-    x = np.einsum("bj,bjc->bc", W, joints)                              # (B, 3) anchored part's mean position
-    surface = graph.height_at(x[:, :2])                                 # (B,) NaN off the graph
+    code, _, above = _anchored_height(joints, state, phase, graph)
     feet = code <= 2
-    dz = np.where(feet & np.isfinite(surface), kappa * (surface + foot_height - x[:, 2]), 0.0)
     out = np.zeros((len(code), 3))
-    out[:, 2] = dz
+    out[:, 2] = np.where(feet & np.isfinite(above), kappa * (foot_height - above), 0.0)
     return out
+
+
+def anchor_on_floor(joints: np.ndarray, state: np.ndarray, phase: np.ndarray, graph: ElevationGraph,
+                    foot_height: np.ndarray, margin: float) -> np.ndarray:
+    """(B,) False where the anchored part is a foot more than ``margin`` above its standing height
+    over the perceived floor (no-skating then leaves the body alone: its phase names a swinging foot)."""
+    code, _, above = _anchored_height(joints, state, phase, graph)
+    return (code > 2) | ~(above > foot_height + margin)
 
 
 def upright_rotation(r6: np.ndarray, state: np.ndarray, kappa: float) -> np.ndarray:

@@ -19,7 +19,6 @@ from typing import Callable, Optional
 import numpy as np
 
 from demos_ros.core.body.model import BodyModel
-from demos_ros.core.constants import FPS
 from demos_ros.core.nets.bundle import Networks
 from demos_ros.core.procedural.config import MotionConfig
 from demos_ros.core.procedural.pedestrian import Pedestrians

@@ -47,7 +47,7 @@ import torch
 
 from demos_ros.core import rotations
 from demos_ros.core.body.model import BodyModel
-from demos_ros.core.constants import NUM_BETAS, NUM_STATES, START_POSE_DIM, AnchorState
+from demos_ros.core.constants import NUM_BETAS, NUM_STATES, AnchorState
 from demos_ros.core.nets.bundle import Networks
 from demos_ros.core.nets.inputs import to_world
 from demos_ros.core.synthesis.blending import blend
@@ -56,8 +56,8 @@ from demos_ros.core.synthesis.config import SynthesisConfig
 from demos_ros.core.synthesis.elevation_graph import ElevationGraph, Unreachable, plan
 from demos_ros.core.synthesis.goals import Goal, check_goal, sample_goal
 from demos_ros.core.synthesis.latent import LatentMotion
-from demos_ros.core.synthesis.grounding import floor_offset, upright_rotation
-from demos_ros.core.synthesis.no_skating import anchor_code, anchor_weights, apply_offset, no_skating_offset
+from demos_ros.core.synthesis.grounding import anchor_on_floor, floor_offset, upright_rotation
+from demos_ros.core.synthesis.no_skating import anchor_weights, apply_offset, no_skating_offset
 from demos_ros.core.synthesis.route_correction import correct_route
 from demos_ros.core.synthesis.start_pose import standing_start
 from demos_ros.core.synthesis.tick_inputs import BodyState, TickScene, tick_inputs
@@ -355,14 +355,15 @@ class Synthesiser:
 
         latent = self._hold_diverged(latent, cur)
         e = latent.execution_frame()
-        joints = self.joints_of.joints(e.t, e.r6, self._bodies.betas, e.pose)
+        joints, body_pose = self.joints_of.joints_and_pose(e.t, e.r6, self._bodies.betas, e.pose)  # θp decoded once
         if self.method == "demos" and self._joints_prev is not None and prev_exec is not None:
             t = time.perf_counter()
             ns = self.cfg.no_skating
             off = no_skating_offset(self._joints_prev, joints, prev_exec.state, prev_exec.phase, e.state, e.phase,
                                     ns.kappa, ns.vertical)
             if ns.planted_margin is not None:
-                off = off * self._planted(joints, e.state, e.phase, ns.planted_margin)[:, None]
+                off = off * anchor_on_floor(joints, e.state, e.phase, self._graph, self._foot_height,
+                                            ns.planted_margin)[:, None]
             latent = apply_offset(latent, off)
             joints = joints + off[:, None, :]
             e = latent.execution_frame()
@@ -385,7 +386,7 @@ class Synthesiser:
         events, self._events = self._events, []
         frame = SynthesisFrame(tick=self._tick, stamp=self._t0 + self._tick / lp.rate_hz,
                                t=e.t.copy(), r6=e.r6.copy(), latent=e.pose[:, :32].copy(), hand=e.pose[:, 32:].copy(),
-                               body_pose=self.joints_of.body_pose(e.pose), betas=self._bodies.betas.copy(),
+                               body_pose=body_pose, betas=self._bodies.betas.copy(),
                                joints=joints, state=e.state.copy(), phase=e.phase.copy(), goal_t=self._goal_t.copy(),
                                goal_status=list(self._goal_status), plan_t=latent.t.copy(), events=events,
                                timings=timings)
@@ -412,14 +413,6 @@ class Synthesiser:
         prob[..., int(AnchorState.IDLE)] = 1.0
         return LatentMotion(t=rep(cur.t), r6=rep(cur.r6), pose=rep(np.concatenate([cur.latent, cur.hand], 1)),
                             state_prob=prob, phase=rep(cur.phase))
-
-    def _planted(self, joints: np.ndarray, state: np.ndarray, phase: np.ndarray, margin: float) -> np.ndarray:
-        """(B,) False where the anchored part is a foot that is not on the perceived floor."""
-        code = anchor_code(state, phase)                                              # (B,)
-        x = np.einsum("bj,bjc->bc", anchor_weights()[code], joints)                   # (B, 3)
-        above = x[:, 2] - self._graph.height_at(x[:, :2])                             # NaN off the graph
-        feet = code <= 2
-        return ~feet | ~(above > self._foot_height + margin)
 
     def _check_goals(self, t: np.ndarray) -> None:
         lp = self.cfg.loop

@@ -25,6 +25,7 @@ import torch
 
 from demos_ros.core import rotations
 from demos_ros.core.constants import BODY_LATENT_DIM, HAND_PCA_DIM, NUM_BETAS
+from demos_ros.core.dataset.torch_dataset import nearest_points
 from demos_ros.core.nets.inputs import BodyFrame, NetInputs, network_inputs
 from demos_ros.core.perception import PerceptionConfig, SceneCloud, perceive_batch
 from demos_ros.core.perception.cloud import voxel_downsample
@@ -76,18 +77,6 @@ class TickScene:
                    SceneCloud.from_points(crop_pts, dataclasses.replace(cfg, voxel_size=0.0)), cfg)
 
 
-def _nearest(cloud: SceneCloud, root: np.ndarray, P: int) -> tuple[np.ndarray, np.ndarray]:
-    """(P, 3) points nearest to ``root``, nearest first, zero-padded, and their (P,) mask."""
-    nb = cloud.knn(root, P)
-    order = np.argsort(nb.d2)                                         # nearest first
-    n = len(order)
-    pts = np.zeros((P, 3), np.float32)
-    pts[:n] = np.stack([nb.x[order], nb.y[order], nb.z[order]], -1)
-    mask = np.zeros(P, bool)
-    mask[:n] = True
-    return pts, mask
-
-
 def tick_inputs(scene: TickScene, bodies: BodyState, goal_t: Optional[np.ndarray] = None,
                 goal_r: Optional[np.ndarray] = None, num_points: int = 2500,
                 use_maps: bool = True) -> tuple[NetInputs, BodyFrame]:
@@ -107,7 +96,7 @@ def tick_inputs(scene: TickScene, bodies: BodyState, goal_t: Optional[np.ndarray
         p = perceive_batch(scene.perception, t0, yaw, scene.cfg)
         batch.update(sap=p.sap, sap_mask=p.sap_mask, bep=p.bep, bep_mask=p.bep_mask)
     if num_points > 0:
-        crops = [_nearest(scene.crop, t0[b], num_points) for b in range(B)]   # B <= a few bodies
+        crops = [nearest_points(scene.crop, t0[b], num_points) for b in range(B)]   # B <= a few bodies
         batch["cloud"] = np.stack([c[0] for c in crops])                       # (B, P, 3)
         batch["cloud_mask"] = np.stack([c[1] for c in crops])                  # (B, P)
     tensors = {k: torch.from_numpy(np.ascontiguousarray(v)) for k, v in batch.items()}
