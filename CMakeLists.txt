@@ -39,6 +39,8 @@ install(DIRECTORY demos_ros/
 set(DEMOS_NODES
   "perception_node=demos_ros.ros.perception_node"
   "scenario_node=demos_ros.ros.scenario_node"
+  "cloud_file_node=demos_ros.ros.cloud_file_node"
+  "bag_player=demos_ros.ros.bag_player"
 )
 foreach(_entry IN LISTS DEMOS_NODES)
   string(REPLACE "=" ";" _pair "${_entry}")
