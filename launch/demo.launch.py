@@ -1,12 +1,17 @@
-"""Demo: a synthetic dynamic scenario streamed into the perception node, shown in RViz 2.
+"""Demo: a synthesised human in a synthetic dynamic scenario, with its perception maps, in RViz 2.
 
     ros2 launch demos_ros demo.launch.py
     ros2 launch demos_ros demo.launch.py scenario:=forklift_across seed:=3 rviz:=false
 
 ``scenario_node`` publishes ``cloud`` (scan + moving people/vehicles),
-``body_pose`` (a scripted reference body) and ``goal_pose``; ``perception_node``
-turns them into the SAP/BEP maps (``perception/*``). Both run in the root
-namespace so config/rviz/perception.rviz finds the topics (fixed frame ``map``).
+``body_pose`` (a scripted reference body) and ``goal_pose``; ``synthesis_node``
+synthesises a body walking to that goal through the changing cloud (``body``,
+``markers``, ``path``, ``body_points``, ``diagnostics``; parameters from
+share/demos_ros/config/ros/synthesis_node.yaml) and ``perception_node`` turns
+the cloud and the scripted body pose into the SAP/BEP maps (``perception/*``).
+All run in the root namespace so config/rviz/synthesis.rviz finds the topics
+(fixed frame ``map``); goals set in RViz ("2D Goal Pose") replace the
+scenario's.
 Scenarios: person_crossing, two_people_towards, forklift_across,
 doorway_blocked, goal_moved, street_traffic. The headless equivalent, which
 also records a bag, is ``tools/demo.py`` (``make demo``).
@@ -36,6 +41,10 @@ def generate_launch_description():
             "seed": ParameterValue(LaunchConfiguration("seed"), value_type=int),
         }],
     )
+    synthesis_node = Node(
+        package="demos_ros", executable="synthesis_node", name="synthesis_node", output="screen",
+        parameters=[PathJoinSubstitution([share, "config", "ros", "synthesis_node.yaml"])],
+    )
     perception_node = Node(
         package="demos_ros", executable="perception_node", name="perception_node", output="screen",
         parameters=[PathJoinSubstitution([share, "config", "ros", "perception_node.yaml"])],
@@ -47,6 +56,7 @@ def generate_launch_description():
                               description="start RViz 2 (skipped with a message when rviz2 is not installed)"),
         set_transport_profile(),
         *with_shutdown_on_error(scenario_node),
+        *with_shutdown_on_error(synthesis_node),
         *with_shutdown_on_error(perception_node),
-        rviz_when_installed(arguments=["-d", PathJoinSubstitution([share, "config", "rviz", "perception.rviz"])]),
+        rviz_when_installed(arguments=["-d", PathJoinSubstitution([share, "config", "rviz", "synthesis.rviz"])]),
     ])

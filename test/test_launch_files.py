@@ -12,14 +12,20 @@ syntax trees:
   itself (plain ament_index_python) is run here against prefixes without and
   with rviz2;
 * the Fast DDS profile variable is set before any node starts, to the shipped
-  profile file, keeping a value the user has exported.
+  profile file, keeping a value the user has exported;
+* live/bag/demo.launch.py start synthesis_node with its parameters file (on sim
+  time under the bag player), the nodes they promise and RViz with
+  config/rviz/synthesis.rviz, whose displays and tools name the node's topics
+  and the perception maps (it is read as YAML).
 """
 from __future__ import annotations
 
 import ast
+import re
 from pathlib import Path
 
 import pytest
+import yaml
 
 REPO = Path(__file__).resolve().parents[1]
 LAUNCH_FILES = sorted((REPO / "launch").glob("*.launch.py"))
@@ -197,3 +203,105 @@ def test_transport_profile_is_set_before_any_node(launch_tree):
                 or calls(e, "Node") or call_name(e) in {"OpaqueFunction", "rviz_when_installed"}
                 or (isinstance(e, ast.Call) and any(contains(e, n) for n in calls(launch_tree, "Node")))]
     assert setting and starting and setting[0] < min(starting), "the profile is not set before the nodes start"
+
+
+# ---------------------------------------------------------------- the synthesis launch files
+
+SYNTHESIS_LAUNCH = ("live.launch.py", "bag.launch.py", "demo.launch.py")
+INSTALLED_NODES = set(re.findall(r'"(\w+)=demos_ros\.ros\.\w+"', (REPO / "CMakeLists.txt").read_text()))
+
+
+def launched_nodes(tree: ast.AST) -> dict[str, ast.Call]:
+    """executable -> Node(...) call of the demos_ros nodes a launch file starts."""
+    out = {}
+    for call in calls(tree, "Node"):
+        exe = keyword(call, "executable")
+        if node_package(call) == "demos_ros" and isinstance(exe, ast.Constant):
+            out[exe.value] = call
+    return out
+
+
+def parameter_dicts(call: ast.Call) -> list[dict[str, ast.AST]]:
+    params = keyword(call, "parameters")
+    return [{k.value: v for k, v in zip(d.keys, d.values) if isinstance(k, ast.Constant)}
+            for d in (params.elts if isinstance(params, ast.List) else []) if isinstance(d, ast.Dict)]
+
+
+def path_parts(tree: ast.AST, call: ast.AST) -> list[tuple[str, ...]]:
+    """The constant parts of every PathJoinSubstitution([...]) inside ``call``."""
+    return [tuple(e.value for e in c.args[0].elts if isinstance(e, ast.Constant))
+            for c in calls(call, "PathJoinSubstitution") if c.args and isinstance(c.args[0], ast.List)]
+
+
+@pytest.mark.parametrize("name", SYNTHESIS_LAUNCH)
+def test_synthesis_launch_files_start_the_synthesis_node_with_its_parameters_file(name):
+    tree = ast.parse((REPO / "launch" / name).read_text())
+    nodes = launched_nodes(tree)
+    assert "synthesis_node" in nodes, f"{name} does not start synthesis_node"
+    assert ("config", "ros", "synthesis_node.yaml") in path_parts(tree, nodes["synthesis_node"])
+    rviz_calls = [c for c in ast.walk(tree) if call_name(c) == "rviz_when_installed"]
+    assert rviz_calls and ("config", "rviz", "synthesis.rviz") in path_parts(tree, rviz_calls[0])
+    assert "rviz" in {c.args[0].value for c in calls(tree, "DeclareLaunchArgument")}
+
+
+def test_each_launch_file_starts_what_it_promises():
+    trees = {name: ast.parse((REPO / "launch" / name).read_text()) for name in SYNTHESIS_LAUNCH}
+    assert set(launched_nodes(trees["live.launch.py"])) == {"synthesis_node"}
+    assert set(launched_nodes(trees["bag.launch.py"])) == {"synthesis_node", "bag_player"}
+    assert set(launched_nodes(trees["demo.launch.py"])) >= {"synthesis_node", "scenario_node", "perception_node"}
+    # on a bag the node's timer follows the player's /clock
+    bag = trees["bag.launch.py"]
+    node_params = parameter_dicts(launched_nodes(bag)["synthesis_node"])
+    assert any(isinstance(d.get("use_sim_time"), ast.Constant) and d["use_sim_time"].value is True
+               for d in node_params), "bag.launch.py does not run synthesis_node on sim time"
+    player_params = {k for d in parameter_dicts(launched_nodes(bag)["bag_player"]) for k in d}
+    assert {"bag", "rate", "start_offset", "loop", "topics"} <= player_params
+    assert any(isinstance(d.get("clock"), ast.Constant) and d["clock"].value is True
+               for d in parameter_dicts(launched_nodes(bag)["bag_player"]))
+    bag_args = {c.args[0].value: keyword(c, "default_value") for c in calls(bag, "DeclareLaunchArgument")}
+    assert "bag" in bag_args and bag_args["bag"] is None, "the bag to play has no default: it must be given"
+
+
+def test_every_launched_demos_ros_executable_is_installed():
+    launched = {exe for p in LAUNCH_FILES for exe in launched_nodes(ast.parse(p.read_text()))}
+    missing = launched - INSTALLED_NODES
+    if missing == {"synthesis_node"} and not (REPO / "demos_ros" / "ros" / "synthesis_node.py").exists():
+        pytest.skip("synthesis_node is not on this branch yet (its module and executable come with it)")
+    assert not missing, f"launched but not installed by CMakeLists.txt's DEMOS_NODES: {sorted(missing)}"
+    for exe in launched:
+        module = re.search(rf'"{exe}=(demos_ros\.ros\.\w+)"', (REPO / "CMakeLists.txt").read_text()).group(1)
+        assert (REPO / (module.replace(".", "/") + ".py")).is_file(), module
+
+
+# ---------------------------------------------------------------- RViz configs
+
+RVIZ_TOPICS = {"/cloud", "/markers", "/path", "/goal_pose", "/body_points",
+               "/perception/bev_elevation", "/perception/bev_points", "/perception/sap_points"}
+
+
+def rviz_topics(doc) -> dict[str, str]:
+    """display or tool Class -> topic, for every entry of the config that has a Topic."""
+    vm = doc["Visualization Manager"]
+    return {(e.get("Name") or e["Class"]): e["Topic"]["Value"]
+            for e in vm["Displays"] + vm["Tools"] if isinstance(e.get("Topic"), dict)}
+
+
+def test_synthesis_rviz_config_shows_the_node_the_maps_and_sets_goals():
+    doc = yaml.safe_load((REPO / "config" / "rviz" / "synthesis.rviz").read_text())
+    vm = doc["Visualization Manager"]
+    assert vm["Global Options"]["Fixed Frame"] == "map"
+    topics = rviz_topics(doc)
+    assert RVIZ_TOPICS <= set(topics.values()), sorted(RVIZ_TOPICS - set(topics.values()))
+    classes = {e["Class"]: e for e in vm["Displays"] + vm["Tools"]}
+    assert classes["rviz_default_plugins/SetGoal"]["Topic"]["Value"] == "/goal_pose"
+    assert classes["rviz_default_plugins/SetInitialPose"]["Topic"]["Value"] == "/initialpose"
+    assert classes["rviz_default_plugins/MarkerArray"]["Topic"]["Value"] == "/markers"
+    assert classes["rviz_default_plugins/Path"]["Topic"]["Value"] == "/path"
+    # the topics perception_node publishes, read from its source
+    published = set(re.findall(r'create_publisher\(\w+, "([\w/]+)"',
+                               (REPO / "demos_ros" / "ros" / "perception_node.py").read_text()))
+    assert published and {f"/{t}" for t in published} <= set(topics.values())
+    # a goal display that asked for transient-local durability would not match RViz's own SetGoal tool
+    for entry in vm["Displays"]:
+        if isinstance(entry.get("Topic"), dict):
+            assert entry["Topic"]["Durability Policy"] == "Volatile", entry["Name"]
