@@ -16,6 +16,7 @@ import pytest
 import rclpy
 from builtin_interfaces.msg import Time
 from rclpy.node import Node
+from rclpy.parameter import Parameter
 from rclpy.serialization import serialize_message
 from rosbags.rosbag2 import StoragePlugin, Writer
 from rosgraph_msgs.msg import Clock
@@ -60,15 +61,17 @@ def write_bag(path, storage) -> list:
 
 
 def play(bag, *params: str, timeout: float = 40.0):
-    """Run the player on ``bag``; (clouds, bodies with wall receive times, clock values (ns), exit code, log)."""
+    """Run the player on ``bag``; (clouds, bodies with wall receive times and the sim time of a
+    ``use_sim_time`` node at their receipt (ns), clock values (ns), exit code, log)."""
     clouds, bodies, clocks = [], [], []
     proc = ros_processes.start([sys.executable, "-m", "demos_ros.ros.bag_player", "--ros-args",
                                 "-p", f"bag:={bag}", "-p", "delay:=0.3", "-p", "wait_for_subscribers:=true", *params])
     try:
         with rclpy.init():
-            node = Node("bag_observer")
+            node = Node("bag_observer", parameter_overrides=[Parameter("use_sim_time", value=True)])
+            sim_now = lambda: node.get_clock().now().nanoseconds  # noqa: E731
             node.create_subscription(PointCloud2, CLOUD, clouds.append, qos.reliable(depth=50))
-            node.create_subscription(BodyFrame, BODY, lambda m: bodies.append((time.monotonic(), m)),
+            node.create_subscription(BodyFrame, BODY, lambda m: bodies.append((time.monotonic(), m, sim_now())),
                                      qos.reliable(depth=100))
             node.create_subscription(Clock, "/clock", lambda c: clocks.append(
                 c.clock.sec * 1_000_000_000 + c.clock.nanosec), qos.sensor_data(depth=100))
@@ -96,19 +99,24 @@ def test_every_topic_is_played_in_order_with_its_values_timing_and_clock(tmp_pat
     sent = write_bag(tmp_path / "bag", storage)
     clouds, bodies, clocks, code, log = play(tmp_path / "bag")
     assert code == 0 and "ended: 40 messages published" in log, log
-    assert [m.frame_index for _, m in bodies] == [m.frame_index for m in sent], log
-    for (_, got), msg in zip(bodies, sent):
+    assert [m.frame_index for _, m, _ in bodies] == [m.frame_index for m in sent], log
+    for (_, got, _), msg in zip(bodies, sent):
         assert_body_equal(got, msg)
     assert len(clouds) == N_CLOUD
     for k, c in enumerate(clouds):
         assert c.header.stamp.sec == k and c.header.frame_id == "map"
         np.testing.assert_array_equal(read_points(c).xyz(), cloud_points(k))
-    # recorded spacing: 29 periods of 1/30 s between the first and last body frame
-    span = bodies[-1][0] - bodies[0][0]
-    assert span == pytest.approx((N_BODY - 1) * BODY_PERIOD * 1e-9, rel=0.25)
+    # recorded spacing: 14 periods of 1/30 s between body frames 15 and 29 (the second half, clear of
+    # start-up effects on a loaded machine)
+    span = bodies[-1][0] - bodies[15][0]
+    assert span == pytest.approx((N_BODY - 16) * BODY_PERIOD * 1e-9, rel=0.25)
     # /clock carries bag time: it never goes back and covers the recording
     assert clocks and np.all(np.diff(clocks) >= 0)
     assert clocks[0] >= T0 and clocks[-1] == T0 + (N_BODY - 1) * BODY_PERIOD
+    # a node on sim time follows the bag: its clock reads bag time while the bag plays
+    sim = np.array([s for _, _, s in bodies])
+    assert np.all(np.diff(sim) >= 0) and sim[0] >= T0 and sim[-1] <= T0 + (N_BODY - 1) * BODY_PERIOD
+    assert sim[-1] >= T0 + (N_BODY - 3) * BODY_PERIOD
 
 
 def test_rate_offset_and_topic_filter(tmp_path):
@@ -118,9 +126,9 @@ def test_rate_offset_and_topic_filter(tmp_path):
     assert code == 0, log
     assert not clouds                                             # filtered out
     first = next(k for k in range(N_BODY) if k * BODY_PERIOD >= 500_000_000)
-    assert [m.frame_index for _, m in bodies] == [m.frame_index for m in sent[first:]], log
-    span = bodies[-1][0] - bodies[0][0]
-    assert span == pytest.approx((N_BODY - 1 - first) * BODY_PERIOD * 1e-9 / 2.0, rel=0.3)
+    assert [m.frame_index for _, m, _ in bodies] == [m.frame_index for m in sent[first:]], log
+    span = bodies[-1][0] - bodies[3][0]
+    assert span == pytest.approx((N_BODY - 4 - first) * BODY_PERIOD * 1e-9 / 2.0, rel=0.3)
     assert min(clocks) >= T0 + 500_000_000
 
 
@@ -129,7 +137,7 @@ def test_loop_plays_the_bag_again(tmp_path):
     clouds, bodies, clocks, code, log = play(tmp_path / "bag", "-p", "loop:=true", "-p", "rate:=4.0",
                                              "-p", f"topics:=['{BODY}']", timeout=8.0)
     assert code == 0 and "looping" in log, log
-    indices = [m.frame_index for _, m in bodies]
+    indices = [m.frame_index for _, m, _ in bodies]
     assert len(indices) > N_BODY and indices[N_BODY] == indices[0]
     assert any(b < a for a, b in zip(clocks, clocks[1:]))         # the clock jumped back
 

@@ -49,6 +49,9 @@ from demos_ros.ros.spinning import construct
 
 NODE_NAME = "bag_player"
 _NSEC = 1_000_000_000
+# s: after a publisher has matched its subscriptions, the subscriptions' side of the match may
+# still be under way; messages sent then arrive only with a later reliable repair, out of time
+MATCH_SETTLE_S = 0.25
 
 
 class BagError(Exception):
@@ -226,6 +229,9 @@ class BagPlayer(Node):
             self.get_logger().info(f"waiting for subscribers of {[p.topic_name for p in waiting]}")
         while self.context.ok() and any(p.get_subscription_count() == 0 for p in waiting):
             executor.spin_once(timeout_sec=0.05)
+        settle = time.monotonic() + MATCH_SETTLE_S
+        while waiting and self.context.ok() and time.monotonic() < settle:
+            executor.spin_once(timeout_sec=max(0.0, settle - time.monotonic()))
 
     def _play_once(self, executor: SingleThreadedExecutor) -> int:
         rate = self._settings.rate
