@@ -25,7 +25,7 @@ from std_msgs.msg import Header
 
 from demos_ros.msg import BodyFrame
 from demos_ros.ros import qos
-from demos_ros.ros.bag_player import BagError, open_bag
+from demos_ros.ros.bag_player import BagError, bag_topics, message_class, open_bag
 from demos_ros.ros.bag_types import project_typestore
 from demos_ros.ros.body_msgs import frames_to_msgs
 from demos_ros.ros.pointcloud2 import create_cloud, read_points
@@ -150,3 +150,19 @@ def test_missing_bag_and_bag_error_name_the_path(tmp_path):
     (tmp_path / "empty").mkdir()
     with pytest.raises(BagError, match="empty'"):
         open_bag(tmp_path / "empty")
+
+
+def test_topic_filter_and_unknown_types(tmp_path):
+    write_bag(tmp_path / "bag", StoragePlugin.MCAP)
+    warnings = []
+    reader = open_bag(tmp_path / "bag")
+    try:
+        assert [t.name for t in bag_topics(reader, (BODY, "/not/recorded"), warnings.append)] == [BODY]
+        assert "'/not/recorded'" in warnings[-1]
+        with pytest.raises(BagError, match="nothing to play"):
+            bag_topics(reader, ("/not/recorded",), warnings.append)
+    finally:
+        reader.close()
+    assert message_class("sensor_msgs/msg/PointCloud2") is PointCloud2
+    assert message_class("demos_ros/msg/BodyFrame") is BodyFrame
+    assert message_class("no_such_msgs/msg/Thing") is None and message_class("garbage") is None
