@@ -35,6 +35,7 @@ from pathlib import Path
 
 import rclpy
 from rcl_interfaces.msg import FloatingPointRange, ParameterDescriptor
+from rclpy._rclpy_pybind11 import RCLError
 from rclpy.exceptions import ParameterException
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
@@ -321,6 +322,9 @@ def main(args=None) -> None:
             executor.add_node(player)
             try:
                 player.play(executor)
+            except (RCLError, RuntimeError):
+                if player.context.ok():  # not the shutdown race spinning.spin describes (ros2/rclpy#1166)
+                    raise
             finally:
                 executor.shutdown()
                 player.destroy_node()
