@@ -39,3 +39,4 @@ nets:
   loss:                       # L_goal, L_route, L_pose
     lambdas: [0.3, 0.7, 10.0, 10.0, 1.0, 1.0, 1.0]   # lambda_1..7 (paper {0.3, 0.7, 10, 10, 1, 1, 1})
     vert_subset: 512          # vertices in L_vert, farthest-point subset of the rest mesh (paper: all 10 475)
+    velocity_weight: 0.0      # λ_vel of L_vel, joint displacement per frame from P_0 on (beyond the paper; 0 = off)

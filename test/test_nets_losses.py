@@ -58,3 +58,34 @@ def test_kl_closed_form():
     q = torch.distributions.Normal(mu, log_sigma.exp())
     ref = torch.distributions.kl_divergence(q, torch.distributions.Normal(0.0, 1.0)).mean()
     torch.testing.assert_close(kl_divergence(mu, log_sigma), ref)
+
+
+def test_velocity_term_ties_the_first_frame_to_the_current_body():
+    torch.manual_seed(0)
+    body_model, prior = BodyModel.build(), VPoser().eval()
+    x, _ = network_inputs(synthetic_batch(B=2))
+    logits = torch.nn.functional.one_hot(x.state, 4).float() * 30.0
+    base = dict(state_logits=logits, state_prob=logits.softmax(-1), omega=x.omega, phase=x.phase,
+                mu=torch.zeros(2, 64), log_sigma=torch.zeros(2, 64))
+    paper = PoseLoss.build(body_model, prior)                       # velocity_weight 0: the paper's L_pose
+    _, terms = paper(PoseOutput(pose=x.pose.clone(), **base), x)
+    assert "vel" not in terms
+    loss = PoseLoss(paper.prior, paper.tables, body_model.hand_components, paper.lambdas, velocity_weight=10.0)
+    _, terms = loss(PoseOutput(pose=x.pose.clone(), **base), x)
+    assert float(terms["vel"]) < 1e-6                                # the recorded motion has no excess step
+    off = PoseOutput(pose=(x.pose + 0.3).requires_grad_(True), **base)
+    total, terms = loss(off, x)
+    assert float(terms["vel"]) > 1e-4
+    total.backward()
+    assert torch.isfinite(off.pose.grad).all() and off.pose.grad.abs().sum() > 0
+    # in joint space: frames all off by the same 5 cm cost only the step from J_0 to Ĵ_1 ...
+    with torch.no_grad():
+        joints = loss.body_points(x.pose, x.betas, x.route_t, x.route_r)[0]           # (B, K, 55, 3)
+    K = joints.shape[1]
+    steady = float(loss.velocity_loss(joints + 0.05, joints, x))
+    assert abs(steady - 0.05 / K) < 1e-6
+    # ... while a prediction alternating ±5 cm about the recorded one costs every step
+    sign = torch.ones(1, K, 1, 1)
+    sign[:, 1::2] = -1.0
+    jitter = float(loss.velocity_loss(joints + 0.05 * sign, joints, x))
+    assert jitter > 0.09

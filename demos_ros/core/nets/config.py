@@ -118,10 +118,14 @@ class LossConfig:
     # (paper {0.3, 0.7, 10, 10, 1, 1, 1}; the Backbone row sets lambda_6 = lambda_7 = 0)
     vert_subset: int = 512           # vertices in L_vert: a farthest-point subset of the rest mesh
     # (paper: all 10 475; 0 = all of them)
+    velocity_weight: float = 0.0     # λ_vel of L_vel, the frame-to-frame joint displacement error with
+    # P̂_0 = P_0 (beyond the paper: ties frame 1 to the current body and penalises jitter; 0 = off)
 
     def __post_init__(self) -> None:
         if any(x < 0 for x in self.lambdas):
             raise ValueError(f"nets.loss.lambdas must be >= 0, got {self.lambdas}")
+        if not self.velocity_weight >= 0:
+            raise ValueError(f"nets.loss.velocity_weight must be >= 0 (0 = off), got {self.velocity_weight}")
         if self.vert_subset < 0:
             raise ValueError(f"nets.loss.vert_subset must be >= 0 (0 = all vertices), got {self.vert_subset}")
 

@@ -2,7 +2,7 @@
 
     L_goal  = |t_g - t̂_g| + |r_g - r̂_g| + λ1 L_KL^g
     L_route = Σ_i |t_i - t̂_i| + |r_i - r̂_i|
-    L_pose  = λ2 L_KL^p + λ3 L_joint + λ4 L_vert + λ5 L_θ + λ6 L_state + λ7 L_phase
+    L_pose  = λ2 L_KL^p + λ3 L_joint + λ4 L_vert + λ5 L_θ + λ6 L_state + λ7 L_phase  (+ λ_vel L_vel)
 
 Normalisation (the paper writes sums): every L1 term is the mean absolute
 error per number (over the batch, the K frames and the coordinates), so a
@@ -20,6 +20,17 @@ The recorded P_i is decoded the same way, so the terms vanish when P̂ = P.
 Vertices: a fixed farthest-point subset of the rest mesh
 (``LossConfig.vert_subset``, skinned exactly by
 :func:`demos_ros.core.body.skinning.skin`), or all of them with 0.
+
+L_vel (beyond the paper, ``LossConfig.velocity_weight``, 0 = off) is the mean
+absolute error of the joints' frame-to-frame displacements, the sequence
+starting at the current body J_0 = J(0, R_0, β, P_0) on both sides:
+
+    L_vel = mean | (Ĵ_i − Ĵ_{i−1}) − (J_i − J_{i−1}) |,  i = 1..k,  Ĵ_0 = J_0
+
+L_joint alone lets frame 1 sit anywhere within the per-frame error of J_1
+(a jump from the current body) and lets consecutive frames jitter; L_vel ties
+P̂_1 to P_0 and the frames to each other.  It costs one more skinned frame
+per sample.
 """
 from __future__ import annotations
 
@@ -74,19 +85,21 @@ class PoseLoss:
     """
 
     def __init__(self, prior: PosePrior, tables: SkinningTables, hand_components: torch.Tensor,
-                 lambdas: tuple[float, ...] = LossConfig().lambdas) -> None:
+                 lambdas: tuple[float, ...] = LossConfig().lambdas, velocity_weight: float = 0.0) -> None:
         if isinstance(prior, torch.nn.Module):
             prior.eval().requires_grad_(False)
         self.prior = prior
         self.tables = tables
         self.hand_components = hand_components.float()                     # (2, P, 45)
         self.lambdas = tuple(float(v) for v in lambdas)
+        self.velocity_weight = float(velocity_weight)                      # λ_vel
 
     @classmethod
     def build(cls, body_model: BodyModel, prior: PosePrior, cfg: LossConfig = LossConfig()) -> "PoseLoss":
         """From a body model, the pose prior and a typed :class:`LossConfig` (the vertex subset)."""
         ids = None if cfg.vert_subset == 0 else farthest_point_subset(body_model, cfg.vert_subset)
-        return cls(prior, SkinningTables.from_body_model(body_model, ids), body_model.hand_components, cfg.lambdas)
+        return cls(prior, SkinningTables.from_body_model(body_model, ids), body_model.hand_components, cfg.lambdas,
+                   cfg.velocity_weight)
 
     def _body_rotations(self, theta_p: torch.Tensor) -> torch.Tensor:
         """(N, 32) -> (N, 21, 3, 3) through the prior's decoder."""
@@ -133,4 +146,16 @@ class PoseLoss:
         }
         total = (l2 * terms["kl"] + l3 * terms["joint"] + l4 * terms["vert"] + l5 * terms["theta"]
                  + l6 * terms["state"] + l7 * terms["phase"])
+        if self.velocity_weight > 0:
+            terms["vel"] = self.velocity_loss(joints_hat, joints, x)
+            total = total + self.velocity_weight * terms["vel"]
         return total, {k: v.detach() for k, v in terms.items()}
+
+    def velocity_loss(self, joints_hat: torch.Tensor, joints: torch.Tensor, x: NetInputs) -> torch.Tensor:
+        """L_vel of predicted and recorded joints ``(B, K, 55, 3)`` (body frame), from J_0 of P_0 at the origin."""
+        B = joints.shape[0]
+        with torch.no_grad():
+            j0, _ = self.body_points(x.start_pose[:, None], x.betas, x.r0.new_zeros(B, 1, 3), x.r0[:, None])
+        seq_hat = torch.cat([j0, joints_hat], 1)                                       # (B, K+1, 55, 3)
+        seq = torch.cat([j0, joints], 1)
+        return F.l1_loss(seq_hat.diff(dim=1), seq.diff(dim=1))

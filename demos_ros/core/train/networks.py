@@ -126,7 +126,7 @@ def _pose_loss_on(loss: PoseLoss, device: torch.device) -> PoseLoss:
         return loss
     tables = SkinningTables(**{f.name: getattr(loss.tables, f.name).to(device)
                                for f in dataclasses.fields(SkinningTables)})
-    return PoseLoss(loss.prior, tables, loss.hand_components.to(device), loss.lambdas)
+    return PoseLoss(loss.prior, tables, loss.hand_components.to(device), loss.lambdas, loss.velocity_weight)
 
 
 def _objective(name: str, cfg: NetsConfig, prior: Optional[VPoser], route_net: Optional[RouteNet],
