@@ -14,6 +14,7 @@ from demos_ros.core.perception import (
     voxel_downsample,
     voxel_downsample_indices,
 )
+from demos_ros.core.perception.cloud import nests
 
 
 def voxel_keys_reference(pts, v):
@@ -88,11 +89,45 @@ def test_voxel_downsampling_rejects_undefined_voxels():
         voxels_kept(pts, -0.1)
 
 
+def clumped_cloud(seed, n=6000):
+    rng = np.random.default_rng(seed)
+    return np.concatenate([rng.uniform([-3, -2, -0.5], [4, 2, 2.5], size=(n // 2, 3)),
+                           rng.normal([1, 1, 1], 0.08, size=(n // 2, 3))]).astype(np.float32)
+
+
+@pytest.mark.parametrize("dense_max_cells", [8_000_000, 1])  # dense grid and sort fallback
+def test_each_voxel_keeps_its_last_point_in_input_order(dense_max_cells):
+    pts = clumped_cloud(1)
+    idx = voxels_kept(pts, 0.1, dense_max_cells)
+    keys = voxel_keys_reference(pts, 0.1)
+    last = {}
+    for i, k in enumerate(keys):
+        last[k] = i
+    np.testing.assert_array_equal(idx, sorted(last.values()))    # the last point of every voxel, in input order
+
+
+@pytest.mark.parametrize("seed", [0, 1, 2])
+@pytest.mark.parametrize("dense_max_cells", [8_000_000, 1])
+def test_down_sampling_nests_across_power_of_two_voxels(seed, dense_max_cells):
+    pts = clumped_cloud(seed)
+    fine = voxel_downsample(pts, 0.05, dense_max_cells)
+    for coarse in (0.1, 0.2):
+        assert nests(0.05, coarse)
+        np.testing.assert_array_equal(voxel_downsample(fine, coarse, dense_max_cells),
+                                      voxel_downsample(pts, coarse, dense_max_cells))
+
+
+def test_nests_only_for_power_of_two_multiples():
+    assert nests(0.05, 0.1) and nests(0.05, 0.05) and nests(0.025, 0.1)
+    assert not nests(0.05, 0.15) and not nests(0.1, 0.05) and not nests(0.0, 0.1) and not nests(0.05, 0.0)
+
+
 def test_voxel_downsample_keeps_input_order_and_zero_keeps_all():
     rng = np.random.default_rng(3)
     pts = rng.uniform(-2, 2, size=(3000, 3)).astype(np.float32)
     thin = voxel_downsample(pts, 0.5)
-    idx = np.sort(voxels_kept(pts, 0.5))
+    idx = voxels_kept(pts, 0.5)
+    assert np.all(np.diff(idx) > 0)                              # input order
     np.testing.assert_array_equal(thin, pts[idx])
     assert thin.dtype == np.float32 and thin.flags["C_CONTIGUOUS"] and len(thin) < len(pts)
     np.testing.assert_array_equal(voxel_downsample(pts.astype(np.float64), 0.0), pts)

@@ -1,4 +1,6 @@
 """Live tick inputs equal the training samples' inputs (`demos_ros.core.synthesis.tick_inputs`)."""
+import dataclasses
+
 import numpy as np
 import pytest
 import torch
@@ -7,9 +9,12 @@ from torch.utils.data import default_collate
 from demos_ros.core.dataset.config import DatasetConfig
 from demos_ros.core.dataset.generate import generate_dataset
 from demos_ros.core.dataset.reader import DatasetReader
-from demos_ros.core.dataset.torch_dataset import DemosDataset
+from demos_ros.core.dataset.torch_dataset import DemosDataset, nearest_points
 from demos_ros.core.nets.inputs import network_inputs
+from demos_ros.core.perception import PerceptionConfig, SceneCloud, perceive_batch
+from demos_ros.core.perception.cloud import voxel_downsample
 from demos_ros.core.synthesis.tick_inputs import BodyState, TickScene, tick_inputs
+from scene_clouds import box_surface_cloud, floor_cloud
 
 
 @pytest.fixture(scope="module")
@@ -52,3 +57,34 @@ def test_bad_bodies_are_refused_with_the_field_named():
     with pytest.raises(ValueError, match="hand"):
         BodyState(t=np.zeros((1, 3)), r6=np.array([[1, 0, 0, 0, 1, 0.0]]), betas=np.zeros((1, 10)),
                   latent=np.zeros((1, 32)), hand=np.zeros((1, 12)), phase=np.zeros(1))
+
+
+def _room_like_cloud(seed: int) -> np.ndarray:
+    """A noisy floor with a box and a 'person' column at a seed-dependent place, shuffled."""
+    rng = np.random.default_rng(seed)
+    px, py = rng.uniform(1.0, 4.0), rng.uniform(-0.5, 0.5)
+    pts = np.concatenate([floor_cloud(step=0.03), box_surface_cloud((2.0, 0.3, 0.0), (2.8, 0.9, 0.45), 0.03),
+                          box_surface_cloud((px, py, 0.0), (px + 0.3, py + 0.3, 1.7), 0.03)])
+    pts = pts + rng.normal(0.0, 0.005, pts.shape)
+    return pts[rng.permutation(len(pts))].astype(np.float32)
+
+
+@pytest.mark.parametrize("seed", [0, 1, 2])
+@pytest.mark.parametrize("voxel", [0.1, 0.15])                    # nested (2 x 0.05) and not nested
+def test_the_indexed_scene_equals_the_straightforward_one(seed, voxel):
+    pts = _room_like_cloud(seed)
+    cfg = PerceptionConfig(voxel_size=voxel, K1=500, K2=4000)
+    scene = TickScene.from_points(pts, cfg, crop_voxel=0.05)
+    maps = SceneCloud.from_points(pts, cfg)                                      # every point, once per voxel size
+    crop = SceneCloud.from_points(voxel_downsample(pts, 0.05), dataclasses.replace(cfg, voxel_size=0.0))
+    for got, want in ((scene.perception, maps), (scene.crop, crop)):
+        for a in "xyz":
+            np.testing.assert_array_equal(getattr(got, a), getattr(want, a))
+    roots = np.array([[0.5, 0.0, 0.9], [3.0, 0.2, 0.9]])
+    yaws = np.array([0.3, -2.0])
+    p, q = perceive_batch(scene.perception, roots, yaws, cfg), perceive_batch(maps, roots, yaws, cfg)
+    for name in ("sap", "sap_mask", "bep", "bep_mask"):
+        np.testing.assert_array_equal(getattr(p, name), getattr(q, name), err_msg=name)
+    for r in roots:
+        for a, b in zip(nearest_points(scene.crop, r, 300), nearest_points(crop, r, 300)):
+            np.testing.assert_array_equal(a, b)

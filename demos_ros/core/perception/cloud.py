@@ -93,14 +93,18 @@ def voxel_downsample_indices(
     Voxel (i, j, k) holds the points with floor(x * (1 / voxel_size)) == i
     (same for y, z; the product is taken in float32), so voxels are aligned
     to the world origin and the voxel of a point depends on that point alone.
-    Which input point represents a voxel is unspecified but deterministic: a
-    real input point, not a centroid (no smoothing across surfaces; at a
-    surface border, e.g. a box edge, the kept point may lie up to one voxel
-    below the top).  Uses a dense occupancy grid over the bounding box when
-    it has at most ``dense_max_cells`` cells (one scatter, no sort), else a
-    sort of voxel keys; the keys are exact for every finite float32 cloud.
-    ``bounds`` ((xmin, xmax), (ymin, ymax), (zmin, zmax)) saves a pass when
-    known.  Returns (N',) int32 indices, ordered by voxel.
+    A voxel is represented by the **last** of its input points: a real input
+    point, not a centroid (no smoothing across surfaces; at a surface border,
+    e.g. a box edge, the kept point may lie up to one voxel below the top).
+    The rule makes down-sampling nest: for voxel sizes v and m v (m a power
+    of two, so that the float32 inverses are exact multiples) the points kept
+    at m v from the points kept at v are those kept at m v from all points
+    (:func:`nests`).  Uses a dense occupancy grid over the bounding box when
+    it has at most ``dense_max_cells`` cells (one scatter and one gather, no
+    sort), else a sort of voxel keys; the keys are exact for every finite
+    float32 cloud.  ``bounds`` ((xmin, xmax), (ymin, ymax), (zmin, zmax))
+    saves a pass when known.  Returns (N',) int32 indices in increasing
+    (input) order.
 
     Raises CloudError when a point is not finite or a coordinate times
     1 / voxel_size overflows float32 (its voxel is undefined).
@@ -142,9 +146,10 @@ def voxel_downsample_indices(
             else:
                 lin *= np.int32(n)
                 lin += ki  # (N,) int32 linear voxel key, < n_cells
-        rep = np.full(n_cells, -1, np.int32)
-        rep[lin] = _arange32(N)  # any one point per voxel wins
-        return rep[rep >= 0]
+        ids = _arange32(N)
+        rep = np.empty(n_cells, np.int32)  # only cells named in lin are read back
+        rep[lin] = ids  # sequential assignment: the last point of each voxel stays
+        return np.flatnonzero(rep[lin] == ids).astype(np.int32)  # (N',) the voxels' last points, input order
     key_abs_max = max(max(abs(kmin), abs(kmin + n)) for kmin, n in zip(lo, dims))
     if n_cells < 2**63 and key_abs_max < 2**62:
         lin64 = None
@@ -152,14 +157,14 @@ def voxel_downsample_indices(
             ki = k.astype(np.int64)  # exact: whole numbers below 2**62
             ki -= int(kmin)
             lin64 = ki if lin64 is None else lin64 * n + ki  # (N,) int64, < n_cells
-        _, first = np.unique(lin64, return_index=True)
-        return first.astype(np.int32)
+        _, first_rev = np.unique(lin64[::-1], return_index=True)  # first of the reversed = last point
+        return np.sort((N - 1 - first_rev).astype(np.int32))
     # keys beyond int64 (|coordinate| / voxel_size >= 2**62): sort the float32 keys themselves
     order = np.lexsort(keys[::-1])  # (N,) by y key, then x, then z; stable
     ky, kx, kz = (k[order] for k in keys)
-    first = np.ones(N, bool)
-    first[1:] = (ky[1:] != ky[:-1]) | (kx[1:] != kx[:-1]) | (kz[1:] != kz[:-1])
-    return order[first].astype(np.int32)
+    last = np.ones(N, bool)
+    last[:-1] = (ky[1:] != ky[:-1]) | (kx[1:] != kx[:-1]) | (kz[1:] != kz[:-1])
+    return np.sort(order[last].astype(np.int32))
 
 
 def voxel_downsample(points: np.ndarray, voxel_size: float, dense_max_cells: int = 8_000_000) -> np.ndarray:
@@ -174,8 +179,20 @@ def voxel_downsample(points: np.ndarray, voxel_size: float, dense_max_cells: int
     if voxel_size == 0 or len(pts) == 0:
         return pts
     x, y, z = (np.ascontiguousarray(pts[:, i]) for i in range(3))
-    idx = voxel_downsample_indices(x, y, z, voxel_size, dense_max_cells)  # (N',)
-    return np.ascontiguousarray(pts[np.sort(idx)])
+    idx = voxel_downsample_indices(x, y, z, voxel_size, dense_max_cells)  # (N',) input order
+    return pts[idx]
+
+
+def nests(fine: float, coarse: float) -> bool:
+    """Whether down-sampling at ``coarse`` the points kept at ``fine`` keeps the points kept at
+    ``coarse`` from the whole cloud: coarse = m fine with m a power of two and the float32
+    inverses exact multiples (then every fine voxel lies in one coarse voxel, and the last point
+    of a coarse voxel is the last point of one of its fine voxels)."""
+    if not (fine > 0 and coarse > 0 and math.isfinite(fine) and math.isfinite(coarse)):
+        return False
+    inv_f, inv_c = np.float32(1.0 / fine), np.float32(1.0 / coarse)
+    m = float(inv_f) / float(inv_c)
+    return m >= 1 and m == 2.0 ** round(math.log2(m)) and np.float32(inv_c * np.float32(m)) == inv_f
 
 
 class GridIndex(NamedTuple):

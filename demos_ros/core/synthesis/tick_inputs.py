@@ -28,7 +28,7 @@ from demos_ros.core.constants import BODY_LATENT_DIM, HAND_PCA_DIM, NUM_BETAS
 from demos_ros.core.dataset.torch_dataset import nearest_points
 from demos_ros.core.nets.inputs import BodyFrame, NetInputs, network_inputs
 from demos_ros.core.perception import PerceptionConfig, SceneCloud, perceive_batch
-from demos_ros.core.perception.cloud import voxel_downsample
+from demos_ros.core.perception.cloud import check_coordinate_range, nests, voxel_downsample
 
 __all__ = ["BodyState", "TickScene", "tick_inputs"]
 
@@ -70,10 +70,21 @@ class TickScene:
     @classmethod
     def from_points(cls, points: np.ndarray, cfg: PerceptionConfig = PerceptionConfig(),
                     crop_voxel: float = 0.05) -> "TickScene":
-        """Index an (N, 3) cloud; ``crop_voxel`` = ``dataset.cloud_voxel`` of the training data."""
+        """Index an (N, 3) cloud of finite points; ``crop_voxel`` = ``dataset.cloud_voxel`` of the
+        training data.
+
+        When the perception voxel is a power-of-two multiple of ``crop_voxel`` (0.1 = 2 x 0.05 m)
+        the perception cloud is down-sampled from the crop cloud, not from all N points: the
+        voxels nest, so the kept points are the same (``perception.cloud.nests``) -- as the
+        training maps were made from the stored 0.05 m cloud -- for one pass over N instead of two.
+        """
         pts = np.asarray(points, np.float32)
         crop_pts = voxel_downsample(pts, crop_voxel) if crop_voxel > 0 else pts
-        return cls(SceneCloud.from_points(pts, cfg),
+        source = pts
+        if crop_voxel > 0 and cfg.voxel_size > 0 and nests(crop_voxel, cfg.voxel_size) and len(pts):
+            check_coordinate_range(tuple(zip(pts.min(0).tolist(), pts.max(0).tolist())), cfg.max_coordinate)
+            source = crop_pts                       # (N', 3): the same voxels at cfg.voxel_size
+        return cls(SceneCloud.from_points(source, cfg),
                    SceneCloud.from_points(crop_pts, dataclasses.replace(cfg, voxel_size=0.0)), cfg)
 
 
