@@ -18,14 +18,16 @@ far from its goal in the room's largest walkable region) the synthesiser
 * **joints**: the execution frame's joints (the prior's decoder + skinning);
 * **other**: the rest of the tick (goal checks, no-skating, grounding...);
 
-p50 / p99 of the whole tick and of each part (over every tick; ingestion also
+p50 / p99 of the whole tick (wall clock, and the thread's CPU time, less sensitive to other
+work on a shared machine) and of each part (over every tick; ingestion also
 over its own ticks).  In the same run, interleaved tick by tick so that load
 changes hit both alike: the **networks alone** (RouteNet + PoseNet on the
 first tick's inputs, the baseline the tick is compared with; tick / networks
 ratios reported) and the **reference ingestion** (the two scene clouds and
 the graph built from the whole cloud, as ``update_scene`` did before the
 ingestion was cropped; its outputs are checked equal to the synthesiser's).
-A cProfile top 20 (by own time) of the ingestion ticks is kept in the output.
+A cProfile top 20 (by own time) of ``update_scene`` on ten of the clouds, after the timed
+ticks, is kept in the output.
 
 Numbers come from a shared 2-core machine (+-30 % between runs); the load
 average is recorded with them.
@@ -75,17 +77,19 @@ SCAN_DENSITY = 400.0                  # points per m^2 of the world's scan (conf
 
 # -- the scene ----------------------------------------------------------------------
 def room_stream(seed: int, n_points: int, world: WorldConfig, body_model: BodyModel, cfg: SynthesisConfig):
-    """(DynamicScene of a room with a walking person, starts (4, 3), goals (4, 2)) for ``n_points`` static points."""
+    """(DynamicScene of a room with a person walking across it, starts (4, 3), goals (4, 2)) for
+    ``n_points`` static points (a random sub-set of a denser scan: the scan's order, no spatial order)."""
     scene = generate_scene(seed, "room", world)
     sparse = sample_scan(scene, world.scan, seed=seed).points.astype(np.float32)
     density = SCAN_DENSITY * 1.2 * n_points / max(len(sparse), 1)             # enough to sub-sample n_points
     dense = sample_scan(scene, dataclasses.replace(world.scan, density=density), seed=seed).points
     rng = np.random.default_rng(seed)
     static = dense[rng.choice(len(dense), min(n_points, len(dense)), replace=False)].astype(np.float32)
-    pairs = [far_apart(sparse, cfg.graph, seed + k) for k in range(4)]          # ((x, y, yaw), (x, y))
-    starts = np.array([s for s, _ in pairs])
-    goals = np.array([g for _, g in pairs])
-    walk = dyn.Trajectory(np.array([goals[0], starts[0, :2]]), world.dynamic.person_speed, start_time=0.5)
+    pairs = [far_apart(static, cfg.graph, seed + k) for k in range(5)]          # ((x, y, yaw), (x, y))
+    starts = np.array([s for s, _ in pairs[:4]])
+    goals = np.array([g for _, g in pairs[:4]])
+    (px, py, _), person_goal = pairs[4]                                           # the person's own walk
+    walk = dyn.Trajectory(np.array([(px, py), person_goal]), world.dynamic.person_speed, start_time=0.5)
     people = Pedestrians(body_model, MotionConfig(), world.dynamic.density)
     person = dyn.person("walking_person", walk, people, rng)
     return dyn.DynamicScene(static, [person]), starts, goals
@@ -154,22 +158,21 @@ def bench_batch(B: int, ticks: int, stream, starts, goals, nets, body_model, cfg
     x0 = None
     parts = {k: [] for k in PARTS}
     tick_s, nets_alone, ref_s, ingest_ticks = [], [], [], []
-    prof = cProfile.Profile() if profile else None
-    same = []
+    same, cpu_s, clouds = [], [], []
     for k in range(ticks):
         cloud = stream.cloud_at(k / cfg.loop.rate_hz) if k and k % CLOUD_EVERY == 0 else None
         timed.spent = 0.0
+        c0 = time.thread_time()
         t0 = time.perf_counter()
         ingest = 0.0
         if cloud is not None:
-            if prof is not None:
-                prof.enable()
             synth.update_scene(cloud, k / cfg.loop.rate_hz)
-            if prof is not None:
-                prof.disable()
             ingest = time.perf_counter() - t0
+            if len(clouds) < 10:
+                clouds.append(cloud)
         f = synth.step()
         total = time.perf_counter() - t0
+        cpu_s.append(time.thread_time() - c0)
         tick_s.append(total)
         parts["ingestion"].append(ingest)
         for name in ("perception", "networks", "blending", "astar"):
@@ -192,7 +195,7 @@ def bench_batch(B: int, ticks: int, stream, starts, goals, nets, body_model, cfg
             t_hat, r_hat = nets.route.decode(c)
             nets.pose.sample(x0, c, t_hat, r_hat, torch.Generator().manual_seed(k))
         nets_alone.append(time.perf_counter() - t)
-    out = {"tick_ms": stats_ms(tick_s), "parts_ms": {k: stats_ms(v) for k, v in parts.items()},
+    out = {"tick_ms": stats_ms(tick_s), "tick_cpu_ms": stats_ms(cpu_s), "parts_ms": {k: stats_ms(v) for k, v in parts.items()},
            "ingestion_ticks_ms": stats_ms(ingest_ticks), "other_ticks_ms": stats_ms(
                [t for t, i in zip(tick_s, parts["ingestion"]) if i == 0.0]),
            "networks_alone_ms": stats_ms(nets_alone), "reference_ingestion_ms": stats_ms(ref_s),
@@ -201,7 +204,12 @@ def bench_batch(B: int, ticks: int, stream, starts, goals, nets, body_model, cfg
     out["ratio_tick_p99_to_networks_p50"] = out["tick_ms"]["p99"] / out["networks_alone_ms"]["p50"]
     out["ratio_ingestion_to_reference_p50"] = (out["ingestion_ticks_ms"]["p50"]
                                                / out["reference_ingestion_ms"]["p50"])
-    if prof is not None:
+    if profile:                                                 # after the timed ticks: no profiler overhead in them
+        prof = cProfile.Profile()
+        for cloud in clouds:
+            prof.enable()
+            synth.update_scene(cloud)
+            prof.disable()
         text = io.StringIO()
         pstats.Stats(prof, stream=text).sort_stats("tottime").print_stats(20)
         out["ingestion_profile_top20"] = [ln.rstrip() for ln in text.getvalue().splitlines() if ln.strip()]
@@ -232,12 +240,13 @@ def main() -> int:
     res["wall_s"] = time.perf_counter() - t0
     res["load_average"] = os.getloadavg()
     print(f"\n{n_cloud} points per cloud, a new one every {CLOUD_EVERY} ticks, {ticks} ticks, 1 thread; ms")
-    print("| B | tick p50 | tick p99 | " + " | ".join(f"{p} p50/p99" for p in PARTS)
+    print("| B | tick p50 | tick p99 | tick CPU p50/p99 | " + " | ".join(f"{p} p50/p99" for p in PARTS)
           + " | ingestion ticks p50/p99 | reference ingestion p50 | networks alone p50 | tick/networks p50 |")
-    print("|---" * (len(PARTS) + 7) + "|")
+    print("|---" * (len(PARTS) + 8) + "|")
     for B, r in res["batches"].items():
         cells = [f"{r['parts_ms'][p]['p50']:.2f}/{r['parts_ms'][p]['p99']:.2f}" for p in PARTS]
-        print(f"| {B} | {r['tick_ms']['p50']:.2f} | {r['tick_ms']['p99']:.2f} | " + " | ".join(cells)
+        print(f"| {B} | {r['tick_ms']['p50']:.2f} | {r['tick_ms']['p99']:.2f} | "
+              f"{r['tick_cpu_ms']['p50']:.2f}/{r['tick_cpu_ms']['p99']:.2f} | " + " | ".join(cells)
               + f" | {r['ingestion_ticks_ms']['p50']:.2f}/{r['ingestion_ticks_ms']['p99']:.2f}"
               f" | {r['reference_ingestion_ms']['p50']:.2f} | {r['networks_alone_ms']['p50']:.2f}"
               f" | {r['ratio_tick_p50_to_networks_p50']:.2f} |")

@@ -196,3 +196,38 @@ def test_a_procedural_room_scan_matches_its_furniture(world_room):
         out = np.array([np.cos(d.yaw), np.sin(d.yaw)])
         r = plan(g, np.asarray(d.center) - 0.8 * out, np.asarray(d.center) + 0.8 * out)
         assert r.length == pytest.approx(1.6, abs=0.25)
+
+
+def _binning_reference(pts, g):
+    """Height, count and top-surface count per cell, point by point as the module docstring says
+    (float64 cell coordinates; the straightforward formulation the graph's binning must equal)."""
+    H, W = g.shape
+    u = (pts[:, 0].astype(np.float64) - g.origin[0]) / g.cfg.cell
+    v = (pts[:, 1].astype(np.float64) - g.origin[1]) / g.cfg.cell
+    keep = (u >= 0) & (u < H) & (v >= 0) & (v < W) & (pts[:, 2] <= g.z_floor + g.cfg.max_height)
+    flat = u[keep].astype(np.int64) * W + v[keep].astype(np.int64)
+    zk = pts[keep, 2].astype(np.float64)
+    top = np.full(H * W, -np.inf)
+    np.maximum.at(top, flat, zk)
+    count = np.bincount(flat, minlength=H * W).reshape(H, W)
+    on_top = zk >= top[flat] - g.cfg.top_band
+    top_count = np.bincount(flat[on_top], minlength=H * W).reshape(H, W)
+    return np.where(count > 0, top.reshape(H, W), np.nan), count, top_count
+
+
+@pytest.mark.parametrize("seed", [0, 1, 2])
+def test_the_binning_equals_the_point_by_point_definition(seed):
+    rng = np.random.default_rng(seed)
+    pts = noisy(furnished_cloud(), seed)
+    edges = np.stack([rng.integers(-10, 10, 400) * CFG.cell, rng.integers(-10, 10, 400) * CFG.cell,
+                      rng.uniform(0.0, 2.2, 400)], 1)                          # on cell borders (float32-rounded)
+    far = np.array([[1e4, 0.0, 0.1], [-1e4, 0.0, 0.1], [0.0, 3e9, 0.1], [0.5, 0.5, 5.0]])
+    pts = np.concatenate([pts, edges, far]).astype(np.float32)
+    for cloud in (pts, pts.astype(np.float64)):
+        g = ElevationGraph.build(cloud, (0.3, -0.2), 0.0, dataclasses.replace(CFG, fill_min_known=0))  # no hole filling
+        height, count, top_count = _binning_reference(cloud, g)
+        np.testing.assert_array_equal(g.count, count)
+        np.testing.assert_array_equal(g.height, height)
+        most = np.max(np.stack([np.roll(np.pad(top_count, 1), (di, dj), (0, 1))[1:-1, 1:-1]
+                                for di in (-1, 0, 1) for dj in (-1, 0, 1)]), 0)
+        np.testing.assert_array_equal(g.coverage, top_count / np.maximum(most, 1.0))

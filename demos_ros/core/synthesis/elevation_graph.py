@@ -223,6 +223,29 @@ def _edges(nodes: np.ndarray, height: np.ndarray, step: float, no_corner_cut: bo
     return out
 
 
+def _cell_index(a: np.ndarray, lo: float, c: float, n: int) -> np.ndarray:
+    """(N,) int32 floor((a - lo) / c) in float64 for the points' coordinates ``a`` (N,), clipped
+    to [-1, n] (so that -1 and n mark points outside [0, n) cells)."""
+    u = np.subtract(a, lo, dtype=np.float64)                                 # (N,) exact float32 -> float64
+    u /= c
+    np.floor(u, out=u)
+    np.clip(u, -1.0, float(n), out=u)
+    return u.astype(np.int32)
+
+
+def _bin_points(pts: np.ndarray, origin: np.ndarray, c: float, H: int, W: int, keep: np.ndarray):
+    """Flat cells i W + j (N',) intp and z (N',) of the points (N, 3) inside the H x W grid at
+    ``origin`` with ``keep`` (N,) set: cell i = floor((x - x0) / c) computed in float64, z in the
+    points' dtype (in-place passes over the points, no (N,) float64 product kept)."""
+    i = _cell_index(pts[:, 0], float(origin[0]), c, H)                        # (N,) in [-1, H]
+    j = _cell_index(pts[:, 1], float(origin[1]), c, W)
+    keep &= i.view(np.uint32) < np.uint32(H)                                  # -1 wraps to 2**32 - 1
+    keep &= j.view(np.uint32) < np.uint32(W)
+    i *= np.int32(W)
+    i += j                                                                    # (N,) flat cell, < H W <= 4e6
+    return i[keep].astype(np.intp), pts[keep, 2]                             # intp: what bincount reads
+
+
 def _label(edges: np.ndarray, nodes: np.ndarray) -> np.ndarray:
     """(H, W) int32 connected-component id of every node (-1 elsewhere), ids 0.. by first cell."""
     _, H, W = edges.shape
@@ -312,6 +335,8 @@ class ElevationGraph:
         pts = np.asarray(points)
         if pts.ndim != 2 or pts.shape[1] != 3:
             raise ElevationGraphError(f"points must be an (N, 3) array, got shape {pts.shape}")
+        if pts.dtype not in (np.float32, np.float64):
+            pts = pts.astype(np.float64)
         ctr = np.asarray(center, dtype=np.float64).ravel()
         if ctr.size not in (2, 3) or not np.isfinite(ctr[:2]).all():
             raise ElevationGraphError(f"center must be a finite (x, y) or (x, y, z), got {center}")
@@ -324,15 +349,13 @@ class ElevationGraph:
         # --- per-point binning: top surface below max_height
         if not np.isfinite(pts).all():
             pts = pts[np.isfinite(pts).all(axis=1)]                           # (N, 3)
-        u = (pts[:, 0] - origin[0]) / c                                       # (N,) cell coordinates
-        v = (pts[:, 1] - origin[1]) / c
-        keep = (u >= 0) & (u < H) & (v >= 0) & (v < W) & (pts[:, 2] <= z_floor + cfg.max_height)
-        flat = u[keep].astype(np.int64) * W + v[keep].astype(np.int64)       # (N',) floor of u, v >= 0
-        zk = pts[keep, 2].astype(np.float64)                                  # (N',)
-        top = np.full(H * W, -np.inf)
+        flat, zk = _bin_points(pts, origin, c, H, W, pts[:, 2] <= z_floor + cfg.max_height)   # (N',), (N',)
+        top = np.full(H * W, -np.inf, dtype=zk.dtype)
         np.maximum.at(top, flat, zk)                                          # same dtypes: numpy's fast path
+        top = top.astype(np.float64)                                          # exact: the points' own values
         count = np.bincount(flat, minlength=H * W).astype(np.int32).reshape(H, W)
-        on_top = zk >= top[flat] - cfg.top_band                               # (N',) on the cell's top surface
+        band = top - cfg.top_band                                             # (H W,) lowest z on the top surface
+        on_top = zk >= band[flat]                                             # (N',) on the cell's top surface
         top_count = np.bincount(flat[on_top], minlength=H * W).reshape(H, W).astype(np.float64)
         most = np.max(np.stack([_shift(top_count, int(di), int(dj), 0.0) for di, dj in _MOVES] + [top_count]), 0)
         coverage = top_count / np.maximum(most, 1.0)                           # (H, W) in [0, 1]

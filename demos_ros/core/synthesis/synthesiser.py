@@ -202,7 +202,8 @@ class Synthesiser:
         pts = np.asarray(cloud, np.float32)
         if pts.ndim != 2 or pts.shape[1] != 3 or len(pts) == 0:
             raise SynthesisError(f"update_scene: the cloud must be a non-empty (N, 3) array, got shape {pts.shape}")
-        pts = pts[np.isfinite(pts).all(1)]
+        if not np.isfinite(pts).all():                           # one flat pass; the row test and copy cost ~10 ms
+            pts = pts[np.isfinite(pts).all(1)]
         if self._bodies is None:
             raise SynthesisError("update_scene before reset: call reset(starts, cloud) first")
         lp = self.cfg.loop

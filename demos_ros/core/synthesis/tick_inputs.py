@@ -28,7 +28,7 @@ from demos_ros.core.constants import BODY_LATENT_DIM, HAND_PCA_DIM, NUM_BETAS
 from demos_ros.core.dataset.torch_dataset import nearest_points
 from demos_ros.core.nets.inputs import BodyFrame, NetInputs, network_inputs
 from demos_ros.core.perception import PerceptionConfig, SceneCloud, perceive_batch
-from demos_ros.core.perception.cloud import check_coordinate_range, nests, voxel_downsample
+from demos_ros.core.perception.cloud import as_soa, check_coordinate_range, nests, voxel_downsample_indices
 
 __all__ = ["BodyState", "TickScene", "tick_inputs"]
 
@@ -78,14 +78,17 @@ class TickScene:
         voxels nest, so the kept points are the same (``perception.cloud.nests``) -- as the
         training maps were made from the stored 0.05 m cloud -- for one pass over N instead of two.
         """
-        pts = np.asarray(points, np.float32)
-        crop_pts = voxel_downsample(pts, crop_voxel) if crop_voxel > 0 else pts
-        source = pts
-        if crop_voxel > 0 and cfg.voxel_size > 0 and nests(crop_voxel, cfg.voxel_size) and len(pts):
-            check_coordinate_range(tuple(zip(pts.min(0).tolist(), pts.max(0).tolist())), cfg.max_coordinate)
-            source = crop_pts                       # (N', 3): the same voxels at cfg.voxel_size
-        return cls(SceneCloud.from_points(source, cfg),
-                   SceneCloud.from_points(crop_pts, dataclasses.replace(cfg, voxel_size=0.0)), cfg)
+        x, y, z = as_soa(points=points)                                  # (N,) float32 each, one copy
+        crop = (x, y, z)
+        if crop_voxel > 0 and len(x):
+            bounds = tuple((float(a.min()), float(a.max())) for a in (x, y, z))
+            idx = voxel_downsample_indices(x, y, z, crop_voxel, bounds=bounds)   # (N',) input order
+            check_coordinate_range(bounds, cfg.max_coordinate)
+            crop = (x[idx], y[idx], z[idx])
+        source = (x, y, z)
+        if crop_voxel > 0 and cfg.voxel_size > 0 and nests(crop_voxel, cfg.voxel_size):
+            source = crop                           # the same voxels at cfg.voxel_size, from N' points
+        return cls(SceneCloud(*source, cfg), SceneCloud(*crop, dataclasses.replace(cfg, voxel_size=0.0)), cfg)
 
 
 def tick_inputs(scene: TickScene, bodies: BodyState, goal_t: Optional[np.ndarray] = None,
