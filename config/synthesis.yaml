@@ -11,6 +11,8 @@ synthesis:
     replan_every: 15           # ticks between A* re-plans (also on every new cloud and new goal)
     crop_voxel: 0.05           # m, voxel of the point crop (= dataset.cloud_voxel the networks trained on)
     max_step: 0.5              # m, a larger pelvis jump in one tick is divergence: the body holds its last frame
+    net_fast_path: true        # RouteNet + PoseNet traced and frozen per batch size (same outputs, faster)
+    flush_denormal: true       # torch.set_flush_denormal(True): subnormal floats slow the CPU kernels
   blend:
     nu: 4.0                    # ν of the time-variant blending weight α^ν (paper 4)
   route:

@@ -40,6 +40,10 @@ class LoopConfig:
     replan_every: int = 15           # ticks between A* re-plans (also on a new cloud and on a new goal)
     crop_voxel: float = 0.05         # m, voxel of the nearest-point crop (= dataset.cloud_voxel of the training data)
     max_step: float = 0.5            # m, a larger pelvis jump in one tick counts as divergence: the body holds
+    net_fast_path: bool = True       # RouteNet + PoseNet as one traced, frozen TorchScript graph per batch size
+    # (traced_networks.py: the same outputs, ~20-30 % less time on one thread; the first tick traces, ~1 s)
+    flush_denormal: bool = True      # torch.set_flush_denormal(True) for the process: subnormal floats (from the
+    # fp16-shipped weights) slow the CPU kernels
 
     def __post_init__(self) -> None:
         if not (math.isfinite(self.rate_hz) and self.rate_hz > 0):

@@ -61,6 +61,7 @@ from demos_ros.core.synthesis.no_skating import anchor_weights, apply_offset, no
 from demos_ros.core.synthesis.route_correction import correct_route
 from demos_ros.core.synthesis.start_pose import standing_start
 from demos_ros.core.synthesis.tick_inputs import BodyState, TickScene, tick_inputs
+from demos_ros.core.synthesis.traced_networks import TracedTick
 
 __all__ = ["GoalStatus", "METHODS", "SynthesisError", "SynthesisFrame", "Synthesiser"]
 
@@ -119,6 +120,9 @@ class Synthesiser:
         self.nets, self.cfg, self.method, self.seed = nets, cfg, method, int(seed)
         self.body_model = body_model
         self.joints_of = BodyJoints.build(body_model, nets.prior)
+        self._tick_nets = TracedTick(nets.route, nets.pose)                  # eager or traced (loop.net_fast_path)
+        if cfg.loop.flush_denormal:
+            torch.set_flush_denormal(True)
         self._scene: Optional[TickScene] = None
         self._graph: Optional[ElevationGraph] = None
         self._latent: Optional[LatentMotion] = None
@@ -305,9 +309,8 @@ class Synthesiser:
         x, frame = tick_inputs(self._scene, cur, goal_t, goal_r, num_points=self.nets.num_points)
         t1 = time.perf_counter()
         with torch.no_grad():
-            cond = self.nets.route.encode(x)
-            t_hat, r_hat = self.nets.route.decode(cond)                                  # (B, K, 3), (B, K, 6)
-            out = self.nets.pose.sample(x, cond, t_hat, r_hat, self._generator)
+            nets = self._tick_nets if self.cfg.loop.net_fast_path else self._tick_nets.eager
+            t_hat, r_hat, out = nets(x, self._generator)                                 # (B, K, 3), (B, K, 6), P̂
             tw, rw = to_world(frame, t_hat, r_hat)
         timings["perception"] += t1 - t0
         timings["networks"] += time.perf_counter() - t1
