@@ -9,7 +9,8 @@ sub-sampled to ``--points`` static points, and a person walking across the room
 a new cloud (static points + the person at that time) every third tick, as a
 30 Hz node would receive them.  For B = 1 and B = 4 bodies (each from a start
 far from its goal in the room's largest walkable region) the synthesiser
-(``method = demos``) runs ``--ticks`` ticks; per tick:
+(``method = demos``, ``config/synthesis.yaml``) runs 3 warm-up ticks (reported apart: the
+first traces the networks) and ``--ticks`` timed ticks; per tick:
 
 * **ingestion**: ``Synthesiser.update_scene`` (the cloud indexed at both voxel
   sizes and the elevation graph), on the ticks with a new cloud;
@@ -70,6 +71,7 @@ from demos_ros.core.world.config import WorldConfig  # noqa: E402
 from demos_ros.core.world.layout import generate_scene  # noqa: E402
 from demos_ros.core.world.scan import sample_scan  # noqa: E402
 
+WARMUP = 3                            # ticks before the timed ones (the first traces the networks, ~1 s)
 CLOUD_EVERY = 3                       # a new cloud every third tick (10 Hz clouds, 30 Hz ticks)
 PARTS = ("ingestion", "perception", "networks", "blending", "astar", "joints", "other")
 SCAN_DENSITY = 400.0                  # points per m^2 of the world's scan (config/world.yaml)
@@ -159,7 +161,13 @@ def bench_batch(B: int, ticks: int, stream, starts, goals, nets, body_model, cfg
     parts = {k: [] for k in PARTS}
     tick_s, nets_alone, ref_s, ingest_ticks = [], [], [], []
     same, cpu_s, clouds = [], [], []
-    for k in range(ticks):
+    first_ms = []
+    for k in range(-WARMUP, ticks):
+        if k < 0:                                               # warm-up: the first tick traces the networks
+            t0 = time.perf_counter()
+            synth.step()
+            first_ms.append((time.perf_counter() - t0) * 1e3)
+            continue
         cloud = stream.cloud_at(k / cfg.loop.rate_hz) if k and k % CLOUD_EVERY == 0 else None
         timed.spent = 0.0
         c0 = time.thread_time()
@@ -199,7 +207,7 @@ def bench_batch(B: int, ticks: int, stream, starts, goals, nets, body_model, cfg
            "ingestion_ticks_ms": stats_ms(ingest_ticks), "other_ticks_ms": stats_ms(
                [t for t, i in zip(tick_s, parts["ingestion"]) if i == 0.0]),
            "networks_alone_ms": stats_ms(nets_alone), "reference_ingestion_ms": stats_ms(ref_s),
-           "ingestion_equals_reference": all(same), "checked_clouds": len(same)}
+           "ingestion_equals_reference": all(same), "checked_clouds": len(same), "warmup_ticks_ms": first_ms}
     out["ratio_tick_p50_to_networks_p50"] = out["tick_ms"]["p50"] / out["networks_alone_ms"]["p50"]
     out["ratio_tick_p99_to_networks_p50"] = out["tick_ms"]["p99"] / out["networks_alone_ms"]["p50"]
     out["ratio_ingestion_to_reference_p50"] = (out["ingestion_ticks_ms"]["p50"]
