@@ -243,7 +243,7 @@ def _bin_points(pts: np.ndarray, origin: np.ndarray, c: float, H: int, W: int, k
     keep &= j.view(np.uint32) < np.uint32(W)
     i *= np.int32(W)
     i += j                                                                    # (N,) flat cell, < H W <= 4e6
-    return i[keep].astype(np.intp), pts[keep, 2]                             # intp: what bincount reads
+    return i[keep].astype(np.intp), pts[:, 2][keep]                          # intp: what bincount reads
 
 
 def _label(edges: np.ndarray, nodes: np.ndarray) -> np.ndarray:
