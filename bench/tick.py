@@ -160,7 +160,7 @@ def bench_batch(B: int, ticks: int, stream, starts, goals, nets, body_model, cfg
     x0 = None
     parts = {k: [] for k in PARTS}
     tick_s, nets_alone, ref_s, ingest_ticks = [], [], [], []
-    same, cpu_s, clouds = [], [], []
+    same, cpu_s, clouds, ingest_cpu, nets_cpu = [], [], [], [], []
     first_ms = []
     for k in range(-WARMUP, ticks):
         if k < 0:                                               # warm-up: the first tick traces the networks
@@ -176,6 +176,7 @@ def bench_batch(B: int, ticks: int, stream, starts, goals, nets, body_model, cfg
         if cloud is not None:
             synth.update_scene(cloud, k / cfg.loop.rate_hz)
             ingest = time.perf_counter() - t0
+            ingest_cpu.append(time.thread_time() - c0)
             if len(clouds) < 10:
                 clouds.append(cloud)
         f = synth.step()
@@ -197,19 +198,23 @@ def bench_batch(B: int, ticks: int, stream, starts, goals, nets, body_model, cfg
         if x0 is None:
             x0, _ = tick_inputs(synth._scene, synth._current(), f.goal_t, np.tile(f.r6[:1], (B, 1)),
                                 num_points=nets.num_points)
-        t = time.perf_counter()
-        with torch.no_grad():                                   # the networks alone, on fixed inputs
+        t, c0 = time.perf_counter(), time.thread_time()
+        with torch.no_grad():                                   # the networks alone (eager), on fixed inputs
             c = nets.route.encode(x0)
             t_hat, r_hat = nets.route.decode(c)
             nets.pose.sample(x0, c, t_hat, r_hat, torch.Generator().manual_seed(k))
         nets_alone.append(time.perf_counter() - t)
+        nets_cpu.append(time.thread_time() - c0)
     out = {"tick_ms": stats_ms(tick_s), "tick_cpu_ms": stats_ms(cpu_s), "parts_ms": {k: stats_ms(v) for k, v in parts.items()},
            "ingestion_ticks_ms": stats_ms(ingest_ticks), "other_ticks_ms": stats_ms(
                [t for t, i in zip(tick_s, parts["ingestion"]) if i == 0.0]),
-           "networks_alone_ms": stats_ms(nets_alone), "reference_ingestion_ms": stats_ms(ref_s),
+           "networks_alone_ms": stats_ms(nets_alone), "networks_alone_cpu_ms": stats_ms(nets_cpu),
+           "ingestion_ticks_cpu_ms": stats_ms(ingest_cpu), "reference_ingestion_ms": stats_ms(ref_s),
            "ingestion_equals_reference": all(same), "checked_clouds": len(same), "warmup_ticks_ms": first_ms}
     out["ratio_tick_p50_to_networks_p50"] = out["tick_ms"]["p50"] / out["networks_alone_ms"]["p50"]
     out["ratio_tick_p99_to_networks_p50"] = out["tick_ms"]["p99"] / out["networks_alone_ms"]["p50"]
+    out["ratio_tick_cpu_p50_to_networks_cpu_p50"] = out["tick_cpu_ms"]["p50"] / out["networks_alone_cpu_ms"]["p50"]
+    out["ratio_tick_cpu_p99_to_networks_cpu_p50"] = out["tick_cpu_ms"]["p99"] / out["networks_alone_cpu_ms"]["p50"]
     out["ratio_ingestion_to_reference_p50"] = (out["ingestion_ticks_ms"]["p50"]
                                                / out["reference_ingestion_ms"]["p50"])
     if profile:                                                 # after the timed ticks: no profiler overhead in them
@@ -249,15 +254,17 @@ def main() -> int:
     res["load_average"] = os.getloadavg()
     print(f"\n{n_cloud} points per cloud, a new one every {CLOUD_EVERY} ticks, {ticks} ticks, 1 thread; ms")
     print("| B | tick p50 | tick p99 | tick CPU p50/p99 | " + " | ".join(f"{p} p50/p99" for p in PARTS)
-          + " | ingestion ticks p50/p99 | reference ingestion p50 | networks alone p50 | tick/networks p50 |")
-    print("|---" * (len(PARTS) + 8) + "|")
+          + " | ingestion ticks p50/p99 | ingestion CPU p50 | reference ingestion p50 | networks alone p50 (CPU) "
+          "| tick/networks p50 (CPU) |")
+    print("|---" * (len(PARTS) + 9) + "|")
     for B, r in res["batches"].items():
         cells = [f"{r['parts_ms'][p]['p50']:.2f}/{r['parts_ms'][p]['p99']:.2f}" for p in PARTS]
         print(f"| {B} | {r['tick_ms']['p50']:.2f} | {r['tick_ms']['p99']:.2f} | "
               f"{r['tick_cpu_ms']['p50']:.2f}/{r['tick_cpu_ms']['p99']:.2f} | " + " | ".join(cells)
               + f" | {r['ingestion_ticks_ms']['p50']:.2f}/{r['ingestion_ticks_ms']['p99']:.2f}"
-              f" | {r['reference_ingestion_ms']['p50']:.2f} | {r['networks_alone_ms']['p50']:.2f}"
-              f" | {r['ratio_tick_p50_to_networks_p50']:.2f} |")
+              f" | {r['ingestion_ticks_cpu_ms']['p50']:.2f} | {r['reference_ingestion_ms']['p50']:.2f}"
+              f" | {r['networks_alone_ms']['p50']:.2f} ({r['networks_alone_cpu_ms']['p50']:.2f})"
+              f" | {r['ratio_tick_p50_to_networks_p50']:.2f} ({r['ratio_tick_cpu_p50_to_networks_cpu_p50']:.2f}) |")
     for B, r in res["batches"].items():
         if "ingestion_profile_top20" in r:
             print(f"\ncProfile of the ingestion ticks, B = {B} (top 20 by own time):")
