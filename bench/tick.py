@@ -23,10 +23,11 @@ p50 / p99 of the whole tick (wall clock, and the thread's CPU time, less sensiti
 work on a shared machine) and of each part (over every tick; ingestion also
 over its own ticks).  In the same run, interleaved tick by tick so that load
 changes hit both alike: the **networks alone** (RouteNet + PoseNet on the
-first tick's inputs, the baseline the tick is compared with; tick / networks
-ratios reported) and the **reference ingestion** (the two scene clouds and
-the graph built from the whole cloud, as ``update_scene`` did before the
-ingestion was cropped; its outputs are checked equal to the synthesiser's).
+first tick's inputs, eager: the baseline the tick is compared with; tick /
+networks ratios reported) and the **reference ingestion** (the straightforward
+composition: each scene cloud voxelised from the whole cloud at its own voxel
+size, and the graph; on the first five clouds its maps, crops and graph are
+checked equal to the synthesiser's).
 A cProfile top 20 (by own time) of ``update_scene`` on ten of the clouds, after the timed
 ticks, is kept in the output.
 
@@ -122,7 +123,7 @@ def stats_ms(a) -> dict:
 
 
 def reference_ingestion(points: np.ndarray, synth: Synthesiser):
-    """The scene clouds and graph from the whole cloud (no crop): the straightforward ingestion."""
+    """The scene clouds (each from the whole cloud) and the graph: the straightforward ingestion."""
     cfg = synth.cfg
     pts = np.asarray(points, np.float32)
     perception = SceneCloud.from_points(pts, cfg.perception)
