@@ -206,7 +206,8 @@ def bench_batch(B: int, ticks: int, stream, starts, goals, nets, body_model, cfg
             nets.pose.sample(x0, c, t_hat, r_hat, torch.Generator().manual_seed(k))
         nets_alone.append(time.perf_counter() - t)
         nets_cpu.append(time.thread_time() - c0)
-    out = {"tick_ms": stats_ms(tick_s), "tick_cpu_ms": stats_ms(cpu_s), "parts_ms": {k: stats_ms(v) for k, v in parts.items()},
+    out = {"tick_ms": stats_ms(tick_s), "tick_cpu_ms": stats_ms(cpu_s),
+           "parts_ms": {k: stats_ms(v) for k, v in parts.items()},
            "ingestion_ticks_ms": stats_ms(ingest_ticks), "other_ticks_ms": stats_ms(
                [t for t, i in zip(tick_s, parts["ingestion"]) if i == 0.0]),
            "networks_alone_ms": stats_ms(nets_alone), "networks_alone_cpu_ms": stats_ms(nets_cpu),
@@ -248,7 +249,8 @@ def main() -> int:
     stream, starts, goals = room_stream(a.seed, a.points, world, body_model, cfg)
     n_cloud = len(stream.cloud_at(1.0))
     res = {"points": a.points, "cloud_points_at_1s": n_cloud, "ticks": ticks, "cloud_every": CLOUD_EVERY,
-           "torch_threads": torch.get_num_threads(), "net_fast_path": getattr(cfg.loop, "net_fast_path", None), "batches": {}}
+           "torch_threads": torch.get_num_threads(), "batches": {},
+           "net_fast_path": getattr(cfg.loop, "net_fast_path", None)}       # None: a tree without the option
     for B in batches:
         res["batches"][str(B)] = bench_batch(B, ticks, stream, starts, goals, nets, body_model, cfg, profile=B == 1)
     res["wall_s"] = time.perf_counter() - t0
