@@ -28,7 +28,7 @@ from demos_ros.core.constants import BODY_LATENT_DIM, HAND_PCA_DIM, NUM_BETAS
 from demos_ros.core.dataset.torch_dataset import nearest_points
 from demos_ros.core.nets.inputs import BodyFrame, NetInputs, network_inputs
 from demos_ros.core.perception import PerceptionConfig, SceneCloud, perceive_batch
-from demos_ros.core.perception.cloud import voxel_downsample
+from demos_ros.core.perception.cloud import as_soa, check_coordinate_range, nests, voxel_downsample_indices
 
 __all__ = ["BodyState", "TickScene", "tick_inputs"]
 
@@ -70,11 +70,25 @@ class TickScene:
     @classmethod
     def from_points(cls, points: np.ndarray, cfg: PerceptionConfig = PerceptionConfig(),
                     crop_voxel: float = 0.05) -> "TickScene":
-        """Index an (N, 3) cloud; ``crop_voxel`` = ``dataset.cloud_voxel`` of the training data."""
-        pts = np.asarray(points, np.float32)
-        crop_pts = voxel_downsample(pts, crop_voxel) if crop_voxel > 0 else pts
-        return cls(SceneCloud.from_points(pts, cfg),
-                   SceneCloud.from_points(crop_pts, dataclasses.replace(cfg, voxel_size=0.0)), cfg)
+        """Index an (N, 3) cloud of finite points; ``crop_voxel`` = ``dataset.cloud_voxel`` of the
+        training data.
+
+        When the perception voxel is a power-of-two multiple of ``crop_voxel`` (0.1 = 2 x 0.05 m)
+        the perception cloud is down-sampled from the crop cloud, not from all N points: the
+        voxels nest, so the kept points are the same (``perception.cloud.nests``) -- as the
+        training maps were made from the stored 0.05 m cloud -- for one pass over N instead of two.
+        """
+        x, y, z = as_soa(points=points)                                  # (N,) float32 each, one copy
+        crop = (x, y, z)
+        if crop_voxel > 0 and len(x):
+            bounds = tuple((float(a.min()), float(a.max())) for a in (x, y, z))
+            idx = voxel_downsample_indices(x, y, z, crop_voxel, bounds=bounds)   # (N',) input order
+            check_coordinate_range(bounds, cfg.max_coordinate)
+            crop = (x[idx], y[idx], z[idx])
+        source = (x, y, z)
+        if crop_voxel > 0 and cfg.voxel_size > 0 and nests(crop_voxel, cfg.voxel_size):
+            source = crop                           # the same voxels at cfg.voxel_size, from N' points
+        return cls(SceneCloud(*source, cfg), SceneCloud(*crop, dataclasses.replace(cfg, voxel_size=0.0)), cfg)
 
 
 def tick_inputs(scene: TickScene, bodies: BodyState, goal_t: Optional[np.ndarray] = None,
