@@ -23,6 +23,14 @@ motion:
   arm_swing_deg: 20.0          # shoulder flexion amplitude at 1.3 m/s
   elbow_flexion_deg: 25.0      # mean elbow flexion while walking
   yaw_smoothing: 0.35          # s, gaussian time constant of the body yaw following the path
+  # upper body while walking, turning on the spot, planned-path heading
+  arm_swing_floor: 0.3         # share of arm_swing_deg kept when slow (full at 1.3 m/s)
+  elbow_swing_deg: 10.0        # elbow flexion amplitude with the arm swing (range 2x)
+  thorax_rotation_deg: 6.0     # shoulder-line counter-rotation amplitude at 1.3 m/s
+  turn_step_deg: 50.0          # largest body turn per step when turning on the spot
+  turn_step_duration: 0.42     # s, one turning step on the spot
+  turn_on_spot_deg: 25.0       # start/end yaw off the path tangent by more than this: turn on the spot
+  max_heading_rate_deg: 120.0  # deg/m, planned corners rounded to at most this heading rate
   idle_duration: [1.0, 2.5]    # s, standing still between activities
   sit_duration: [1.8, 2.2]     # s, stand-to-sit and sit-to-stand
   sit_idle_duration: [2.0, 4.0]   # s, sitting still

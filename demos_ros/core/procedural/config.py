@@ -64,6 +64,30 @@ class MotionConfig:
     elbow_flexion_deg: float = 25.0
     # s, gaussian time constant with which the body yaw follows the path
     yaw_smoothing: float = 0.35
+    # --- upper body while walking, turning on the spot, planned-path heading ---
+    # share of arm_swing_deg kept at a standstill: the swing grows linearly from
+    # this share to the full amplitude at 1.3 m/s (people swing their arms even
+    # when slow; wrist fore-aft 0.3-0.5 m at 1-1.4 m/s)
+    arm_swing_floor: float = 0.3
+    # deg, elbow flexion amplitude with the swing (flexed forward, extended back;
+    # range twice this: motion capture 18-28 deg, norm 15-30)
+    elbow_swing_deg: float = 10.0
+    # deg, axial rotation amplitude of the shoulder line against the pelvis at
+    # 1.3 m/s, in phase with the opposite arm (counter-rotation, ~5-10 deg each way)
+    thorax_rotation_deg: float = 6.0
+    # deg, largest body turn per footstep when turning on the spot before and after
+    # a walk (people turn 90-180 deg in 2-4 steps)
+    turn_step_deg: float = 50.0
+    # s, duration of one turning step on the spot (lift to heel strike)
+    turn_step_duration: float = 0.42
+    # deg, a walk whose start (or requested end) yaw differs from the path tangent by
+    # more than this turns on the spot first (last); smaller differences blend into
+    # the first (last) step (facing within 30 deg of the direction of travel)
+    turn_on_spot_deg: float = 25.0
+    # deg/m, largest curvature of the walked heading along the path: planned
+    # corners are rounded to at most this turning rate (at 1.6 m/s and 30 FPS,
+    # 190 deg/m is 10 deg per frame)
+    max_heading_rate_deg: float = 120.0
     # s, standing still between activities
     idle_duration: tuple[float, float] = (1.0, 2.5)
     # s, stand-to-sit and sit-to-stand (1.5-2.5 s)
@@ -115,6 +139,17 @@ class MotionConfig:
             raise ValueError("motion.step_width, foot_clearance >= 0 and max_penetration > 0")
         if self.betas_std < 0 or self.betas_clip <= 0:
             raise ValueError("motion.betas_std >= 0 and betas_clip > 0")
+        if not 0.0 <= self.arm_swing_floor <= 1.0:
+            raise ValueError(f"motion.arm_swing_floor must be in [0, 1], got {self.arm_swing_floor}")
+        if self.elbow_swing_deg < 0 or self.thorax_rotation_deg < 0:
+            raise ValueError("motion.elbow_swing_deg and thorax_rotation_deg must be >= 0")
+        if not 10.0 <= self.turn_step_deg <= 90.0 or self.turn_step_duration < 0.2:
+            raise ValueError("motion.turn_step_deg must be in [10, 90] deg and turn_step_duration >= 0.2 s, "
+                             f"got {self.turn_step_deg}, {self.turn_step_duration}")
+        if not 0.0 <= self.turn_on_spot_deg <= 90.0:
+            raise ValueError(f"motion.turn_on_spot_deg must be in [0, 90], got {self.turn_on_spot_deg}")
+        if self.max_heading_rate_deg <= 0:
+            raise ValueError(f"motion.max_heading_rate_deg must be > 0, got {self.max_heading_rate_deg}")
         if self.max_joint_step <= 0:
             raise ValueError(f"motion.max_joint_step must be > 0, got {self.max_joint_step}")
 

@@ -703,27 +703,40 @@ def walk_labels(plan: WalkPlan, feet: tuple[FootMotion, FootMotion]) -> WalkLabe
 
 
 def arm_swing(cfg: MotionConfig, pelvis: PelvisPath, cycles: np.ndarray, t: np.ndarray,
-              clearance_fn=None) -> np.ndarray:
+              clearance_fn=None, arm_swing_scale: float = 1.0) -> np.ndarray:
     """Stage 7: (F, 22, 3, 3) upper-body local rotations; the arms swing against the legs.
 
-    The swing grows with the gait intensity and, with ``clearance_fn``, is
-    damped where the free space around the pelvis at ``t (F, 3)`` is below
-    ``ARM_CLEAR_MIN + ARM_CLEAR_RANGE``.
+    Each arm swings (shoulder ``arm_swing_deg``, elbow ``elbow_swing_deg``:
+    flexed as it swings forward, extended behind) in phase with the opposite
+    leg; the amplitude grows from ``arm_swing_floor`` of it at a standstill to
+    all of it at 1.3 m/s (gait intensity ``pelvis.amp``), is scaled by
+    ``arm_swing_scale`` (a per-motion style) and, with ``clearance_fn``, damped
+    where the free space around the pelvis at ``t (F, 3)`` is below
+    ``ARM_CLEAR_MIN + ARM_CLEAR_RANGE``.  The shoulder line counter-rotates
+    against the pelvis (``thorax_rotation_deg``, in phase with the arms: the
+    shoulder of the forward arm leads) and the neck undoes that rotation, so
+    the head faces the heading.
     """
     F = len(t)
-    A = np.deg2rad(cfg.arm_swing_deg) * pelvis.amp            # (F,) rad shoulder swing amplitude
+    a1 = np.minimum(pelvis.amp, 1.0)                          # (F,) gait intensity, at most 1.3 m/s's
+    g = cfg.arm_swing_floor + (1.0 - cfg.arm_swing_floor) * pelvis.amp   # (F,) swing growth with speed
+    g = g * smoothstep(pelvis.amp / 0.15)                     # (F,) ... and none standing still
+    damp = np.ones(F)
     if clearance_fn is not None:
         clear = np.asarray(clearance_fn(t[:, :2]), dtype=np.float64)
         clear = np.where(np.isfinite(clear), clear, 1.0)
-        A = A * gaussian_filter1d(smoothstep((clear - ARM_CLEAR_MIN) / ARM_CLEAR_RANGE), 3.0)
-    sh_l = -A * np.cos(2 * np.pi * cycles)
+        damp = gaussian_filter1d(smoothstep((clear - ARM_CLEAR_MIN) / ARM_CLEAR_RANGE), 3.0)
+    w = np.cos(2 * np.pi * cycles)                            # (F,) +1 at each heel strike
+    arm = float(arm_swing_scale) * g * damp                   # (F,) share of the full swing
+    sh_l = -np.deg2rad(cfg.arm_swing_deg) * arm * w           # left arm back at a left heel strike
     sh_r = -sh_l
-    e_walk = np.deg2rad(cfg.elbow_flexion_deg)
-    a1 = np.minimum(pelvis.amp, 1.0)
-    el_l = ELBOW_REST + (e_walk - ELBOW_REST) * a1 + 0.5 * np.maximum(sh_l, 0.0)
-    el_r = ELBOW_REST + (e_walk - ELBOW_REST) * a1 + 0.5 * np.maximum(sh_r, 0.0)
+    e_mean = ELBOW_REST + (np.deg2rad(cfg.elbow_flexion_deg) - ELBOW_REST) * a1
+    e_sw = np.deg2rad(cfg.elbow_swing_deg) * arm * w
+    el_l = np.maximum(e_mean - e_sw, ELBOW_REST * 0.5)        # flexed forward, extended back
+    el_r = np.maximum(e_mean + e_sw, ELBOW_REST * 0.5)
+    thorax = np.deg2rad(cfg.thorax_rotation_deg) * np.minimum(pelvis.amp, 1.25) * w   # (F,) shoulder line, left +
     return upper_body(F, sh_l, sh_r, el_l, el_r, trunk_pitch=np.deg2rad(2.0) * a1,
-                      trunk_yaw=-0.7 * pelvis.rot)
+                      trunk_yaw=thorax - pelvis.rot, head_yaw=-thorax)
 
 
 def end_stand(plan: WalkPlan) -> Stand:
