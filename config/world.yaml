@@ -32,6 +32,7 @@ world:
     spacing: 0.1                 # returned polyline point spacing
     smoothing_iterations: 2
     snap_radius: 0.4
+    turn_radius: 0.6             # m, corners rounded by collision-free arcs of up to this radius
   scan:
     density: 400.0               # points per m^2
     noise: 0.005                 # gaussian sensor noise std

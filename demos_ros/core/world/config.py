@@ -93,10 +93,12 @@ class PlannerConfig:
     spacing: float = 0.1           # resampling distance of the returned polyline
     smoothing_iterations: int = 2  # corner-cutting passes, each checked collision-free
     snap_radius: float = 0.4       # start/goal moved to the nearest free cell within this
+    turn_radius: float = 0.6       # m, corners rounded by arcs of up to this radius (collision-free;
+                                   # heading <= 10 deg/frame at 1.6 m/s needs >= 0.3 m)
 
     def __post_init__(self) -> None:
-        if self.spacing <= 0 or self.smoothing_iterations < 0 or self.snap_radius < 0:
-            raise ValueError("planner: spacing > 0, smoothing_iterations >= 0, snap_radius >= 0")
+        if self.spacing <= 0 or self.smoothing_iterations < 0 or self.snap_radius < 0 or self.turn_radius < 0:
+            raise ValueError("planner: spacing > 0, smoothing_iterations >= 0, snap_radius >= 0, turn_radius >= 0")
 
 
 @dataclass(frozen=True)

@@ -4,7 +4,9 @@ Grid preparation (once per scene, vectorised): the walkable raster is
 inflated by the body radius with a Euclidean distance transform.  Search:
 8-connected A* with octile heuristic; diagonal moves may not cut the corner
 of a blocked cell.  Post-processing: greedy shortcutting (a vertex is
-dropped while the straight segment stays in free space), a few
+dropped while the straight segment stays in free space), corners rounded
+by circular arcs of up to ``turn_radius`` (each the widest that stays in
+free space: a walker turns over steps, not on the spot at a vertex), a few
 corner-cutting passes (Chaikin) kept only when still collision-free, and
 resampling at a fixed spacing (:func:`demos_ros.core.polyline.resample`).
 Every segment of the result is checked against the inflated grid at a
@@ -136,6 +138,55 @@ def chaikin(pts: np.ndarray) -> np.ndarray:
     return np.vstack([pts[:1], mid, pts[-1:]])
 
 
+def fillet(a: np.ndarray, p: np.ndarray, b: np.ndarray, radius: float, reach: tuple[float, float] = (0.5, 0.5),
+           step: float = 0.05) -> np.ndarray:
+    """(M, 2) circular arc rounding the corner ``p`` between the segments from ``a`` and to ``b``.
+
+    The arc is tangent to both segments, of ``radius`` or less where its
+    tangent points would lie further from ``p`` than ``reach`` (shares of the
+    segment lengths before and after ``p``); points every ``step`` m, first and
+    last the tangent points.  A straight corner gives ``p`` alone.
+    """
+    u1, u2 = p - a, b - p
+    l1, l2 = float(np.linalg.norm(u1)), float(np.linalg.norm(u2))
+    u1, u2 = u1 / max(l1, 1e-12), u2 / max(l2, 1e-12)
+    cross = u1[0] * u2[1] - u1[1] * u2[0]
+    phi = math.atan2(abs(cross), float(u1 @ u2))                   # turn angle, 0 = straight on
+    if phi < 1e-3:
+        return p[None].copy()
+    d = min(radius * math.tan(0.5 * phi), reach[0] * l1, reach[1] * l2)   # tangent length
+    r = d / math.tan(0.5 * phi)
+    side = 1.0 if cross > 0 else -1.0                                # left (+) or right turn
+    t1 = p - u1 * d
+    c = t1 + side * r * np.array([-u1[1], u1[0]])                    # arc centre
+    a0 = math.atan2(t1[1] - c[1], t1[0] - c[0])
+    ang = a0 + side * np.linspace(0.0, phi, max(2, int(math.ceil(r * phi / step)) + 1))   # (M,)
+    return c + r * np.stack([np.cos(ang), np.sin(ang)], -1)
+
+
+def round_corners(free: np.ndarray, grid: FloorGrid, pts: np.ndarray, radius: float,
+                  min_radius: float = 0.1) -> np.ndarray:
+    """The polyline ``pts (P, 2)`` with every corner replaced by the widest collision-free
+    :func:`fillet` of at most ``radius`` (halved down to ``min_radius``; a corner where none
+    fits stays).  A walker follows it without turning on the spot at a vertex."""
+    if len(pts) < 3 or radius <= 0:
+        return pts
+    out = [pts[:1]]
+    last = len(pts) - 2
+    for i in range(1, len(pts) - 1):
+        reach = (0.5 if i > 1 else 0.9, 0.5 if i < last else 0.9)   # end segments belong to one corner
+        r, arc = radius, pts[i][None]
+        while r >= min_radius:
+            cand = fillet(pts[i - 1], pts[i], pts[i + 1], r, reach)
+            if polyline_free(free, grid, cand):
+                arc = cand
+                break
+            r *= 0.5
+        out.append(arc)
+    out.append(pts[-1:])
+    return np.vstack(out)
+
+
 def headings(pts: np.ndarray) -> np.ndarray:
     """Yaw (P,) of the path tangent at every point."""
     if len(pts) < 2:
@@ -195,6 +246,7 @@ class Planner:
         pts = self.grid.cell_center(cells)
         pts[0], pts[-1] = a, b
         pts = shortcut(self.free, self.grid, pts)
+        pts = round_corners(self.free, self.grid, pts, self.cfg.turn_radius)
         for _ in range(self.cfg.smoothing_iterations):
             smooth = chaikin(pts)
             if not polyline_free(self.free, self.grid, smooth):
