@@ -84,10 +84,10 @@ class MotionConfig:
     # more than this turns on the spot first (last); smaller differences blend into
     # the first (last) step (facing within 30 deg of the direction of travel)
     turn_on_spot_deg: float = 25.0
-    # deg/m, largest curvature of the walked heading along the path: planned
-    # corners are rounded to at most this turning rate (at 1.6 m/s and 30 FPS,
-    # 190 deg/m is 10 deg per frame)
-    max_heading_rate_deg: float = 120.0
+    # m, gaussian smoothing (along the path) of the walked path: the vertices of the
+    # planner's polyline (0.1 m apart) and its joins become smooth turns instead of
+    # one-frame kinks of the pelvis direction; a straight end stays where it was
+    path_smoothing: float = 0.1
     # s, standing still between activities
     idle_duration: tuple[float, float] = (1.0, 2.5)
     # s, stand-to-sit and sit-to-stand (1.5-2.5 s)
@@ -148,8 +148,8 @@ class MotionConfig:
                              f"got {self.turn_step_deg}, {self.turn_step_duration}")
         if not 0.0 <= self.turn_on_spot_deg <= 90.0:
             raise ValueError(f"motion.turn_on_spot_deg must be in [0, 90], got {self.turn_on_spot_deg}")
-        if self.max_heading_rate_deg <= 0:
-            raise ValueError(f"motion.max_heading_rate_deg must be > 0, got {self.max_heading_rate_deg}")
+        if self.path_smoothing < 0:
+            raise ValueError(f"motion.path_smoothing must be >= 0 m, got {self.path_smoothing}")
         if self.max_joint_step <= 0:
             raise ValueError(f"motion.max_joint_step must be > 0, got {self.max_joint_step}")
 

@@ -6,16 +6,19 @@ function per part below; the stages pass typed results (:class:`WalkPlan`,
 :class:`WalkLabels`) from one to the next.
 
 1. **Footsteps** (:func:`plan_walk`, :func:`plan_footsteps`).  The path
-   (world xy polyline, from the A* planner) is parameterised by arc length
-   ``s``.  Step lengths follow the cadence law of :class:`MotionConfig` at
+   (world xy polyline, from the A* planner) is smoothed along its length
+   (:class:`PathCurve`: no kinks at its vertices) and parameterised by arc
+   length ``s``.  Step lengths follow the cadence law of :class:`MotionConfig` at
    the walking speed, ramped up over the first ``accel_steps`` steps and
    down over the last ones; the last step closes the feet side by side at
    the path end.  Footprint ``i`` (the ankle of a flat foot) lies at
    ``s = x_i`` offset sideways by half the step width, turned to the
    heading there.  The heading follows the path tangent and blends into the
    start yaw (first 0.8 m) and the requested end yaw (last 1.2 m; on short
-   paths half and 0.6 of the path), so a walker can turn to face away from
-   a seat in its last steps.
+   paths half and 0.6 of the path).  A start (end) yaw more than
+   ``turn_on_spot_deg`` off the tangent is not blended: the body turns on
+   the spot first (last, e.g. to face away from a seat;
+   :func:`demos_ros.core.procedural.turn.turn_on_spot`) and walks forwards.
 2. **Timing** (:func:`plan_footsteps`, :func:`walk_labels`).  Step ``i``
    lasts ``tau_i = 60 / cadence``; its swing foot lifts
    ``2 * double_support * tau_i`` after the previous heel strike and lands
@@ -42,8 +45,9 @@ function per part below; the stages pass typed results (:class:`WalkPlan`,
    the step events; yaw = heading smoothed in time.  The height is then
    lowered where a leg could not reach its foot (stance knee kept >= 4
    deg), with a filter that never raises it (:func:`pelvis_below`).
-5. **Arms** (:func:`arm_swing`) swing against the legs, less in narrow
-   passages.
+5. **Upper body** (:func:`arm_swing`): the arms swing against the legs
+   (less in narrow passages), elbows flexing forward; the shoulder line
+   counter-rotates against the pelvis, the head keeps to the heading.
 6. **Legs** are solved by the caller with two-link IK (:mod:`.pose`).
 """
 from __future__ import annotations
@@ -56,12 +60,13 @@ from scipy.interpolate import PchipInterpolator
 from scipy.ndimage import gaussian_filter1d, maximum_filter1d
 
 from demos_ros.core.constants import FPS
-from demos_ros.core.polyline import arc_lengths, point_at
+from demos_ros.core.polyline import arc_lengths, point_at, resample
 from demos_ros.core.procedural.config import MotionConfig
 from demos_ros.core.procedural.ik import distance_for_knee_angle, knee_angle_for_distance
 from demos_ros.core.procedural.skeleton import ANKLES, HIPS, KNEES, L_ANKLE, TOES, Skeleton, rot_x, rot_y, rot_z
 from demos_ros.core.procedural.stand import ELBOW_REST, Stand, smoothstep, standing_height, wrap
 from demos_ros.core.procedural.track import Track
+from demos_ros.core.procedural.turn import turn_on_spot
 from demos_ros.core.procedural.upper import upper_body
 from demos_ros.core.rotations import yaw_of_matrix
 from demos_ros.core.states.anchor_state import AnchorState
@@ -77,6 +82,7 @@ LOOK_AHEAD = 0.08               # m, the swing clears the floor this far ahead o
 STEP_SLOWDOWN = 4.0             # step duration grows by this per metre of height change
 LATE_SWING = 0.6                # share of the swing after which the swinging leg reaches for the floor
 SWING_RAMP = 0.12               # share of the swing spent accelerating (and decelerating) the foot
+DENSE = 0.02                    # m, spacing of the smoothed path of :class:`PathCurve`
 
 
 class WalkError(ValueError):
@@ -98,13 +104,18 @@ class Footsteps:
 
 
 class PathCurve:
-    """Arc-length parameterised polyline with floor heights and smoothed tangent yaw.
+    """Arc-length parameterised, smoothed polyline with floor heights and tangent yaw.
 
-    Arc lengths, points and floor heights come from
-    :mod:`demos_ros.core.polyline` (``np.interp`` between the vertices).
+    The path ``xy (P, 2)`` is resampled every ``DENSE`` m and smoothed along
+    its length with a gaussian of ``smoothing`` m (ends extended by odd
+    reflection, so the end points stay and straight ends stay straight): the
+    pelvis follows it without a kink of its direction at the planner's
+    vertices.  Floor heights ``z (P,)`` are carried along unsmoothed.  Arc
+    lengths, points and heights come from :mod:`demos_ros.core.polyline`
+    (``np.interp`` between the dense points).
     """
 
-    def __init__(self, xy: np.ndarray, z: np.ndarray):
+    def __init__(self, xy: np.ndarray, z: np.ndarray, smoothing: float = 0.1):
         xy = np.asarray(xy, dtype=np.float64)
         z = np.asarray(z, dtype=np.float64)
         if xy.ndim != 2 or xy.shape[0] < 2 or xy.shape[1] != 2:
@@ -113,8 +124,16 @@ class PathCurve:
             raise WalkError(f"walk: the path heights must be ({xy.shape[0]},), one per point, got {z.shape}")
         seg = np.linalg.norm(np.diff(xy, axis=0), axis=1)
         keep = np.concatenate([[True], seg > 1e-6])
-        self.xy, self.z = xy[keep], z[keep]                # (P', 2), (P',) without repeated points
-        self.s = arc_lengths(self.xy)                      # (P',)
+        xy, z = xy[keep], z[keep]                           # (P', 2), (P',) without repeated points
+        if len(xy) >= 2 and smoothing > 0:
+            dense = resample(np.concatenate([xy, z[:, None]], 1), DENSE)           # (N, 3) xy + floor
+            sig = smoothing / DENSE
+            pad = min(int(np.ceil(4.0 * sig)), len(dense) - 1)
+            ext = np.pad(dense[:, :2], ((pad, pad), (0, 0)), mode="reflect", reflect_type="odd")
+            xy = gaussian_filter1d(ext, sig, axis=0, mode="nearest")[pad:len(ext) - pad]   # (N, 2)
+            z = dense[:, 2]
+        self.xy, self.z = xy, z                              # (N, 2), (N,)
+        self.s = arc_lengths(self.xy)                       # (N,)
         self.length = float(self.s[-1])
         n = max(2, int(np.ceil(self.length / 0.02)) + 1)
         sg = np.linspace(0.0, self.length, n)
@@ -763,12 +782,21 @@ def walk_track(sk: Skeleton, cfg: MotionConfig, start: Stand, path_xy: np.ndarra
     around them (m); in passages narrower than a swinging arm the arm swing
     is damped.  The stages: :func:`plan_walk`, :func:`foot_stances` and
     :func:`foot_trajectory`, :func:`pelvis_path`, :func:`pelvis_height`,
-    :func:`swing_ankles`, :func:`walk_labels`, :func:`arm_swing`.
+    :func:`swing_ankles`, :func:`walk_labels`, :func:`arm_swing`; before and
+    after them the turns on the spot where the start yaw or ``end_yaw`` is
+    more than ``cfg.turn_on_spot_deg`` off the path's tangent (the track
+    holds them too).
     """
-    curve = PathCurve(path_xy, path_z)
+    curve = PathCurve(path_xy, path_z, cfg.path_smoothing)
     if curve.length < 0.05:
         raise WalkError(f"walk: the path is only {curve.length:.3f} m long; stand or turn instead")
-    plan = plan_walk(sk, cfg, start, curve, speed, end_yaw, first_foot, floor_fn)
+    on_spot = np.deg2rad(cfg.turn_on_spot_deg)
+    ends = curve.tangent_yaw(np.array([0.0, curve.length]))            # (2,) path tangent at both ends
+    before = None
+    if abs(wrap(start.yaw - ends[0])) > on_spot:                       # turn first, then walk forwards
+        before, start = turn_on_spot(sk, cfg, start, float(ends[0]))
+    turn_end = end_yaw is not None and abs(wrap(end_yaw - ends[1])) > on_spot
+    plan = plan_walk(sk, cfg, start, curve, speed, None if turn_end else end_yaw, first_foot, floor_fn)
     feet = tuple(foot_trajectory(sk, cfg, foot_stances(plan, start, f), plan.times, f,
                                  FootJointPath(sk, curve, plan.heading, f)) for f in (0, 1))
     pelvis = pelvis_path(sk, cfg, plan)
@@ -783,4 +811,9 @@ def walk_track(sk: Skeleton, cfg: MotionConfig, start: Stand, path_xy: np.ndarra
     track = Track(t=t, R=pelvis.R, ankle=ankle, foot_R=foot_R,
                   toe=np.stack([feet[0].toe, feet[1].toe], axis=1), pole=pole, local=local,
                   ik_weight=np.ones(F), states=labels.states, phase=labels.phase, contact=labels.contact)
-    return track, end_stand(plan)
+    stand = end_stand(plan)
+    tracks = [track] if before is None else [before, track]
+    if turn_end:                                                        # walk forwards, then turn
+        after, stand = turn_on_spot(sk, cfg, stand, float(end_yaw))
+        tracks.append(after)
+    return Track.concat(tracks), stand
