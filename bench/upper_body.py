@@ -4,7 +4,8 @@ For each body shape (beta_1 = beta_0 ... of ``--betas``, all other betas 0) and
 walking speed, a body stands, turns onto a straight 8 m path and walks it
 (``demos_ros.core.procedural.walk.walk_track``); the body model gives its
 joints and :func:`demos_ros.core.eval.upper_body.upper_body_figures` measures
-them beside the motion-capture norms (MOTION_FACTS).  Prints a table and a
+them beside the motion-capture norms (MOTION_FACTS); the head jerk p99 (m/s^3) is the
+straight-walk reference for the planned walks of ``bench/world.py``.  Prints a table and a
 JSON object (also written to ``--json PATH``).  ``bench/gait.py`` calls
 :func:`upper_body_rows` for the same figures.
 
@@ -25,6 +26,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 from demos_ros.core.body.model import BodyModel  # noqa: E402
 from demos_ros.core.body.parts import part_vertex_ids  # noqa: E402
 from demos_ros.core.body.sequence import forward_frames  # noqa: E402
+from demos_ros.core.eval.travel import head_jerk  # noqa: E402
 from demos_ros.core.eval.upper_body import upper_body_figures  # noqa: E402
 from demos_ros.core.procedural.config import MotionConfig  # noqa: E402
 from demos_ros.core.procedural.generator import RELAXED_HANDS  # noqa: E402
@@ -65,7 +67,8 @@ def upper_body_rows(speeds=(0.8, 1.0, 1.3, 1.6), betas_values=(-2.0, 0.0, 2.0),
         betas[0] = b
         for v in speeds:
             j = straight_walk_joints(model, parts, betas, v, cfg)
-            rows.append({"beta0": float(b), "speed_requested": float(v), **upper_body_figures(j)})
+            rows.append({"beta0": float(b), "speed_requested": float(v), **upper_body_figures(j),
+                         "head_jerk_p99": float(np.percentile(head_jerk(j), 99))})
     return rows
 
 
@@ -88,11 +91,11 @@ def main(argv=None) -> int:
     rows = upper_body_rows([float(v) for v in args.speeds.split(",")],
                            [float(b) for b in args.betas.split(",")])
     print(f"{'beta0':>5s} {'v req':>5s} {'v':>5s} {'corr':>6s} {'pelvis':>7s} {'should':>7s} "
-          f"{'elbow':>6s} {'el mean':>7s} {'wrist':>6s}")
+          f"{'elbow':>6s} {'el mean':>7s} {'wrist':>6s} {'jerk99':>6s}")
     for r in rows:
         print(f"{r['beta0']:5.1f} {r['speed_requested']:5.2f} {r['speed']:5.2f} {r['rotation_correlation']:6.2f} "
               f"{r['pelvis_rotation_deg']:6.1f}d {r['shoulder_rotation_deg']:6.1f}d {r['elbow_range_deg']:5.1f}d "
-              f"{r['elbow_mean_deg']:6.1f}d {r['wrist_swing_m']:6.3f}")
+              f"{r['elbow_mean_deg']:6.1f}d {r['wrist_swing_m']:6.3f} {r['head_jerk_p99']:6.0f}")
     print("norms (motion capture): corr < 0, shoulder line 5-23 deg, elbow range 18-28 deg (target >= 12), "
           "wrist 0.3-0.45 m at 1.3 m/s")
     targets = within_norms(rows)

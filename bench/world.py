@@ -6,6 +6,9 @@ procedural rooms, measures each with the body model and the scene SDF
 (also written to ``--json PATH``).  Baseline in the same run: the body-model
 forward pass alone over the same frames, so the generator's own cost is
 reported as a ratio to it.  Timings are from a shared 2-core machine: noisy.
+The walk segments are also measured as travel (demos_ros.core.eval.travel:
+facing against the direction of travel, pelvis heading change per frame,
+horizontal acceleration, head jerk), in their own table and ``walk_*`` keys.
 
     .venv/bin/python bench/world.py [--scenes 3] [--programs walk,sit,lie] [--kinds room,street]
                                     [--speed 1.6] [--json out.json]
@@ -23,9 +26,37 @@ import torch
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
 from demos_ros.core.body.sequence import forward_record  # noqa: E402
+from demos_ros.core.eval.travel import travel_figures  # noqa: E402
 from demos_ros.core.procedural.generator import MotionGenerationError, MotionGenerator, SceneContext  # noqa: E402
 from demos_ros.core.procedural.quality import measure, summarize  # noqa: E402
 from demos_ros.core.world.layout import generate_scene  # noqa: E402
+
+
+#: planned-walk targets (issue Step 9): name -> (figure key of walk_summary without "_worst", upper bound)
+WALK_TARGETS = {"walk facing error < 30 deg above 0.3 m/s": ("walk_facing_error_max_deg", 30.0),
+                "walk heading change <= 10 deg/frame": ("walk_heading_change_max_deg", 10.0)}
+
+
+def planned_walk_figures(rec, joints) -> dict:
+    """Travel figures (:func:`demos_ros.core.eval.travel.travel_figures`) of a motion's walk
+    segments (each with 3 frames of its neighbours), worst over the segments, keys ``walk_*``;
+    empty when the motion has no walk."""
+    per = [travel_figures(joints[max(0, a - 3):a + n + 3]) for name, a, n in rec.labels.segments
+           if name == "walk" and n >= 4]
+    if not per:
+        return {}
+    return {f"walk_{k}": max(f[k] for f in per) for k in per[0]}
+
+
+def walk_summary(rows: list[dict]) -> dict:
+    """Worst planned-walk figures over the rows (keys ``walk_*_worst``) and the head-jerk median."""
+    walks = [r for r in rows if "walk_facing_error_max_deg" in r]
+    if not walks:
+        return {}
+    keys = [k for k in walks[0] if k.startswith("walk_") and k != "walk_moving_frames"]
+    out = {f"{k}_worst": max(r[k] for r in walks) for k in keys}
+    out["walk_head_jerk_p99_median"] = float(sorted(r["walk_head_jerk_p99"] for r in walks)[len(walks) // 2])
+    return out
 
 
 def main(argv=None) -> int:
@@ -61,21 +92,24 @@ def main(argv=None) -> int:
             t2 = time.perf_counter()
             q = measure(rec, fw["joints"], fw["vertices"], ctx.distance, gen.parts)
             t3 = time.perf_counter()
+            walk = planned_walk_figures(rec, fw["joints"])
             prof["generate_s"] += t1 - t0
             prof["forward_s"] += t2 - t1
             prof["measure_s"] += t3 - t2
             frames_total += len(rec)
             quals.append(q)
             rows.append({"scene": ctx.scene.scene_id, "program": program, "frames": len(rec),
-                         "generate_s": t1 - t0, "forward_s": t2 - t1, **q.as_dict()})
+                         "generate_s": t1 - t0, "forward_s": t2 - t1, **q.as_dict(), **walk})
     summary = summarize(quals) if quals else {}
+    summary.update(walk_summary(rows))
     summary["motions_per_second"] = len(quals) / max(prof["generate_s"], 1e-9)
     summary["frames_per_second"] = frames_total / max(prof["generate_s"], 1e-9)
     summary["generate_over_forward"] = prof["generate_s"] / max(prof["forward_s"], 1e-9)
     targets = {"skating_p95 < 0.01": summary.get("skating_p95_worst", 1) < 0.01,
                "penetration_p99 < 0.02": summary.get("penetration_p99_worst", 1) < 0.02,
                "max_joint_step < 0.15": summary.get("max_joint_step", 1) < 0.15,
-               "agreement >= 0.95": summary.get("agreement_worst", 0) >= 0.95}
+               "agreement >= 0.95": summary.get("agreement_worst", 0) >= 0.95,
+               **{name: summary.get(f"{key}_worst", bound) <= bound for name, (key, bound) in WALK_TARGETS.items()}}
     print(f"{'scene':12s} {'program':8s} {'frames':>6s} {'skate95':>8s} {'pen99':>7s} {'penmax':>7s} "
           f"{'jump':>6s} {'agree':>6s} {'gen s':>6s} {'fwd s':>6s}")
     for r in rows:
@@ -85,6 +119,15 @@ def main(argv=None) -> int:
         print(f"{r['scene']:12s} {r['program']:8s} {r['frames']:6d} {100 * r['skating_p95']:7.2f}c "
               f"{100 * r['penetration_p99']:6.2f}c {100 * r['penetration_max']:6.2f}c "
               f"{r['max_joint_step']:6.3f} {r['agreement']:6.3f} {r['generate_s']:6.2f} {r['forward_s']:6.2f}")
+    print(f"\nplanned walks: {'scene':12s} {'program':8s} {'face max':>8s} {'face95':>7s} {'turn max':>8s} "
+          f"{'kinks':>5s} {'acc max':>7s} {'jerk99':>7s}")
+    for r in rows:
+        if "walk_facing_error_max_deg" in r:
+            print(f"{'':15s}{r['scene']:12s} {r['program']:8s} {r['walk_facing_error_max_deg']:7.1f}d "
+                  f"{r['walk_facing_error_p95_deg']:6.1f}d {r['walk_heading_change_max_deg']:7.1f}d "
+                  f"{r['walk_heading_kinks']:5d} {r['walk_accel_max']:7.2f} {r['walk_head_jerk_p99']:7.0f}")
+    print("(facing error: body vs direction of travel above 0.3 m/s; turn: pelvis direction change per frame; "
+          "acc: horizontal pelvis m/s^2; jerk: head m/s^3, p99)")
     print("summary:", {k: (round(v, 4) if isinstance(v, float) else v) for k, v in summary.items()})
     print("targets:", targets)
     print("profile (s):", {k: round(v, 2) for k, v in prof.items()},

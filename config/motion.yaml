@@ -30,6 +30,7 @@ motion:
   turn_step_deg: 50.0          # largest body turn per step when turning on the spot
   turn_step_duration: 0.42     # s, one turning step on the spot
   turn_on_spot_deg: 25.0       # start/end yaw off the path tangent by more than this: turn on the spot
+  turn_end_back: 0.15          # m, a walk ending in such a turn stops this short and steps back while turning
   path_smoothing: 0.1          # m, gaussian smoothing of the walked path along its length (no kinks)
   idle_duration: [1.0, 2.5]    # s, standing still between activities
   sit_duration: [1.8, 2.2]     # s, stand-to-sit and sit-to-stand

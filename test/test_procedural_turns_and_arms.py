@@ -133,6 +133,8 @@ def test_a_walk_turns_on_the_spot_then_walks_forwards_then_turns_to_the_end_yaw(
     err = track_facing_error(tr)
     assert len(err) > 30 and err.max() < 30.0
     assert float(wrap_angle(end.yaw - np.pi / 2)) == pytest.approx(0.0, abs=1e-6)
+    np.testing.assert_allclose(end.pelvis_xy(sk), xy[-1], atol=1e-6)      # stepped back onto the path end
+    np.testing.assert_allclose(tr.t[-1, :2], xy[-1], atol=1e-6)
     assert float(wrap_angle(yaw_of_matrix(tr.R[-1:])[0] - np.pi / 2)) == pytest.approx(0.0, abs=1e-3)
 
 

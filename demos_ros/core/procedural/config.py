@@ -84,6 +84,9 @@ class MotionConfig:
     # more than this turns on the spot first (last); smaller differences blend into
     # the first (last) step (facing within 30 deg of the direction of travel)
     turn_on_spot_deg: float = 25.0
+    # m, a walk that ends with such a turn stops this far short of its end and steps
+    # back onto it while turning (the toes clear the seat or bed it arrives facing)
+    turn_end_back: float = 0.15
     # m, gaussian smoothing (along the path) of the walked path: the vertices of the
     # planner's polyline (0.1 m apart) and its joins become smooth turns instead of
     # one-frame kinks of the pelvis direction; a straight end stays where it was
@@ -148,6 +151,8 @@ class MotionConfig:
                              f"got {self.turn_step_deg}, {self.turn_step_duration}")
         if not 0.0 <= self.turn_on_spot_deg <= 90.0:
             raise ValueError(f"motion.turn_on_spot_deg must be in [0, 90], got {self.turn_on_spot_deg}")
+        if not 0.0 <= self.turn_end_back <= 0.4:
+            raise ValueError(f"motion.turn_end_back must be in [0, 0.4] m, got {self.turn_end_back}")
         if self.path_smoothing < 0:
             raise ValueError(f"motion.path_smoothing must be >= 0 m, got {self.path_smoothing}")
         if self.max_joint_step <= 0:

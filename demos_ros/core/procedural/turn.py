@@ -14,8 +14,10 @@ walking forwards instead of walking sideways while they turn.  Plan
   (``DOUBLE_SUPPORT`` s with both feet down in between); the swinging foot
   moves on a smooth profile, yaws with it and lifts ``LIFT`` at mid-swing;
   stance feet stay planted (no sliding);
-* the pelvis stays over the feet, shifts a little towards the stance foot
-  and yaws through the step targets (monotone cubic, at rest at both ends).
+* the pelvis stays over the feet (or moves smoothly to ``to_xy`` from the
+  first lift to the last heel strike),
+  shifts a little towards the stance foot and yaws through the step
+  targets (monotone cubic, at rest at both ends).
 
 Labels: LOCOMOTION from the first lift to the last heel strike (one foot
 anchored at a time), phase 0 at left and 0.5 at right heel strikes.
@@ -37,7 +39,7 @@ PREP = 0.2              # s, weight shift before the first turning step
 SETTLE = 0.25           # s, after the closing step
 DOUBLE_SUPPORT = 0.1    # s, both feet down between two turning steps
 LIFT = 0.035            # m, ankle lift at mid-swing
-SHIFT = 0.3             # share of the way towards the stance foot the pelvis shifts during a step
+SHIFT = 0.15            # share of the way towards the stance foot the pelvis shifts during a step
 DIP = 0.008             # m, the pelvis lowers this much at mid-step (knees soften)
 
 
@@ -51,18 +53,23 @@ def turn_steps(cfg: MotionConfig, delta: float) -> tuple[np.ndarray, np.ndarray]
     return foot, share
 
 
-def turn_on_spot(sk: Skeleton, cfg: MotionConfig, stand: Stand, yaw: float) -> tuple[Track, Stand]:
+def turn_on_spot(sk: Skeleton, cfg: MotionConfig, stand: Stand, yaw: float,
+                 to_xy: np.ndarray | None = None) -> tuple[Track, Stand]:
     """Turn ``stand`` on the spot to face ``yaw``; (track, the stand it ends on).
 
-    The track's frames are at ``(k + 1) / fps`` and start where ``stand``
-    stands (see the module doc).
+    With ``to_xy (2,)`` the pelvis also moves there over the steps (a step
+    or two back onto a seat's standing place while turning away from it; keep
+    it short: the feet step at most a few decimetres).  The track's frames are
+    at ``(k + 1) / fps`` and start where ``stand`` stands (see the module doc).
     """
     delta = float(wrap(yaw - stand.yaw))
     foot, share = turn_steps(cfg, delta)
     m = len(foot)
-    p = stand.pelvis_xy(sk)
+    p0 = stand.pelvis_xy(sk)
+    p1 = p0 if to_xy is None else np.asarray(to_xy, dtype=np.float64).reshape(2)
     ys = stand.yaw + delta * share                                    # (m,) body yaw after each step
-    targets = [stand_at(sk, p, float(y), stand.floor) for y in ys]
+    ps = p0 + (p1 - p0) * share[:, None]                              # (m, 2) pelvis after each step
+    targets = [stand_at(sk, ps[k], float(ys[k]), stand.floor) for k in range(m)]
     tau = cfg.turn_step_duration
     lift = PREP + np.arange(m) * (tau + DOUBLE_SUPPORT)              # (m,) s
     land = lift + tau
@@ -92,7 +99,7 @@ def turn_on_spot(sk: Skeleton, cfg: MotionConfig, stand: Stand, yaw: float) -> t
         ankle[after, f], fyaw[after, f] = to, to_yaw
         contact[sw, f] = False
         bump = np.sin(np.pi * np.clip(u[sw], 0.0, 1.0)) ** 2          # (S,)
-        shift[sw] = SHIFT * (pos[1 - f, :2] - p) * bump[:, None]
+        shift[sw] = SHIFT * (pos[1 - f, :2] - 0.5 * (pos[0, :2] + pos[1, :2])) * bump[:, None]
         dip[sw] = DIP * bump
         pos[f], pyaw[f] = to, to_yaw
 
@@ -100,8 +107,9 @@ def turn_on_spot(sk: Skeleton, cfg: MotionConfig, stand: Stand, yaw: float) -> t
     key_t = np.concatenate([[0.0, lift[0]], land, [T_end]])
     key_y = np.concatenate([[stand.yaw, stand.yaw], ys, [ys[-1]]])
     body_yaw = PchipInterpolator(key_t, key_y)(times)                 # (F,)
+    move = smoothstep((times - lift[0]) / (land[-1] - lift[0]))       # (F,) one smooth move to p1
     t = np.empty((F, 3))
-    t[:, :2] = p + shift
+    t[:, :2] = p0 + (p1 - p0) * move[:, None] + shift
     t[:, 2] = stand.floor + standing_height(sk, cfg) - dip
     R = rot_z(body_yaw)                                               # (F, 3, 3)
     foot_R = rot_z(fyaw)                                              # (F, 2, 3, 3)
@@ -119,5 +127,5 @@ def turn_on_spot(sk: Skeleton, cfg: MotionConfig, stand: Stand, yaw: float) -> t
     local = upper_body(F, 0.0, 0.0, ELBOW_REST, ELBOW_REST)
     track = Track(t=t, R=R, ankle=ankle, foot_R=foot_R, toe=np.zeros((F, 2)), pole=pole, local=local,
                   ik_weight=np.ones(F), states=states, phase=phase, contact=planned)
-    end = stand_at(sk, p, float(ys[-1]), stand.floor)
+    end = stand_at(sk, p1, float(ys[-1]), stand.floor)
     return track, end

@@ -17,7 +17,8 @@ function per part below; the stages pass typed results (:class:`WalkPlan`,
    start yaw (first 0.8 m) and the requested end yaw (last 1.2 m; on short
    paths half and 0.6 of the path).  A start (end) yaw more than
    ``turn_on_spot_deg`` off the tangent is not blended: the body turns on
-   the spot first (last, e.g. to face away from a seat;
+   the spot first (last, e.g. to face away from a seat: it stops
+   ``turn_end_back`` short and steps back onto the path end while turning;
    :func:`demos_ros.core.procedural.turn.turn_on_spot`) and walks forwards.
 2. **Timing** (:func:`plan_footsteps`, :func:`walk_labels`).  Step ``i``
    lasts ``tau_i = 60 / cadence``; its swing foot lifts
@@ -796,6 +797,10 @@ def walk_track(sk: Skeleton, cfg: MotionConfig, start: Stand, path_xy: np.ndarra
     if abs(wrap(start.yaw - ends[0])) > on_spot:                       # turn first, then walk forwards
         before, start = turn_on_spot(sk, cfg, start, float(ends[0]))
     turn_end = end_yaw is not None and abs(wrap(end_yaw - ends[1])) > on_spot
+    end_xy = curve.at(np.array([curve.length]))[0]
+    if turn_end and curve.length > cfg.turn_end_back + 0.3:            # stop short, step back while turning
+        s_cut = np.linspace(0.0, curve.length - cfg.turn_end_back, max(2, int(curve.length / DENSE)))
+        curve = PathCurve(curve.at(s_cut), curve.floor(s_cut), 0.0)
     plan = plan_walk(sk, cfg, start, curve, speed, None if turn_end else end_yaw, first_foot, floor_fn)
     feet = tuple(foot_trajectory(sk, cfg, foot_stances(plan, start, f), plan.times, f,
                                  FootJointPath(sk, curve, plan.heading, f)) for f in (0, 1))
@@ -814,6 +819,6 @@ def walk_track(sk: Skeleton, cfg: MotionConfig, start: Stand, path_xy: np.ndarra
     stand = end_stand(plan)
     tracks = [track] if before is None else [before, track]
     if turn_end:                                                        # walk forwards, then turn
-        after, stand = turn_on_spot(sk, cfg, stand, float(end_yaw))
+        after, stand = turn_on_spot(sk, cfg, stand, float(end_yaw), end_xy)
         tracks.append(after)
     return Track.concat(tracks), stand
