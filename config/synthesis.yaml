@@ -18,6 +18,8 @@ synthesis:
     m: 15                      # frame of the angle between T̈ and T̄ for M_rot (paper 15)
     min_displacement: 0.05     # m over frames 0..m below which a body counts as standing (not given)
     min_path_length: 0.05      # m, shorter A* paths correct nothing (not given)
+    max_turn: 0.05             # rad, largest M_rot per tick (beyond the paper, null: no limit); M_rot turns the
+                               # execution frame too, unlimited it yawed bodies 30-45° per frame back and forth
   no_skating:
     kappa: 0.6                 # κ, share of the anchored part's drift taken back (paper 0.6)
     vertical: true             # also take back the vertical drift (a stance foot neither sinks nor floats)
@@ -25,6 +27,7 @@ synthesis:
   grounding:                   # beyond the paper: stance feet grounded on the perceived floor
     enabled: true
     kappa: 0.6                 # share of the gap to the floor closed per tick
+    max_gap: 0.25              # m, a larger gap to the surface under the stance feet is not their floor (table, seat)
     upright_kappa: 0.0         # share of a walking body's root tilt taken out per tick (0: off; not settled)
   graph:
     cell: 0.2                  # m, elevation-graph cell (= perception S / M, the paper's BEV bin)

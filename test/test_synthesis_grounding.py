@@ -49,3 +49,14 @@ def test_a_tilted_walker_is_turned_towards_upright_and_a_sitter_is_left_alone():
     assert np.isclose(np.arccos(up[2]), 0.2, atol=1e-6)                           # half the lean taken out
     assert np.allclose(upright_rotation(r6, np.array([AnchorState.SITTING]), 0.5), np.eye(3))
     assert np.allclose(upright_rotation(rotations.matrix_to_rot6d(np.eye(3)[None]), np.array([0]), 0.5), np.eye(3))
+
+
+def test_a_surface_far_above_or_below_the_feet_is_not_their_floor():
+    g = _graph()
+    # a table top's height under the feet (1 m above them) and a drop far below: no pull either way
+    far_above = floor_offset(_joints(-0.9, -0.9), np.array([AnchorState.IDLE]), np.zeros(1), g, np.array([0.08]), 0.6)
+    far_below = floor_offset(_joints(0.9, 0.9), np.array([AnchorState.IDLE]), np.zeros(1), g, np.array([0.08]), 0.6)
+    near = floor_offset(_joints(0.2, 0.2), np.array([AnchorState.IDLE]), np.zeros(1), g, np.array([0.08]), 0.6,
+                        max_gap=0.25)
+    assert np.allclose(far_above, 0) and np.allclose(far_below, 0)
+    assert np.isclose(near[0, 2], 0.6 * (0.08 - 0.2), atol=0.01)

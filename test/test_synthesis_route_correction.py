@@ -128,3 +128,15 @@ def test_bad_inputs_are_refused():
         correct_route(m, [None, None], RouteCorrectionConfig(m=60))
     with pytest.raises(ValueError, match="m must"):
         RouteCorrectionConfig(m=0)
+
+
+def test_max_turn_caps_the_turn_per_tick_and_keeps_its_sign():
+    m = walk(B=2)
+    p0 = m.t[0, 0, :2]
+    left, right = p0 + np.array([[0.0, 0.0], [0.0, 3.0]]), p0 + np.array([[0.0, 0.0], [0.0, -3.0]])
+    cfg = RouteCorrectionConfig(max_turn=0.05)
+    out, angle = correct_route(m, [left, right], cfg, start=_start(m))
+    np.testing.assert_allclose(angle, [0.05, -0.05], atol=1e-12)              # 90 deg asked, 0.05 rad given
+    np.testing.assert_allclose(body_heading(rot6d_to_matrix(out.r6[:, 0])), angle, atol=1e-9)
+    with pytest.raises(ValueError, match="max_turn"):
+        RouteCorrectionConfig(max_turn=0.0)

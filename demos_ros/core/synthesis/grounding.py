@@ -31,6 +31,9 @@ class GroundingConfig:
 
     enabled: bool = True     # ground stance feet on the perceived floor each tick
     kappa: float = 0.6       # share of the gap to the floor closed per tick (as no-skating's κ)
+    max_gap: float = 0.25    # m, a larger gap between the stance feet and the surface under them means that surface
+    # is not their floor (a seat >= 0.3 m, a table top or lintel above them): no grounding then (unlimited, the pull
+    # lifted walkers 1.1 m in one tick under a table's cell)
     upright_kappa: float = 0.0   # share of a standing or walking body's root tilt taken out per tick (0: off; 0.3
     # keeps walkers upright, but in person_crossing the body then stands instead of walking: not settled)
 
@@ -39,6 +42,8 @@ class GroundingConfig:
             v = getattr(self, name)
             if not (np.isfinite(v) and 0.0 <= v <= 1.0):
                 raise ValueError(f"GroundingConfig.{name} must lie in [0, 1], got {v!r}")
+        if not (np.isfinite(self.max_gap) and self.max_gap > 0):
+            raise ValueError(f"GroundingConfig.max_gap must be > 0 m, got {self.max_gap!r}")
 
 
 def _anchored_height(joints: np.ndarray, state: np.ndarray, phase: np.ndarray, graph: ElevationGraph):
@@ -51,15 +56,17 @@ def _anchored_height(joints: np.ndarray, state: np.ndarray, phase: np.ndarray, g
 
 
 def floor_offset(joints: np.ndarray, state: np.ndarray, phase: np.ndarray, graph: ElevationGraph,
-                 foot_height: np.ndarray, kappa: float) -> np.ndarray:
+                 foot_height: np.ndarray, kappa: float, max_gap: float = GroundingConfig.max_gap) -> np.ndarray:
     """(B, 3) vertical offsets (x = y = 0) grounding the stance feet of ``joints (B, 55, 3)``.
 
     ``foot_height (B,)`` is the mean height of a body's ankle and foot joints above the floor
-    when it stands (from its start pose)."""
+    when it stands (from its start pose).  A body whose feet are more than ``max_gap`` from that
+    height over the perceived surface under them is left alone: that surface is not their floor."""
     code, _, above = _anchored_height(joints, state, phase, graph)
-    feet = code <= 2
+    gap = foot_height - above                                           # (B,) NaN off the graph
+    feet = (code <= 2) & (np.abs(gap) <= max_gap)                       # NaN compares False
     out = np.zeros((len(code), 3))
-    out[:, 2] = np.where(feet & np.isfinite(above), kappa * (foot_height - above), 0.0)
+    out[:, 2] = np.where(feet, kappa * gap, 0.0)
     return out
 
 

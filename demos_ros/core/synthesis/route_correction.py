@@ -34,6 +34,12 @@ periodic and the low-pass spreads a bend over the whole window, so T̄ anticipat
 by about 76° (d = 0.2 m), 40° (0.5 m), 5° (1 m) and 15° (2 m; the bend near the window's end
 leaks into the 0.5 Hz bin).
 
+Turn limit (beyond the paper).  ``max_turn`` caps |θ| per tick; the paper applies the whole
+angle every tick.  Because M_rot turns the execution frame's root too, a route that wobbles
+at frame m (slow, uneven early frames of the hypotheses) otherwise yaws the body by up to
+45° in one frame, back and forth from tick to tick; capped, the body turns at most
+``max_turn`` per frame and keeps turning on the next ticks while the angle persists.
+
 Degenerate cases (no rotation, angle 0, the body's route returned unchanged):
 
 * a body whose path is None, has fewer than 2 points or is shorter than ``min_path_length``;
@@ -74,6 +80,12 @@ class RouteCorrectionConfig:
     min_displacement: float = 0.05
     # m, a path shorter than this gives no correction (not in the paper: the body is at its goal).
     min_path_length: float = 0.05
+    # rad, beyond the paper: the largest |M_rot| angle applied in one tick (None: the paper's
+    # full angle).  M_rot also turns the execution frame's root, so the full angle turns the body
+    # by up to tens of degrees in one frame when the blended route wobbles; people turn a few
+    # degrees per frame (<= 10°/frame in sharp turns), and the rest of the angle is applied on
+    # the following ticks.
+    max_turn: Optional[float] = None
 
     def __post_init__(self) -> None:
         if not (np.isfinite(self.cutoff_hz) and self.cutoff_hz >= 0):
@@ -83,6 +95,9 @@ class RouteCorrectionConfig:
         if self.min_displacement < 0 or self.min_path_length < 0:
             raise ValueError("RouteCorrectionConfig.min_displacement and min_path_length must be >= 0, got "
                              f"{self.min_displacement!r}, {self.min_path_length!r}")
+        if self.max_turn is not None and not (np.isfinite(self.max_turn) and self.max_turn > 0):
+            raise ValueError(f"RouteCorrectionConfig.max_turn must be > 0 rad per tick or None (paper: no limit), "
+                             f"got {self.max_turn!r}")
 
 
 class RouteCorrection(NamedTuple):
@@ -192,6 +207,8 @@ def correct_route(latent: LatentMotion, paths: Sequence[Optional[np.ndarray]],
              (np.linalg.norm(d, axis=-1) >= max(cfg.min_displacement, 1e-9))
     turned = valid & moving                                       # (B,)
     angle = np.where(turned, angle, 0.0)                          # (B,)
+    if cfg.max_turn is not None:
+        angle = np.clip(angle, -cfg.max_turn, cfg.max_turn)       # (B,) at most max_turn per tick
 
     c, s = np.cos(angle)[:, None], np.sin(angle)[:, None]         # (B, 1)
     pivot = route_xy[:, :1]                                       # (B, 1, 2) T̈_T[0]

@@ -370,7 +370,7 @@ class Synthesiser:
             timings["blending"] += time.perf_counter() - t
         if self.cfg.grounding.enabled:
             g = self.cfg.grounding
-            off = floor_offset(joints, e.state, e.phase, self._graph, self._foot_height, g.kappa)
+            off = floor_offset(joints, e.state, e.phase, self._graph, self._foot_height, g.kappa, g.max_gap)
             latent = apply_offset(latent, off)
             joints = joints + off[:, None, :]
             if g.upright_kappa > 0:
