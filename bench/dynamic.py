@@ -1,6 +1,7 @@
 """Benchmark of online synthesis in dynamic and static scenes: DEMOS against its two baselines.
 
     .venv/bin/python bench/dynamic.py [--json PATH] [--seeds 2] [--seconds 15] [--quick] [--videos DIR]
+                                      [--scenes room,person_crossing] [--methods demos]
 
 For every scenario preset (person crossing, two people towards, forklift across, doorway
 blocked, goal moved, street traffic) and static procedural rooms, N seeds each, the shipped
@@ -147,6 +148,8 @@ def main() -> int:
     ap.add_argument("--quick", action="store_true", help="1 seed, 6 s, two scenes")
     ap.add_argument("--videos", type=Path, default=None)
     ap.add_argument("--weights", type=Path, default=None)
+    ap.add_argument("--scenes", default=None, help="comma-separated subset of 'room' and the presets (default: all)")
+    ap.add_argument("--methods", default=None, help="comma-separated subset of the methods (default: all)")
     a = ap.parse_args()
     torch.set_num_threads(1)
     torch.set_flush_denormal(True)       # subnormal floats slow the networks' CPU kernels
@@ -156,6 +159,14 @@ def main() -> int:
     seeds, seconds = (1, 6.0) if a.quick else (a.seeds, a.seconds)
     if a.quick:
         scenes = ["room", "person_crossing"]
+    if a.scenes:
+        unknown = sorted(set(a.scenes.split(",")) - set(scenes))
+        if unknown:
+            ap.error(f"--scenes: unknown {unknown}; choose from {scenes}")
+        scenes = [s for s in scenes if s in a.scenes.split(",")]
+    methods = METHODS if not a.methods else tuple(m for m in METHODS if m in a.methods.split(","))
+    if not methods:
+        ap.error(f"--methods: none of {a.methods!r} is one of {list(METHODS)}")
     runs = []
     t0 = time.perf_counter()
     for scene in scenes:
@@ -166,7 +177,7 @@ def main() -> int:
             except ScenarioError as exc:
                 print(f"skip {scene} seed {seed}: {exc}")
                 continue
-            for method in METHODS:
+            for method in methods:
                 res = synthesise(source, nets, body_model, cfg, seconds, method, seed)
                 m = run_metrics(res, source, body_model, world, cfg.loop.rate_hz)
                 runs.append({"scene": scene, "seed": seed, "method": method, **m})
@@ -178,7 +189,7 @@ def main() -> int:
                     out.mkdir(parents=True, exist_ok=True)
                     render_motion(res, source, body_model, out, 2)
     table = {}
-    for method in METHODS:
+    for method in methods:
         rs = [r for r in runs if r["method"] == method]
         static = [r for r in rs if r["scene"] == "room"]
         mean = lambda k, rr=rs: float(np.nanmean([np.nan if r.get(k) is None else float(r[k]) for r in rr])) if rr else float("nan")  # noqa: E731

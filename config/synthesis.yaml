@@ -11,6 +11,7 @@ synthesis:
     replan_every: 15           # ticks between A* re-plans (also on every new cloud and new goal)
     crop_voxel: 0.05           # m, voxel of the point crop (= dataset.cloud_voxel the networks trained on)
     max_step: 0.5              # m, a larger pelvis jump in one tick is divergence: the body holds its last frame
+    hypothesis_every: 1        # demos: ticks per new hypothesis (paper 1); in between the buffer runs frame by frame
   blend:
     nu: 4.0                    # ν of the time-variant blending weight α^ν (paper 4)
   route:

@@ -135,3 +135,23 @@ def test_the_full_upright_correction_leaves_standing_and_walking_frames_upright(
     up = np.stack([np.asarray(rotations.rot6d_to_matrix(f.r6))[0, :, 2] for f in frames])     # (20, 3)
     feet = np.array([f.state[0] in (0, 1) for f in frames])                                    # idle or walking
     assert feet.any() and np.allclose(up[feet], [0.0, 0.0, 1.0], atol=1e-6)
+
+
+def test_hypothesis_every_n_ticks_executes_the_buffer_in_between(parts):
+    cfg = dataclasses.replace(UNGROUNDED, loop=dataclasses.replace(UNGROUNDED.loop, hypothesis_every=3),
+                              no_skating=dataclasses.replace(UNGROUNDED.no_skating, kappa=0.0))
+    nets, body, cloud = parts
+    s = Synthesiser(nets, body, cfg, seed=0)
+    s.reset(np.asarray([START]), cloud)
+    s.set_goal([(2.0, -1.0)])
+    hyps, plans = [], []
+    for _ in range(7):
+        f = s.step()
+        hyps.append(s.hypothesis)
+        plans.append(f.plan_t[0])
+    new = [k for k in range(7) if k == 0 or hyps[k] is not hyps[k - 1]]
+    assert new == [0, 3, 6]                                        # the networks ran every third tick
+    for k in (1, 2, 4, 5):                                         # in between: the buffer's next frame (the
+        np.testing.assert_allclose(plans[k][0], plans[k - 1][1])   # route correction turns the rest about it)
+    with pytest.raises(ValueError, match="hypothesis_every"):
+        SynthesisConfig.from_config(loop={"hypothesis_every": 0})

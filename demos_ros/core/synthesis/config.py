@@ -40,6 +40,9 @@ class LoopConfig:
     replan_every: int = 15           # ticks between A* re-plans (also on a new cloud and on a new goal)
     crop_voxel: float = 0.05         # m, voxel of the nearest-point crop (= dataset.cloud_voxel of the training data)
     max_step: float = 0.5            # m, a larger pelvis jump in one tick counts as divergence: the body holds
+    hypothesis_every: int = 1        # demos: ticks per new hypothesis Ŝ_T (paper 1: every tick); between them the
+    # buffer S̈ is executed frame by frame (route correction and no-skating still every tick); a new goal
+    # hypothesises at once
 
     def __post_init__(self) -> None:
         if not (math.isfinite(self.rate_hz) and self.rate_hz > 0):
@@ -50,6 +53,9 @@ class LoopConfig:
             raise ValueError(f"synthesis.loop.on_goal must be 'stop' or 'next', got {self.on_goal!r}")
         if self.replan_every < 1:
             raise ValueError(f"synthesis.loop.replan_every must be >= 1 tick, got {self.replan_every}")
+        if int(self.hypothesis_every) != self.hypothesis_every or self.hypothesis_every < 1:
+            raise ValueError(f"synthesis.loop.hypothesis_every must be an integer >= 1 tick (paper 1), "
+                             f"got {self.hypothesis_every}")
         if not (math.isfinite(self.max_step) and self.max_step > 0):
             raise ValueError(f"synthesis.loop.max_step must be > 0 m, got {self.max_step}")
         if self.crop_voxel < 0:

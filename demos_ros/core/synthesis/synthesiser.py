@@ -25,6 +25,10 @@ One tick T with ``method = "demos"``:
    (horizontal distance) reports ``goal reached`` once and then stops there (``on_goal:
    stop``: its goal stays, the networks keep it idle) or gets a new GoalNet goal (``next``).
 
+With ``loop.hypothesis_every = n > 1`` (beyond the paper, which hypothesises every tick) steps
+2-4 run every n-th tick (and at once on a new goal); the ticks in between execute the next
+frame of S̈ (``S̈_T = S̈_{T−1}`` shifted by one), and steps 5-7 still run every tick.
+
 The paper's baselines run in the same API (``method``): ``concat`` -- one hypothesis executed
 frame by frame for K frames, then the next one from the last executed frame (no blending, no
 correction: the Responsiveness comparison) -- and ``iterative`` -- a hypothesis every tick of
@@ -159,6 +163,7 @@ class Synthesiser:
         self._latent = self._hypothesis = None
         self._joints_prev = None
         self._plan_age = 0
+        self._exec_index, self._new_goal = 0, False
         if isinstance(starts, BodyState):
             bodies = starts
         else:
@@ -255,6 +260,7 @@ class Synthesiser:
         self._goal_r[b] = _yaw_r6(np.array([yaw]))[0]
         self._routes[b] = np.asarray(goal.route.points, np.float64)
         self._goal_status[b] = GoalStatus.ACTIVE
+        self._new_goal = True                                                           # hypothesise at once
         if goal.note:
             self._events.append(f"body {b}: {goal.note}")
 
@@ -336,21 +342,24 @@ class Synthesiser:
             timings["astar"] += time.perf_counter() - t
         self._plan_age += 1
 
-        if self.method == "concat" and self._latent is not None and self._exec_index < self._latent.horizon - 1:
+        hold = {"concat": self._latent is not None and self._exec_index < self.nets.route.horizon - 1,
+                "demos": self._latent is not None and self._exec_index < lp.hypothesis_every - 1
+                and not self._new_goal}.get(self.method, False)
+        if hold:
             latent = self._latent.shifted(1)                                            # execute the next frame
             self._exec_index += 1
         else:
             hyp = self._hypothesise(cur, goal_t, goal_r, timings)
             self._hypothesis = hyp
             t = time.perf_counter()
-            if self.method == "demos":
-                latent = blend(self._latent, hyp, self.cfg.blend)                         # S̈_T
-                if any(r is not None for r in self._routes):
-                    latent = correct_route(latent, self._routes, self.cfg.route,
-                                           start=None if prev_exec is None else prev_exec.t).latent
-            else:
-                latent = hyp                                                            # concat / iterative
+            latent = blend(self._latent, hyp, self.cfg.blend) if self.method == "demos" else hyp   # S̈_T
             self._exec_index = 0
+            self._new_goal = False
+            timings["blending"] += time.perf_counter() - t
+        if self.method == "demos" and any(r is not None for r in self._routes):
+            t = time.perf_counter()
+            latent = correct_route(latent, self._routes, self.cfg.route,
+                                   start=None if prev_exec is None else prev_exec.t).latent
             timings["blending"] += time.perf_counter() - t
 
         latent = self._hold_diverged(latent, cur)
