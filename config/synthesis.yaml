@@ -11,7 +11,9 @@ synthesis:
     replan_every: 15           # ticks between A* re-plans (also on every new cloud and new goal)
     crop_voxel: 0.05           # m, voxel of the point crop (= dataset.cloud_voxel the networks trained on)
     max_step: 0.5              # m, a larger pelvis jump in one tick is divergence: the body holds its last frame
-    hypothesis_every: 1        # demos: ticks per new hypothesis (paper 1); in between the buffer runs frame by frame
+    hypothesis_every: 20       # demos: ticks per new hypothesis (paper 1); in between the buffer runs frame by frame.
+                               # Every tick, the shipped networks' lagging first frames (slow, small strides) dominate
+                               # the executed frame and the gait dies out (0.27 m/s, 0/4 static goals); 20: 0.70 m/s, 2/4
   blend:
     nu: 4.0                    # ν of the time-variant blending weight α^ν (paper 4)
   route:
@@ -29,7 +31,8 @@ synthesis:
     enabled: true
     kappa: 0.6                 # share of the gap to the floor closed per tick
     max_gap: 0.25              # m, a larger gap to the surface under the stance feet is not their floor (table, seat)
-    upright_kappa: 0.0         # share of a walking body's root tilt taken out per tick (0: off; not settled)
+    upright_kappa: 0.3         # share of a walking body's root tilt taken out per tick (0: off); without it the
+                               # forward lean grows to 30-50° in 12 s and RouteNet's routes shrink with it
   graph:
     cell: 0.2                  # m, elevation-graph cell (= perception S / M, the paper's BEV bin)
     half_size: 12.0            # m, largest window half side around the body (clipped to the scan's extent)

@@ -34,8 +34,9 @@ class GroundingConfig:
     max_gap: float = 0.25    # m, a larger gap between the stance feet and the surface under them means that surface
     # is not their floor (a seat >= 0.3 m, a table top or lintel above them): no grounding then (unlimited, the pull
     # lifted walkers 1.1 m in one tick under a table's cell)
-    upright_kappa: float = 0.0   # share of a standing or walking body's root tilt taken out per tick (0: off; 0.3
-    # keeps walkers upright, but in person_crossing the body then stands instead of walking: not settled)
+    upright_kappa: float = 0.0   # share of a standing or walking body's root tilt taken out per tick (0: off, as
+    # the paper; config/synthesis.yaml ships 0.3: without it the lean grows to 30-50° in 12 s of the loop and the
+    # shipped RouteNet's 2-s routes shrink from ~1.9 m to ~0.5 m as it does)
 
     def __post_init__(self) -> None:
         for name in ("kappa", "upright_kappa"):
