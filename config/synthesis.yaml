@@ -27,6 +27,7 @@ synthesis:
     kappa: 0.6                 # κ, share of the anchored part's drift taken back (paper 0.6)
     vertical: true             # also take back the vertical drift (a stance foot neither sinks nor floats)
     planted_margin: 0.03       # m, beyond the paper: a foot is anchored only while on the perceived floor
+    stance_from: phase         # a walker's anchored foot: phase (paper) or height (the lower foot, beyond the paper)
   grounding:                   # beyond the paper: stance feet grounded on the perceived floor
     enabled: true
     kappa: 0.6                 # share of the gap to the floor closed per tick

@@ -84,3 +84,16 @@ def test_bad_inputs_are_refused():
         no_skating_offset(prev, now, [I, I], [0, 0], [I], [0, 0], 0.6)
     with pytest.raises(ValueError, match="kappa"):
         NoSkatingConfig(kappa=1.5)
+
+
+def test_stance_from_height_anchors_the_lower_foot_whatever_the_phase():
+    prev, now = _frames(1, seed=3)
+    for j in (prev, now):
+        j[0, LEFT, 2], j[0, RIGHT, 2] = 0.3, 0.05          # the right foot is down, the phase says left
+    state, phase = np.array([L]), np.array([0.2])
+    off = no_skating_offset(prev, now, state, phase, state, phase + 0.03, kappa=0.6, stance_from="height")
+    gap = prev[0, RIGHT].mean(0) - now[0, RIGHT].mean(0)
+    np.testing.assert_allclose(off[0], 0.6 * gap, atol=1e-12)
+    assert anchor_code(state, phase)[0] == 1 and anchor_code(state, phase, now)[0] == 2
+    with pytest.raises(ValueError, match="stance_from"):
+        NoSkatingConfig(stance_from="feet")

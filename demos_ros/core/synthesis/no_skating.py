@@ -58,10 +58,15 @@ class NoSkatingConfig:
     # with the predicted poses would otherwise anchor the swinging foot and pull the body back);
     # None turns the check off.
     planted_margin: Optional[float] = 0.03
+    # Which foot a walking body stands on: "phase" (the paper: phase in [0, 0.5) the left foot, else the right) or
+    # "height" (beyond the paper: the lower foot of the frame's pose, for networks whose phase and poses disagree).
+    stance_from: str = "phase"
 
     def __post_init__(self) -> None:
         if not (np.isfinite(self.kappa) and 0.0 <= self.kappa <= 1.0):
             raise ValueError(f"NoSkatingConfig.kappa must lie in [0, 1] (paper 0.6), got {self.kappa!r}")
+        if self.stance_from not in ("phase", "height"):
+            raise ValueError(f"NoSkatingConfig.stance_from must be 'phase' (paper) or 'height', got {self.stance_from!r}")
 
 
 _FEET_L = ("left_ankle", "left_foot")
@@ -95,14 +100,19 @@ def anchor_weights() -> np.ndarray:
     return _W.copy()
 
 
-def anchor_code(state: np.ndarray, phase: np.ndarray) -> np.ndarray:
+def anchor_code(state: np.ndarray, phase: np.ndarray, joints: Optional[np.ndarray] = None) -> np.ndarray:
     """(B,) anchor code of each body from its state (B,) int and phase (B,): 0 both feet, 1 left
-    foot, 2 right foot, 3 seat, 4 back, 5 none (a state outside IDLE..LYING)."""
+    foot, 2 right foot, 3 seat, 4 back, 5 none (a state outside IDLE..LYING).  With ``joints``
+    (B, 55, 3) a walking body's stance foot is its lower foot instead of the phase's."""
     state = np.asarray(state)
     phase = np.asarray(phase, dtype=np.float64)
+    left = np.mod(phase, 1.0) < 0.5                                     # (B,) the phase's stance foot
+    if joints is not None:
+        z = np.asarray(joints, dtype=np.float64)[..., 2] @ (_W[1] - _W[2])   # (B,) left minus right foot height
+        left = z <= 0.0
     code = np.full(state.shape, _NO_ANCHOR, dtype=np.int64)
     code = np.where(state == AnchorState.IDLE, 0, code)
-    code = np.where(state == AnchorState.LOCOMOTION, np.where(np.mod(phase, 1.0) < 0.5, 1, 2), code)
+    code = np.where(state == AnchorState.LOCOMOTION, np.where(left, 1, 2), code)
     code = np.where(state == AnchorState.SITTING, 3, code)
     code = np.where(state == AnchorState.LYING, 4, code)
     return code
@@ -119,14 +129,15 @@ def _check(name: str, a, shape: tuple[int, ...]) -> np.ndarray:
 
 def no_skating_offset(joints_prev: np.ndarray, joints_now: np.ndarray, state_prev: np.ndarray,
                       phase_prev: np.ndarray, state_now: np.ndarray, phase_now: np.ndarray,
-                      kappa: float = NoSkatingConfig.kappa, vertical: bool = NoSkatingConfig.vertical
-                      ) -> np.ndarray:
+                      kappa: float = NoSkatingConfig.kappa, vertical: bool = NoSkatingConfig.vertical,
+                      stance_from: str = NoSkatingConfig.stance_from) -> np.ndarray:
     """(B, 3) translation κ (x_{T−1} − x_T) of each body; see the module docstring.
 
     ``joints_prev`` / ``joints_now`` (B, 55, 3): SMPL-X joint positions (world, m) of the previous
     (S̈_{T−1}[0]) and current (S̈_T[0]) execution frames; ``state_*`` (B,) AnchorState values
     (argmax of state_prob, ExecutionFrame.state), ``phase_*`` (B,) in [0, 1).  The offset is 0 for
     a body whose anchored part differs between the two frames; its z is 0 unless ``vertical``.
+    ``stance_from = "height"`` takes a walking body's stance foot as its lower foot in each frame.
     """
     jp = np.asarray(joints_prev, dtype=np.float64)
     if jp.ndim != 3:
@@ -134,8 +145,11 @@ def no_skating_offset(joints_prev: np.ndarray, joints_now: np.ndarray, state_pre
     B = jp.shape[0]
     jp = _check("joints_prev", jp, (B, NUM_JOINTS, 3))
     jn = _check("joints_now", np.asarray(joints_now, dtype=np.float64), (B, NUM_JOINTS, 3))
-    code_prev = anchor_code(_check("state_prev", state_prev, (B,)), _check("phase_prev", phase_prev, (B,)))
-    code_now = anchor_code(_check("state_now", state_now, (B,)), _check("phase_now", phase_now, (B,)))
+    by_height = stance_from == "height"
+    code_prev = anchor_code(_check("state_prev", state_prev, (B,)), _check("phase_prev", phase_prev, (B,)),
+                            jp if by_height else None)
+    code_now = anchor_code(_check("state_now", state_now, (B,)), _check("phase_now", phase_now, (B,)),
+                           jn if by_height else None)
     same = (code_prev == code_now) & (code_now != _NO_ANCHOR)     # (B,)
     w = _W[code_now]                                              # (B, 55) anchored joints' weights
     x_prev = np.einsum("bj,bjc->bc", w, jp)                       # (B, 3) x_{T−1}
