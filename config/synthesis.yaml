@@ -11,6 +11,7 @@ synthesis:
     replan_every: 15           # ticks between A* re-plans (also on every new cloud and new goal)
     crop_voxel: 0.05           # m, voxel of the point crop (= dataset.cloud_voxel the networks trained on)
     max_step: 0.5              # m, a larger pelvis jump in one tick is divergence: the body holds its last frame
+    retry_refused: true        # a refused user goal is checked again at every re-plan (new cloud) until accepted
     hypothesis_every: 20       # demos: ticks per new hypothesis (paper 1); in between the buffer runs frame by frame.
                                # Every tick, the shipped networks' lagging first frames (slow, small strides) dominate
                                # the executed frame and the gait dies out (0.27 m/s, 0/4 static goals); 20: 0.70 m/s, 2/4

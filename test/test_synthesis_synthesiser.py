@@ -155,3 +155,22 @@ def test_hypothesis_every_n_ticks_executes_the_buffer_in_between(parts):
         np.testing.assert_allclose(plans[k][0], plans[k - 1][1])   # route correction turns the rest about it)
     with pytest.raises(ValueError, match="hypothesis_every"):
         SynthesisConfig.from_config(loop={"hypothesis_every": 0})
+
+
+def test_a_goal_refused_behind_a_closed_door_is_accepted_once_the_door_opens(parts):
+    from synthesis_scenes import wall_cloud
+    nets, body, _ = parts
+    s = Synthesiser(nets, body, UNGROUNDED, seed=0)
+    s.reset(np.asarray([(-1.5, 0.0, 0.0)]), wall_cloud(door=False))
+    assert s.set_goal([(1.5, 0.0)])[0]                                  # the wall cuts the way: refused
+    assert s.step().goal_status[0] == GoalStatus.REFUSED
+    s.update_scene(wall_cloud(door=True))                               # the doorway is free now
+    f = s.step()
+    assert f.goal_status[0] == GoalStatus.ACTIVE and np.allclose(f.goal_t[0, :2], (1.5, 0.0), atol=0.2)
+    assert any("reachable now" in e for e in f.events)
+    off = dataclasses.replace(UNGROUNDED, loop=dataclasses.replace(UNGROUNDED.loop, retry_refused=False))
+    s = Synthesiser(nets, body, off, seed=0)
+    s.reset(np.asarray([(-1.5, 0.0, 0.0)]), wall_cloud(door=False))
+    s.set_goal([(1.5, 0.0)])
+    s.update_scene(wall_cloud(door=True))
+    assert s.step().goal_status[0] == GoalStatus.REFUSED

@@ -40,6 +40,7 @@ class LoopConfig:
     replan_every: int = 15           # ticks between A* re-plans (also on a new cloud and on a new goal)
     crop_voxel: float = 0.05         # m, voxel of the nearest-point crop (= dataset.cloud_voxel of the training data)
     max_step: float = 0.5            # m, a larger pelvis jump in one tick counts as divergence: the body holds
+    retry_refused: bool = True       # a refused user goal is checked again at every re-plan (new cloud) until accepted
     hypothesis_every: int = 1        # demos: ticks per new hypothesis Ŝ_T (paper 1: every tick); between them the
     # buffer S̈ is executed frame by frame (route correction and no-skating still every tick); a new goal
     # hypothesises at once

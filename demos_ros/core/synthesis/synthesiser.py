@@ -189,6 +189,7 @@ class Synthesiser:
         self._goal_r = np.tile(_yaw_r6(np.zeros(1))[0], (B, 1))
         self._goal_status = [GoalStatus.NONE] * B
         self._routes: list[Optional[np.ndarray]] = [None] * B
+        self._pending: list[Optional[tuple]] = [None] * B                 # refused user goals, retried on re-plans
         self._events: list[str] = []
         self.update_scene(cloud, stamp)
 
@@ -236,6 +237,7 @@ class Synthesiser:
         cur = self._current()
         reasons = []
         for b, g in enumerate(goals):
+            self._pending[b] = None
             if g is None:
                 self._goal_t[b] = np.nan
                 self._goal_status[b] = GoalStatus.NONE
@@ -248,12 +250,28 @@ class Synthesiser:
                 self._events.append(msg)
                 log.warning("%s", msg)
                 self._goal_status[b] = GoalStatus.REFUSED
+                if self.cfg.loop.retry_refused:
+                    self._pending[b] = (g, hints[b])
                 reasons.append(check.reason)
                 continue
             yaw = float(g[2]) if len(g) >= 3 and np.isfinite(g[2]) else check.goal.yaw
             self._accept(b, check.goal, yaw)
             reasons.append("")
         return reasons
+
+    def _retry_refused(self, cur: BodyState) -> None:
+        """Check the refused user goals again on the current graph (a person or a car may have cut the
+        way when they were set); an accepted one becomes the body's goal and the event says so."""
+        for b, pending in enumerate(self._pending):
+            if pending is None:
+                continue
+            g, hint = pending
+            check = check_goal(self._graph, cur.t[b], g[:2], hint, self.cfg.goal)
+            if check.ok and check.goal is not None:
+                self._pending[b] = None
+                yaw = float(g[2]) if len(g) >= 3 and np.isfinite(g[2]) else check.goal.yaw
+                self._accept(b, check.goal, yaw)
+                self._events.append(f"body {b}: the refused goal ({g[0]:.2f}, {g[1]:.2f}) is reachable now; accepted")
 
     def _accept(self, b: int, goal: Goal, yaw: float) -> None:
         self._goal_t[b] = goal.t
@@ -328,6 +346,11 @@ class Synthesiser:
         lp = self.cfg.loop
         cur = self._current()
         prev_exec = None if self._latent is None else self._latent.execution_frame()
+        replan = self._plan_age >= lp.replan_every                                      # new graph, or periodic
+        if replan and any(p is not None for p in self._pending):
+            t = time.perf_counter()
+            self._retry_refused(cur)
+            timings["astar"] += time.perf_counter() - t
         need = np.array([s == GoalStatus.NONE for s in self._goal_status])
         if need.any() and lp.sample_goals:
             t = time.perf_counter()
@@ -335,12 +358,11 @@ class Synthesiser:
             timings["networks"] += time.perf_counter() - t
         goal_t = np.where(np.isnan(self._goal_t), cur.t, self._goal_t)                 # no goal: stay
         goal_r = np.where(np.isnan(self._goal_t[:, :1]), cur.r6, self._goal_r)
-        if self.method == "demos" and self._plan_age >= lp.replan_every:
+        if self.method == "demos" and replan:
             t = time.perf_counter()
             self._replan(cur)
-            self._plan_age = 0
             timings["astar"] += time.perf_counter() - t
-        self._plan_age += 1
+        self._plan_age = 1 if replan else self._plan_age + 1
 
         hold = {"concat": self._latent is not None and self._exec_index < self.nets.route.horizon - 1,
                 "demos": self._latent is not None and self._exec_index < lp.hypothesis_every - 1
