@@ -13,6 +13,10 @@ synthesis:
     max_step: 0.5              # m, a larger pelvis jump in one tick is divergence: the body holds its last frame
     net_fast_path: true        # RouteNet + PoseNet traced and frozen per batch size (same outputs, faster)
     flush_denormal: true       # torch.set_flush_denormal(True): subnormal floats slow the CPU kernels
+    retry_refused: true        # a refused user goal is checked again at every re-plan (new cloud) until accepted
+    hypothesis_every: 20       # demos: ticks per new hypothesis (paper 1); in between the buffer runs frame by frame.
+                               # Every tick, the shipped networks' lagging first frames (slow, small strides) dominate
+                               # the executed frame and the gait dies out (0.27 m/s, 0/4 static goals); 20: 0.70 m/s, 2/4
   blend:
     nu: 4.0                    # ν of the time-variant blending weight α^ν (paper 4)
   route:
@@ -20,14 +24,19 @@ synthesis:
     m: 15                      # frame of the angle between T̈ and T̄ for M_rot (paper 15)
     min_displacement: 0.05     # m over frames 0..m below which a body counts as standing (not given)
     min_path_length: 0.05      # m, shorter A* paths correct nothing (not given)
+    max_turn: 0.05             # rad, largest M_rot per tick (beyond the paper, null: no limit); M_rot turns the
+                               # execution frame too, unlimited it yawed bodies 30-45° per frame back and forth
   no_skating:
     kappa: 0.6                 # κ, share of the anchored part's drift taken back (paper 0.6)
     vertical: true             # also take back the vertical drift (a stance foot neither sinks nor floats)
     planted_margin: 0.03       # m, beyond the paper: a foot is anchored only while on the perceived floor
+    stance_from: phase         # a walker's anchored foot: phase (paper) or height (the lower foot, beyond the paper)
   grounding:                   # beyond the paper: stance feet grounded on the perceived floor
     enabled: true
     kappa: 0.6                 # share of the gap to the floor closed per tick
-    upright_kappa: 0.0         # share of a walking body's root tilt taken out per tick (0: off; not settled)
+    max_gap: 0.25              # m, a larger gap to the surface under the stance feet is not their floor (table, seat)
+    upright_kappa: 0.3         # share of a walking body's root tilt taken out per tick (0: off); without it the
+                               # forward lean grows to 30-50° in 12 s and RouteNet's routes shrink with it
   graph:
     cell: 0.2                  # m, elevation-graph cell (= perception S / M, the paper's BEV bin)
     half_size: 12.0            # m, largest window half side around the body (clipped to the scan's extent)

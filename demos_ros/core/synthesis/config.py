@@ -44,6 +44,10 @@ class LoopConfig:
     # (traced_networks.py: the same outputs, ~20-30 % less time on one thread; the first tick traces, ~1 s)
     flush_denormal: bool = True      # torch.set_flush_denormal(True) for the process: subnormal floats (from the
     # fp16-shipped weights) slow the CPU kernels
+    retry_refused: bool = True       # a refused user goal is checked again at every re-plan (new cloud) until accepted
+    hypothesis_every: int = 1        # demos: ticks per new hypothesis Ŝ_T (paper 1: every tick); between them the
+    # buffer S̈ is executed frame by frame (route correction and no-skating still every tick); a new goal
+    # hypothesises at once
 
     def __post_init__(self) -> None:
         if not (math.isfinite(self.rate_hz) and self.rate_hz > 0):
@@ -54,6 +58,9 @@ class LoopConfig:
             raise ValueError(f"synthesis.loop.on_goal must be 'stop' or 'next', got {self.on_goal!r}")
         if self.replan_every < 1:
             raise ValueError(f"synthesis.loop.replan_every must be >= 1 tick, got {self.replan_every}")
+        if int(self.hypothesis_every) != self.hypothesis_every or self.hypothesis_every < 1:
+            raise ValueError(f"synthesis.loop.hypothesis_every must be an integer >= 1 tick (paper 1), "
+                             f"got {self.hypothesis_every}")
         if not (math.isfinite(self.max_step) and self.max_step > 0):
             raise ValueError(f"synthesis.loop.max_step must be > 0 m, got {self.max_step}")
         if self.crop_voxel < 0:

@@ -25,6 +25,10 @@ One tick T with ``method = "demos"``:
    (horizontal distance) reports ``goal reached`` once and then stops there (``on_goal:
    stop``: its goal stays, the networks keep it idle) or gets a new GoalNet goal (``next``).
 
+With ``loop.hypothesis_every = n > 1`` (beyond the paper, which hypothesises every tick) steps
+2-4 run every n-th tick (and at once on a new goal); the ticks in between execute the next
+frame of S̈ (``S̈_T = S̈_{T−1}`` shifted by one), and steps 5-7 still run every tick.
+
 The paper's baselines run in the same API (``method``): ``concat`` -- one hypothesis executed
 frame by frame for K frames, then the next one from the last executed frame (no blending, no
 correction: the Responsiveness comparison) -- and ``iterative`` -- a hypothesis every tick of
@@ -163,6 +167,7 @@ class Synthesiser:
         self._latent = self._hypothesis = None
         self._joints_prev = None
         self._plan_age = 0
+        self._exec_index, self._new_goal = 0, False
         if isinstance(starts, BodyState):
             bodies = starts
         else:
@@ -188,6 +193,7 @@ class Synthesiser:
         self._goal_r = np.tile(_yaw_r6(np.zeros(1))[0], (B, 1))
         self._goal_status = [GoalStatus.NONE] * B
         self._routes: list[Optional[np.ndarray]] = [None] * B
+        self._pending: list[Optional[tuple]] = [None] * B                 # refused user goals, retried on re-plans
         self._events: list[str] = []
         self.update_scene(cloud, stamp)
 
@@ -236,6 +242,7 @@ class Synthesiser:
         cur = self._current()
         reasons = []
         for b, g in enumerate(goals):
+            self._pending[b] = None
             if g is None:
                 self._goal_t[b] = np.nan
                 self._goal_status[b] = GoalStatus.NONE
@@ -248,6 +255,8 @@ class Synthesiser:
                 self._events.append(msg)
                 log.warning("%s", msg)
                 self._goal_status[b] = GoalStatus.REFUSED
+                if self.cfg.loop.retry_refused:
+                    self._pending[b] = (g, hints[b])
                 reasons.append(check.reason)
                 continue
             yaw = float(g[2]) if len(g) >= 3 and np.isfinite(g[2]) else check.goal.yaw
@@ -255,11 +264,26 @@ class Synthesiser:
             reasons.append("")
         return reasons
 
+    def _retry_refused(self, cur: BodyState) -> None:
+        """Check the refused user goals again on the current graph (a person or a car may have cut the
+        way when they were set); an accepted one becomes the body's goal and the event says so."""
+        for b, pending in enumerate(self._pending):
+            if pending is None:
+                continue
+            g, hint = pending
+            check = check_goal(self._graph, cur.t[b], g[:2], hint, self.cfg.goal)
+            if check.ok and check.goal is not None:
+                self._pending[b] = None
+                yaw = float(g[2]) if len(g) >= 3 and np.isfinite(g[2]) else check.goal.yaw
+                self._accept(b, check.goal, yaw)
+                self._events.append(f"body {b}: the refused goal ({g[0]:.2f}, {g[1]:.2f}) is reachable now; accepted")
+
     def _accept(self, b: int, goal: Goal, yaw: float) -> None:
         self._goal_t[b] = goal.t
         self._goal_r[b] = _yaw_r6(np.array([yaw]))[0]
         self._routes[b] = np.asarray(goal.route.points, np.float64)
         self._goal_status[b] = GoalStatus.ACTIVE
+        self._new_goal = True                                                           # hypothesise at once
         if goal.note:
             self._events.append(f"body {b}: {goal.note}")
 
@@ -326,6 +350,11 @@ class Synthesiser:
         lp = self.cfg.loop
         cur = self._current()
         prev_exec = None if self._latent is None else self._latent.execution_frame()
+        replan = self._plan_age >= lp.replan_every                                      # new graph, or periodic
+        if replan and any(p is not None for p in self._pending):
+            t = time.perf_counter()
+            self._retry_refused(cur)
+            timings["astar"] += time.perf_counter() - t
         need = np.array([s == GoalStatus.NONE for s in self._goal_status])
         if need.any() and lp.sample_goals:
             t = time.perf_counter()
@@ -333,28 +362,30 @@ class Synthesiser:
             timings["networks"] += time.perf_counter() - t
         goal_t = np.where(np.isnan(self._goal_t), cur.t, self._goal_t)                 # no goal: stay
         goal_r = np.where(np.isnan(self._goal_t[:, :1]), cur.r6, self._goal_r)
-        if self.method == "demos" and self._plan_age >= lp.replan_every:
+        if self.method == "demos" and replan:
             t = time.perf_counter()
             self._replan(cur)
-            self._plan_age = 0
             timings["astar"] += time.perf_counter() - t
-        self._plan_age += 1
+        self._plan_age = 1 if replan else self._plan_age + 1
 
-        if self.method == "concat" and self._latent is not None and self._exec_index < self._latent.horizon - 1:
+        hold = {"concat": self._latent is not None and self._exec_index < self.nets.route.horizon - 1,
+                "demos": self._latent is not None and self._exec_index < lp.hypothesis_every - 1
+                and not self._new_goal}.get(self.method, False)
+        if hold:
             latent = self._latent.shifted(1)                                            # execute the next frame
             self._exec_index += 1
         else:
             hyp = self._hypothesise(cur, goal_t, goal_r, timings)
             self._hypothesis = hyp
             t = time.perf_counter()
-            if self.method == "demos":
-                latent = blend(self._latent, hyp, self.cfg.blend)                         # S̈_T
-                if any(r is not None for r in self._routes):
-                    latent = correct_route(latent, self._routes, self.cfg.route,
-                                           start=None if prev_exec is None else prev_exec.t).latent
-            else:
-                latent = hyp                                                            # concat / iterative
+            latent = blend(self._latent, hyp, self.cfg.blend) if self.method == "demos" else hyp   # S̈_T
             self._exec_index = 0
+            self._new_goal = False
+            timings["blending"] += time.perf_counter() - t
+        if self.method == "demos" and any(r is not None for r in self._routes):
+            t = time.perf_counter()
+            latent = correct_route(latent, self._routes, self.cfg.route,
+                                   start=None if prev_exec is None else prev_exec.t).latent
             timings["blending"] += time.perf_counter() - t
 
         latent = self._hold_diverged(latent, cur)
@@ -364,7 +395,7 @@ class Synthesiser:
             t = time.perf_counter()
             ns = self.cfg.no_skating
             off = no_skating_offset(self._joints_prev, joints, prev_exec.state, prev_exec.phase, e.state, e.phase,
-                                    ns.kappa, ns.vertical)
+                                    ns.kappa, ns.vertical, ns.stance_from)
             if ns.planted_margin is not None:
                 off = off * anchor_on_floor(joints, e.state, e.phase, self._graph, self._foot_height,
                                             ns.planted_margin)[:, None]
@@ -374,7 +405,7 @@ class Synthesiser:
             timings["blending"] += time.perf_counter() - t
         if self.cfg.grounding.enabled:
             g = self.cfg.grounding
-            off = floor_offset(joints, e.state, e.phase, self._graph, self._foot_height, g.kappa)
+            off = floor_offset(joints, e.state, e.phase, self._graph, self._foot_height, g.kappa, g.max_gap)
             latent = apply_offset(latent, off)
             joints = joints + off[:, None, :]
             if g.upright_kappa > 0:
