@@ -40,15 +40,23 @@ def floor_and_blob(k: int) -> np.ndarray:
     return np.concatenate([floor, blob])
 
 
-def diagnostics(goal: str, stamp: Time) -> DiagnosticArray:
+def diagnostics(goal: str, stamp: Time, tick_p99: float = 9.5) -> DiagnosticArray:
     status = DiagnosticStatus(name="synthesis_node: demos_0", message="ok",
                               values=[KeyValue(key="goal status", value=goal), KeyValue(key="state", value="walk")])
-    return DiagnosticArray(header=Header(stamp=stamp), status=[status])
+    node = DiagnosticStatus(name="synthesis_node: synthesis", message="ok",
+                            values=[KeyValue(key="rate_hz_achieved", value="29.98"),
+                                    KeyValue(key="tick_ms_p99", value=f"{tick_p99:.1f}"),
+                                    KeyValue(key="cloud_frame", value="map")])
+    return DiagnosticArray(header=Header(stamp=stamp), status=[status, node])
 
 
-def write_demo_bag(path, storage=StoragePlugin.MCAP) -> list:
+def write_demo_bag(path, storage=StoragePlugin.MCAP, body_xy=None) -> list:
+    """``body_xy``: put the pelvis at (x, y, 0.9) on every frame (default: random_frames' places)."""
     store = project_typestore()
-    msgs = frames_to_msgs(random_frames(N_BODY, seed=6), Time(sec=50), "map", "demos_0")
+    rec = random_frames(N_BODY, seed=6)
+    if body_xy is not None:
+        rec.t[:] = [body_xy[0], body_xy[1], 0.9]
+    msgs = frames_to_msgs(rec, Time(sec=50), "map", "demos_0")
     for m in msgs[LATE:]:
         m.header.stamp = add_time(m.header.stamp, PERIOD * 1e-9)  # the late tick shifts the rest
     with Writer(path, version=9, storage_plugin=storage) as w:
@@ -64,7 +72,7 @@ def write_demo_bag(path, storage=StoragePlugin.MCAP) -> list:
             records.append((received, c_body, m))
             records.append((received, c_markers, MarkerArray()))
         for i, goal in enumerate(["active", "active", "reached", "reached", "active", "reached"]):
-            records.append((T0 + i * 66_666_666, c_diag, diagnostics(goal, Time(sec=50))))
+            records.append((T0 + i * 66_666_666, c_diag, diagnostics(goal, Time(sec=50), 9.5 + i)))
         for stamp, conn, msg in sorted(records, key=lambda r: r[0]):
             w.write(conn, stamp, serialize_message(msg))
     return msgs
@@ -84,6 +92,8 @@ def test_summary_reports_rates_missed_ticks_and_goal_events(tmp_path):
                                                                     round((5 * 66_666_666 - 2_000_000) * 1e-9, 3)]
     assert summary["goal_reached"][0]["key"] == "goal status"
     assert summary["clouds"] == 4
+    assert summary["node"]["tick_ms_p99"] == pytest.approx(14.5) and summary["node"]["rate_hz_achieved"] == 29.98
+    assert "cloud_frame" not in summary["node"]                       # numbers only
     assert summary["topics"][f"{NS}/markers"] == N_BODY and summary["topics"][f"{NS}/body"] == N_BODY
 
 
@@ -127,3 +137,15 @@ def test_a_bag_without_bodies_is_a_clear_error(tmp_path):
     with pytest.raises(bag_video.BagContentError, match="no body 'x'"):
         bag_video.render_video(tmp_path / "bag", contents, tmp_path / "v.mp4", None,
                                bag_video.VideoOptions(body_id="x", view=View()))
+
+
+def test_collisions_with_the_moving_points_are_counted(tmp_path):
+    from demos_ros.core.body.model import BodyModel
+    model = BodyModel.build()
+    write_demo_bag(tmp_path / "hit", body_xy=(-1.5, 1.0))             # where the blob passes (x -2 .. -0.5, y 1)
+    write_demo_bag(tmp_path / "miss", body_xy=(2.0, -2.0))            # far from it, on the static floor
+    hit = bag_video.moving_collisions(tmp_path / "hit", bag_video.read_bag(tmp_path / "hit"), model, every=1)
+    miss = bag_video.moving_collisions(tmp_path / "miss", bag_video.read_bag(tmp_path / "miss"), model, every=1)
+    assert hit["collided"] and hit["collision_frames"] > 0 and hit["frames_checked"] == N_BODY
+    assert hit["first_collision_s"] is not None
+    assert not miss["collided"] and miss["collision_frames"] == 0 and miss["first_collision_s"] is None

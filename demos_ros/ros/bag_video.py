@@ -16,7 +16,9 @@ of the cloud in effect at each drawn frame that are not part of the static
 scene (voxels occupied in every sampled cloud) are drawn in red: the moving
 people and vehicles.
 
-Summary (``DIR/summary.json``, :func:`summarise`), per body:
+Summary (``DIR/summary.json``, :func:`summarise`), the synthesis node's last own
+report from the diagnostics (``node``: rate achieved, tick time p50/p99, missed
+ticks), collisions with moving points (:func:`moving_collisions`), and per body:
 ``frames``; ``rate_hz`` from the header stamps (the node's tick clock) and
 ``rate_hz_received`` from the bag's receive times; ``p99_period_ms`` /
 ``max_period_ms`` of both; ``missed_ticks`` (stamp periods longer than 1.5
@@ -37,6 +39,7 @@ from typing import Optional
 import numpy as np
 from diagnostic_msgs.msg import DiagnosticArray
 from rclpy.serialization import deserialize_message
+from scipy.spatial import cKDTree
 from sensor_msgs.msg import PointCloud2
 
 from demos_ros.core import rotations
@@ -57,6 +60,7 @@ DIAGNOSTICS_TYPE = "diagnostic_msgs/msg/DiagnosticArray"
 MISSED_FACTOR = 1.5          # a stamp period longer than this many nominal periods is a missed tick
 STATIC_VOXEL = 0.1           # m: voxel size of the static / moving split of the clouds
 STATIC_SAMPLES = 8           # clouds sampled to find the static scene
+COLLISION_DISTANCE = 0.05    # m: a body vertex this close to a moving scan point is a collision
 
 
 class BagContentError(BagError):
@@ -79,6 +83,7 @@ class BagContents:
     cloud_received_ns: np.ndarray                   # (C,) receive times of the clouds
     goal_events: list[dict]                         # {"t": s from the first body frame, "status", "key", "value"}
     topic_counts: dict[str, int]
+    node: dict[str, float] = field(default_factory=dict)  # the synthesis node's last own report (numbers)
 
 
 def find_topic(topics: dict, msgtype: str, suffix: str) -> Optional[str]:
@@ -151,7 +156,24 @@ def read_bag(path: str | Path) -> BagContents:
     if not bodies:
         raise BagContentError(f"'{path}': topic '{body_topic}' holds no BodyFrame message")
     t0 = min(s.received_ns[0] for s in bodies.values())
-    return BagContents(bodies, cloud_topic, np.asarray(clouds, np.int64), goal_events(diagnostics, t0), counts)
+    return BagContents(bodies, cloud_topic, np.asarray(clouds, np.int64), goal_events(diagnostics, t0), counts,
+                       node_report(diagnostics))
+
+
+def node_report(diagnostics: list[tuple[int, object]], suffix: str = ": synthesis") -> dict[str, float]:
+    """The numeric values of the last status named ``<node>: synthesis`` (the synthesis node's own
+    report: rate achieved, tick time percentiles, missed ticks, ...; empty when there is none)."""
+    for _, array in reversed(diagnostics):
+        for status in array.status:
+            if status.name.endswith(suffix):
+                out = {}
+                for kv in status.values:
+                    try:
+                        out[kv.key] = float(kv.value)
+                    except ValueError:
+                        continue
+                return out
+    return {}
 
 
 def period_stats(times_ns, nominal_hz: float = FPS) -> dict:
@@ -185,7 +207,7 @@ def summarise(contents: BagContents, nominal_hz: float = FPS) -> dict:
             "states": {int(k): int(v) for k, v in zip(*np.unique([m.state for m in s.msgs], return_counts=True))},
         }
     return {"nominal_hz": nominal_hz, "bodies": bodies, "goal_reached": contents.goal_events,
-            "clouds": int(len(contents.cloud_received_ns)), "topics": contents.topic_counts}
+            "clouds": int(len(contents.cloud_received_ns)), "node": contents.node, "topics": contents.topic_counts}
 
 
 def voxel_keys(xyz: np.ndarray, voxel: float) -> np.ndarray:
@@ -235,15 +257,7 @@ def render_video(path: str | Path, contents: BagContents, out: Path, body_model,
     rec = msgs_to_frames(stream.msgs)
     idx = frame_indices(len(stream.msgs), options.every, options.max_frames)
     sel = np.asarray(idx)
-    received = np.asarray(stream.received_ns, np.int64)[sel]          # (F,)
-    # the cloud in effect at each drawn frame: the last one received before it (else the first)
-    cloud_of = np.maximum(np.searchsorted(contents.cloud_received_ns, received, side="right") - 1, 0)  # (F,)
-    samples = np.unique(np.linspace(0, len(contents.cloud_received_ns) - 1, STATIC_SAMPLES).round().astype(int))
-    clouds = read_clouds(path, contents.cloud_topic, set(cloud_of.tolist()) | set(samples.tolist()) | {0})
-    static = None
-    for k in samples:                                                 # voxels occupied in every sample
-        keys = np.unique(voxel_keys(clouds[int(k)], STATIC_VOXEL))
-        static = keys if static is None else np.intersect1d(static, keys, assume_unique=True)
+    cloud_of, clouds, static = _clouds_in_effect(path, contents, np.asarray(stream.received_ns, np.int64)[sel])
     scene = clouds[0][np.isin(voxel_keys(clouds[0], STATIC_VOXEL), static)]
     verts, joints = body_geometry(body_model, rec.t[sel], rec.r6[sel], rec.betas, rec.body_pose[sel],
                                   rec.hand_pca[sel])
@@ -267,6 +281,54 @@ def render_video(path: str | Path, contents: BagContents, out: Path, body_model,
     return write_mp4(out, images, FPS / spacing), len(images)
 
 
+def _clouds_in_effect(path: str | Path, contents: BagContents, received: np.ndarray):
+    """For body frames received at ``received (F,)`` ns: the index of the cloud in effect at each (the
+    last one received before it, else the first), those clouds (index -> (N, 3)) and the static
+    scene's voxel keys (voxels occupied in every one of ``STATIC_SAMPLES`` clouds spread over the bag)."""
+    cloud_of = np.maximum(np.searchsorted(contents.cloud_received_ns, received, side="right") - 1, 0)  # (F,)
+    samples = np.unique(np.linspace(0, len(contents.cloud_received_ns) - 1, STATIC_SAMPLES).round().astype(int))
+    clouds = read_clouds(path, contents.cloud_topic, set(cloud_of.tolist()) | set(samples.tolist()) | {0})
+    static = None
+    for k in samples:
+        keys = np.unique(voxel_keys(clouds[int(k)], STATIC_VOXEL))
+        static = keys if static is None else np.intersect1d(static, keys, assume_unique=True)
+    return cloud_of, clouds, static
+
+
+def moving_collisions(path: str | Path, contents: BagContents, body_model, body_id: Optional[str] = None,
+                      every: int = 3, distance: float = COLLISION_DISTANCE, vertex_stride: int = 8) -> dict:
+    """Frames where the body comes within ``distance`` of a moving point of the cloud it was synthesised in.
+
+    Every ``every``-th body frame is posed with the body model; a frame collides when one of
+    its vertices (every ``vertex_stride``-th) is closer than ``distance`` to a point of the
+    cloud in effect that is not part of the static scene (the video's red points).  The
+    clouds are scans (points a few cm apart on a person or a vehicle), so ``distance`` is wider
+    than a vertex-level test against exact surfaces would be.  Returns
+    ``{"frames_checked", "collision_frames", "collided", "first_collision_s", "distance_m"}``.
+    """
+    body_id = body_id if body_id is not None else next(iter(contents.bodies))
+    if body_id not in contents.bodies:
+        raise BagContentError(f"no body '{body_id}' in the bag (bodies: {sorted(contents.bodies)})")
+    if contents.cloud_topic is None or len(contents.cloud_received_ns) == 0:
+        raise BagContentError("the bag holds no scene cloud (a PointCloud2 topic named .../cloud)")
+    stream = contents.bodies[body_id]
+    rec = msgs_to_frames(stream.msgs)
+    sel = np.arange(0, len(stream.msgs), max(1, int(every)))
+    cloud_of, clouds, static = _clouds_in_effect(path, contents, np.asarray(stream.received_ns, np.int64)[sel])
+    verts, _ = body_geometry(body_model, rec.t[sel], rec.r6[sel], rec.betas, rec.body_pose[sel], rec.hand_pca[sel])
+    moving = {k: c[~np.isin(voxel_keys(c, STATIC_VOXEL), static)] for k, c in clouds.items()}
+    hits = np.zeros(len(sel), bool)
+    for i in range(len(sel)):                                         # F frames, each a box cut + a kd-tree query
+        v = verts[i, ::vertex_stride]                                 # (V', 3)
+        p = moving[int(cloud_of[i])]
+        near = p[np.all((p >= v.min(0) - distance) & (p <= v.max(0) + distance), axis=1)]
+        if len(near):
+            hits[i] = cKDTree(near).query(v, distance_upper_bound=distance)[0].min() < distance
+    stamps = (np.asarray(stream.stamps_ns, np.int64)[sel] - stream.stamps_ns[0]) * 1e-9
+    return {"frames_checked": int(len(sel)), "collision_frames": int(hits.sum()), "collided": bool(hits.any()),
+            "first_collision_s": float(stamps[np.argmax(hits)]) if hits.any() else None, "distance_m": distance}
+
+
 def print_summary(summary: dict, file=None) -> None:
     """A readable table of :func:`summarise`'s dict, on ``file`` (default: standard output)."""
     file = sys.stdout if file is None else file
@@ -279,6 +341,16 @@ def print_summary(summary: dict, file=None) -> None:
     print(f"goal reached: {len(goals)} time(s)" + "".join(f"\n  t={g['t']:.2f} s {g['status']}: {g['value']}"
                                                         for g in goals), file=file)
     print(f"clouds: {summary['clouds']}", file=file)
+    node = summary.get("node") or {}
+    if node:
+        print(f"node: rate achieved {node.get('rate_hz_achieved', float('nan')):.2f} Hz, tick p50 "
+              f"{node.get('tick_ms_p50', float('nan')):.1f} ms, p99 {node.get('tick_ms_p99', float('nan')):.1f} ms, "
+              f"missed ticks {int(node.get('missed_ticks', 0))}", file=file)
+    c = summary.get("collisions")
+    if c:
+        print(f"collisions with moving points (< {c['distance_m'] * 100:.0f} cm): {c['collision_frames']} of "
+              f"{c['frames_checked']} frames checked" + ("" if c["first_collision_s"] is None else
+                                                         f", first at {c['first_collision_s']:.2f} s"), file=file)
 
 
 def main(argv=None) -> int:
@@ -292,14 +364,20 @@ def main(argv=None) -> int:
     ap.add_argument("--width", type=int, default=960)
     ap.add_argument("--height", type=int, default=540)
     ap.add_argument("--no-video", action="store_true", help="the summary only")
+    ap.add_argument("--no-collisions", action="store_true", help="skip the collision check against moving points")
     a = ap.parse_args(argv)
     try:
         contents = read_bag(a.bag)
         summary = summarise(contents)
         a.out.mkdir(parents=True, exist_ok=True)
+        model = None
+        if not a.no_collisions and contents.cloud_topic is not None:
+            model = BodyModel.from_config()
+            summary["collisions"] = moving_collisions(a.bag, contents, model, a.body_id)
         if not a.no_video:
             options = VideoOptions(a.body_id, a.every, a.max_frames or None, View(width=a.width, height=a.height))
-            video, drawn = render_video(a.bag, contents, a.out / "body.mp4", BodyModel.from_config(), options)
+            video, drawn = render_video(a.bag, contents, a.out / "body.mp4", model or BodyModel.from_config(),
+                                        options)
             summary["video"] = {"path": None if video is None else str(video), "frames": drawn}
     except BagError as exc:
         log.error("%s", exc)
