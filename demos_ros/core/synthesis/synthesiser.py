@@ -4,8 +4,12 @@
     synth.reset(starts, cloud)                 # starts: (B, 3) x, y, yaw on the floor (or BodyState)
     synth.set_goal([(4.0, 2.0, 0.0)])          # a user goal per body, checked; None: GoalNet samples one
     for _ in range(600):                       # 20 s at 30 FPS
-        if new_cloud: synth.update_scene(cloud, stamp)
+        if new_cloud: synth.update_scene(cloud, stamp)   # = use_scene(prepare_scene(cloud), stamp)
         out = synth.step()                     # the execution frame of every body (SynthesisFrame)
+
+A live node prepares each new cloud in a worker thread (:meth:`Synthesiser.prepare_scene`
+touches no state of the synthesiser) and swaps it in on its timer thread before a tick
+(:meth:`Synthesiser.use_scene`), so a large cloud does not delay the tick.
 
 One tick T with ``method = "demos"``:
 
@@ -62,7 +66,7 @@ from demos_ros.core.synthesis.route_correction import correct_route
 from demos_ros.core.synthesis.start_pose import standing_start
 from demos_ros.core.synthesis.tick_inputs import BodyState, TickScene, tick_inputs
 
-__all__ = ["GoalStatus", "METHODS", "SynthesisError", "SynthesisFrame", "Synthesiser"]
+__all__ = ["GoalStatus", "METHODS", "PreparedScene", "SynthesisError", "SynthesisFrame", "Synthesiser"]
 
 log = logging.getLogger(__name__)
 
@@ -102,6 +106,15 @@ class SynthesisFrame:
     plan_t: np.ndarray = None       # (B, K, 3) the planned route: pelvis positions of the latent buffer S̈_T
     events: list[str] = field(default_factory=list)          # "body 0: goal reached", refusals...
     timings: dict[str, float] = field(default_factory=dict)  # s spent in perception, networks, blending, astar
+
+
+@dataclass(frozen=True)
+class PreparedScene:
+    """A cloud made ready for the loop (:meth:`Synthesiser.prepare_scene`): indexed and graphed."""
+
+    scene: TickScene                # the cloud at the perception and the crop voxels
+    graph: ElevationGraph           # its elevation graph around the body it was built for
+    points: int                     # finite points of the cloud
 
 
 def _yaw_r6(yaw: np.ndarray) -> np.ndarray:
@@ -196,48 +209,74 @@ class Synthesiser:
             out[b] = np.percentile(near if len(near) else cloud[:, 2], 2)
         return out
 
-    def update_scene(self, cloud: np.ndarray, stamp: Optional[float] = None) -> None:
-        """A new cloud (N, 3) of the scene (static or with moving people): indexed for perception and
-        its elevation graph rebuilt around body 0; the routes are re-planned at the next tick."""
+    def prepare_scene(self, cloud: np.ndarray, centre: Optional[np.ndarray] = None) -> PreparedScene:
+        """Index a new cloud (N, 3) for perception and build its elevation graph around ``centre``
+        (3,) (default: body 0 now).  Pure: it changes nothing in the synthesiser, so it may run in
+        another thread while :meth:`step` runs; hand the result to :meth:`use_scene`."""
         pts = np.asarray(cloud, np.float32)
         if pts.ndim != 2 or pts.shape[1] != 3 or len(pts) == 0:
             raise SynthesisError(f"update_scene: the cloud must be a non-empty (N, 3) array, got shape {pts.shape}")
         pts = pts[np.isfinite(pts).all(1)]
-        if self._bodies is None:
-            raise SynthesisError("update_scene before reset: call reset(starts, cloud) first")
-        lp = self.cfg.loop
-        self._scene = TickScene.from_points(pts, self.cfg.perception, crop_voxel=lp.crop_voxel)
-        centre = self._current().t[0]
+        if len(pts) == 0:
+            raise SynthesisError("update_scene: the cloud has no finite point; send a cloud with x, y, z set")
+        if centre is None:
+            if self._bodies is None:
+                raise SynthesisError("update_scene before reset: call reset(starts, cloud) first")
+            centre = self._current().t[0]
+        centre = np.asarray(centre, np.float64).reshape(3)
+        if not np.isfinite(centre).all():
+            raise SynthesisError(f"prepare_scene: the graph centre must be finite, got {centre.tolist()}")
+        scene = TickScene.from_points(pts, self.cfg.perception, crop_voxel=self.cfg.loop.crop_voxel)
         sub = pts[:: max(1, len(pts) // 20000)]                  # ≤ 20 k points for the percentiles (ms, not 10s of ms)
         z_floor = float(self._floor_under(sub, centre[None, :2])[0])
         half = self.cfg.graph.half_size                          # the scanned extent, at most half_size around body 0
         lo = np.maximum(np.percentile(sub[:, :2], 0.1, axis=0) - 0.5, centre[:2] - half)
         hi = np.minimum(np.percentile(sub[:, :2], 99.9, axis=0) + 0.5, centre[:2] + half)
         bounds = (lo, np.maximum(hi, lo + self.cfg.graph.cell))
-        self._graph = ElevationGraph.build(pts, centre, z_floor, self.cfg.graph, bounds=bounds)
-        self._plan_age = lp.replan_every                        # re-plan at the next tick
+        graph = ElevationGraph.build(pts, centre, z_floor, self.cfg.graph, bounds=bounds)
+        return PreparedScene(scene, graph, len(pts))
 
-    def set_goal(self, goals, state_hint: Optional[Sequence] = None) -> list[str]:
+    def use_scene(self, prepared: PreparedScene, stamp: Optional[float] = None) -> None:
+        """Swap in a scene from :meth:`prepare_scene` (cheap); the routes are re-planned at the next tick."""
+        if self._bodies is None:
+            raise SynthesisError("use_scene before reset: call reset(starts, cloud) first")
+        self._scene, self._graph = prepared.scene, prepared.graph
+        self._plan_age = self.cfg.loop.replan_every             # re-plan at the next tick
+
+    def update_scene(self, cloud: np.ndarray, stamp: Optional[float] = None) -> None:
+        """A new cloud (N, 3) of the scene (static or with moving people): indexed for perception and
+        its elevation graph rebuilt around body 0; the routes are re-planned at the next tick
+        (:meth:`prepare_scene` then :meth:`use_scene`)."""
+        if self._bodies is None:
+            raise SynthesisError("update_scene before reset: call reset(starts, cloud) first")
+        self.use_scene(self.prepare_scene(cloud), stamp)
+
+    def set_goal(self, goals, state_hint: Optional[Sequence] = None,
+                 bodies: Optional[Sequence[int]] = None) -> list[str]:
         """User goals, one per body: ``(x, y)``, ``(x, y, yaw)`` or None (GoalNet samples one at the
         next tick).  Each goal passes the reachability check; a refused goal is reported (the body
-        keeps its previous goal) and its reason returned, empty strings for accepted ones."""
+        keeps its previous goal) and its reason returned, empty strings for accepted ones.
+        ``bodies`` names the bodies the goals are for (default: all, in order); the others keep theirs."""
         B = self.batch
         if self._graph is None:
             raise SynthesisError("set_goal before reset: call reset(starts, cloud) first")
-        goals = list(goals) if isinstance(goals, (list, tuple)) else [goals] * B
-        if len(goals) != B:
-            raise SynthesisError(f"set_goal: {len(goals)} goals for {B} bodies")
-        hints = [None] * B if state_hint is None else list(state_hint)
+        which = list(range(B)) if bodies is None else [int(b) for b in bodies]
+        if any(not 0 <= b < B for b in which):
+            raise SynthesisError(f"set_goal: bodies {which} outside 0..{B - 1}")
+        goals = list(goals) if isinstance(goals, (list, tuple)) else [goals] * len(which)
+        if len(goals) != len(which):
+            raise SynthesisError(f"set_goal: {len(goals)} goals for {len(which)} bodies")
+        hints = [None] * len(which) if state_hint is None else list(state_hint)
         cur = self._current()
         reasons = []
-        for b, g in enumerate(goals):
+        for b, g, hint in zip(which, goals, hints):
             if g is None:
                 self._goal_t[b] = np.nan
                 self._goal_status[b] = GoalStatus.NONE
                 reasons.append("")
                 continue
             g = np.asarray(g, np.float64).ravel()
-            check = check_goal(self._graph, cur.t[b], g[:2] if len(g) >= 2 else g, hints[b], self.cfg.goal)
+            check = check_goal(self._graph, cur.t[b], g[:2] if len(g) >= 2 else g, hint, self.cfg.goal)
             if not check.ok or check.goal is None:
                 msg = f"body {b}: goal refused: {check.reason}"
                 self._events.append(msg)
