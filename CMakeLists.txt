@@ -39,6 +39,7 @@ install(DIRECTORY demos_ros/
 set(DEMOS_NODES
   "perception_node=demos_ros.ros.perception_node"
   "scenario_node=demos_ros.ros.scenario_node"
+  "synthesis_node=demos_ros.ros.synthesis_node"
 )
 foreach(_entry IN LISTS DEMOS_NODES)
   string(REPLACE "=" ";" _pair "${_entry}")

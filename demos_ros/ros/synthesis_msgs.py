@@ -1,0 +1,129 @@
+"""One synthesiser tick -> ``BodyFrame``, ``Motion`` and ``nav_msgs/Path`` messages.
+
+* :func:`body_frame_msgs`: the execution frame of B bodies (a
+  :class:`~demos_ros.core.synthesis.synthesiser.SynthesisFrame`), one
+  ``BodyFrame`` per body, with joints; the rotations are converted once for
+  all bodies.
+* :func:`motion_msg`: the latent buffer S̈_T of one body as a ``Motion`` of
+  kind LATENT (frame 0 is the execution frame), its θp decoded by the pose
+  prior, through :func:`demos_ros.ros.body_msgs.motion_to_msg`.
+* :func:`path_msg`: the planned route of one body (the pelvis positions of its
+  latent buffer, heading along the route) as a ``nav_msgs/Path``.
+
+ROS quaternions are ``(x, y, z, w)``; the core's are ``(w, x, y, z)``.
+"""
+from __future__ import annotations
+
+from typing import Sequence
+
+import numpy as np
+import torch
+from builtin_interfaces.msg import Time
+from geometry_msgs.msg import PoseStamped
+from nav_msgs.msg import Path
+from std_msgs.msg import Header
+
+from demos_ros.core import rotations
+from demos_ros.core.body.model import BodyModel
+from demos_ros.core.constants import BODY_LATENT_DIM, BODY_POSE_DIM, FPS, NUM_HAND_PCA, AnchorState
+from demos_ros.core.record import Motion, MotionKind, MotionRecord, phase_steps
+from demos_ros.core.synthesis.body_joints import BodyJoints
+from demos_ros.core.synthesis.latent import LatentMotion
+from demos_ros.core.synthesis.synthesiser import SynthesisFrame
+from demos_ros.msg import BodyFrame as BodyFrameMsg
+from demos_ros.msg import Motion as MotionMsg
+from demos_ros.ros.body_msgs import add_time, motion_to_msg
+
+__all__ = ["phase_step", "body_frame_msgs", "motion_msg", "path_msg"]
+
+
+def phase_step(phase: np.ndarray, prev_phase: np.ndarray, state: np.ndarray) -> np.ndarray:
+    """(B,) ω: the phase advance since the previous tick on locomotion frames, 0 elsewhere."""
+    loco = np.asarray(state) == AnchorState.LOCOMOTION
+    return np.where(loco, np.mod(np.asarray(phase, np.float64) - prev_phase, 1.0), 0.0).astype(np.float32)
+
+
+def _set_pose(pose, t: np.ndarray, q_wxyz: np.ndarray) -> None:
+    pose.position.x, pose.position.y, pose.position.z = (float(v) for v in t)
+    w, x, y, z = (float(v) for v in q_wxyz)
+    pose.orientation.x, pose.orientation.y, pose.orientation.z, pose.orientation.w = x, y, z, w
+
+
+def body_frame_msgs(frame: SynthesisFrame, body_model: BodyModel, omega: np.ndarray, stamp: Time,
+                    frame_id: str, body_ids: Sequence[str]) -> list[BodyFrameMsg]:
+    """One ``BodyFrame`` per body of ``frame``, stamped ``stamp``; ``omega`` (B,) its phase steps."""
+    B = len(body_ids)
+    R = rotations.rot6d_to_matrix(np.asarray(frame.r6, np.float64))                 # (B, 3, 3)
+    q = rotations.matrix_to_quaternion(R)                                           # (B, 4) wxyz
+    aa = rotations.matrix_to_axis_angle(R).astype(np.float32)                       # (B, 3)
+    r6 = rotations.matrix_to_rot6d(R).astype(np.float32)                            # (B, 6) orthonormal
+    with torch.no_grad():
+        pca = torch.as_tensor(np.asarray(frame.hand, np.float32).reshape(B, 2, NUM_HAND_PCA))
+        hand = body_model.hand_pca_to_axis_angle(pca).numpy().reshape(B, 2, -1).astype(np.float32)  # (B, 2, 45)
+    pca = pca.numpy()
+    body_pose = np.asarray(frame.body_pose, np.float32).reshape(B, BODY_POSE_DIM)    # (B, 63)
+    joints = np.asarray(frame.joints, np.float32).reshape(B, -1)                    # (B, 165)
+    betas = np.asarray(frame.betas, np.float32)
+    latent = np.asarray(frame.latent, np.float32)
+    msgs = []
+    for b, body_id in enumerate(body_ids):
+        m = BodyFrameMsg()
+        m.header.stamp, m.header.frame_id = stamp, frame_id
+        m.body_id = body_id
+        m.frame_index = int(frame.tick)
+        m.betas = betas[b]
+        _set_pose(m.root_pose, frame.t[b], q[b])
+        m.root_orient_6d = r6[b]
+        m.root_orient_axis_angle = aa[b]
+        m.body_pose_latent = latent[b, :BODY_LATENT_DIM]
+        m.body_pose = body_pose[b]
+        m.left_hand_pca, m.right_hand_pca = pca[b, 0], pca[b, 1]
+        m.left_hand_pose, m.right_hand_pose = hand[b, 0], hand[b, 1]
+        m.joints = joints[b].tolist()
+        m.state = int(frame.state[b])
+        m.phase = float(frame.phase[b])
+        m.phase_step = float(omega[b])
+        msgs.append(m)
+    return msgs
+
+
+def motion_msg(latent: LatentMotion, b: int, betas: np.ndarray, goal_t: np.ndarray, joints_of: BodyJoints,
+               body_model: BodyModel, stamp: Time, frame_id: str, body_id: str, tick: int) -> MotionMsg:
+    """Body ``b``'s latent buffer S̈_T (K frames, frame 0 = the execution frame at ``stamp``)."""
+    K = latent.horizon
+    pose = np.asarray(latent.pose[b], np.float32)                                   # (K, 56)
+    rot = joints_of.rotations(pose)                                                 # (K, 55, 3, 3)
+    body_pose = rotations.matrix_to_axis_angle(rot[:, 1:22]).numpy()                # (K, 21, 3)
+    hand_pca = pose[:, BODY_LATENT_DIM:].reshape(K, 2, NUM_HAND_PCA)
+    with torch.no_grad():
+        hand = body_model.hand_pca_to_axis_angle(torch.as_tensor(hand_pca)).numpy()  # (K, 2, 15, 3)
+    state = np.argmax(latent.state_prob[b], -1)                                     # (K,)
+    phase = np.asarray(latent.phase[b], np.float32)
+    rec = MotionRecord(t=latent.t[b].astype(np.float32), r6=latent.r6[b].astype(np.float32),
+                       betas=np.asarray(betas, np.float32), body_pose=body_pose, hand_pca=hand_pca,
+                       state=state.astype(np.int8), phase=phase, omega=phase_steps(phase, state),
+                       body_latent=pose[:, :BODY_LATENT_DIM], fps=FPS, kind="mixed", hand_pose=hand,
+                       frame_index=np.arange(tick, tick + K, dtype=np.int64))
+    g = goal_t if np.isfinite(goal_t).all() else latent.t[b, -1]
+    motion = Motion(frames=rec, goal_t=np.asarray(g), goal_r6=latent.r6[b, -1], goal_state=int(state[-1]),
+                    kind=MotionKind.LATENT)
+    return motion_to_msg(motion, stamp, frame_id, body_id)
+
+
+def path_msg(header: Header, route_t: np.ndarray, rate_hz: float = FPS) -> Path:
+    """``route_t`` (K, 3) pelvis positions as a Path; pose k stamped k / rate_hz after the header, facing along the route."""
+    K = len(route_t)
+    d = np.diff(route_t[:, :2], axis=0)                                             # (K-1, 2)
+    yaw = np.arctan2(d[:, 1], d[:, 0]) if K > 1 else np.zeros(0)
+    yaw = np.concatenate([yaw, yaw[-1:] if K > 1 else [0.0]])                       # (K,)
+    path = Path(header=header)
+    poses = []
+    for k, (p, psi) in enumerate(zip(np.asarray(route_t, np.float64).tolist(), yaw.tolist())):
+        ps = PoseStamped()
+        ps.header.frame_id = header.frame_id
+        ps.header.stamp = add_time(header.stamp, k / rate_hz)
+        ps.pose.position.x, ps.pose.position.y, ps.pose.position.z = p
+        ps.pose.orientation.z, ps.pose.orientation.w = float(np.sin(psi / 2)), float(np.cos(psi / 2))
+        poses.append(ps)
+    path.poses = poses
+    return path
