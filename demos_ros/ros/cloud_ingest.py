@@ -39,6 +39,7 @@ class IngestedCloud:
     points: np.ndarray        # (N, 3) float32 world-frame points (what a reset places bodies in)
     frame_id: str             # the message's frame
     received: float           # s, node clock when the message arrived
+    stamp: float              # s, the message's header stamp
     prepare_s: float          # s from arrival to ready (waiting + reading + preparing)
     received_points: int      # points in the message (before dropping non-finite ones and thinning)
 
@@ -131,4 +132,5 @@ class CloudIngest:
             self._report(("cloud", type(exc).__name__), f"dropped a cloud that could not be prepared "
                          f"({type(exc).__name__}: {exc}); keeping the previous scene")
             return None
-        return IngestedCloud(prepared, xyz, frame, received, time.perf_counter() - t0, n)
+        stamp = msg.header.stamp.sec + 1e-9 * msg.header.stamp.nanosec
+        return IngestedCloud(prepared, xyz, frame, received, stamp, time.perf_counter() - t0, n)

@@ -38,6 +38,7 @@ a bad config or parameter is one fatal log line naming it and exit status 2.
 from __future__ import annotations
 
 import time
+from collections import deque
 from typing import Hashable, Optional
 
 import numpy as np
@@ -114,6 +115,7 @@ class SynthesisNode(Node):
         self._bodies = [BodyReport() for _ in self._ids]
         self._counts = {"step_failures": 0, "goals_received": 0, "goals_ignored": 0}
         self._stats = TickStats(self._rate_hz)
+        self._cloud_to_tick: deque[float] = deque(maxlen=100)  # s from a cloud's stamp to the tick that uses it
         self._every = {k: _Every() for k in ("motion", "path", "mesh", "points", "diagnostics")}
         self._ingest = CloudIngest(synth.prepare_scene, frames, self._settings.max_cloud_points, self._report_cloud)
 
@@ -272,6 +274,8 @@ class SynthesisNode(Node):
                                        f"{start_poses(self._start, len(self._ids), self._spacing)}")
             else:
                 self._synth.use_scene(fresh.prepared)
+            if fresh.stamp > 0:
+                self._cloud_to_tick.append(self._now() - fresh.stamp)
         if self._cloud is None:
             return
         if self._reset_requested:
@@ -387,8 +391,11 @@ class SynthesisNode(Node):
                   "clouds_rejected": ing.rejected, "clouds_prepared": ing.prepared, **self._counts}
         extra = {}
         if self._cloud is not None:
+            lag = np.asarray(self._cloud_to_tick) * 1e3 if self._cloud_to_tick else np.zeros(1)
             extra = {"cloud_points": str(self._cloud.prepared.points),
-                     "cloud_prepare_ms": f"{self._cloud.prepare_s * 1e3:.1f}", "cloud_frame": self._cloud.frame_id}
+                     "cloud_prepare_ms": f"{self._cloud.prepare_s * 1e3:.1f}", "cloud_frame": self._cloud.frame_id,
+                     "cloud_to_tick_ms_p50": f"{np.percentile(lag, 50):.1f}",
+                     "cloud_to_tick_ms_p99": f"{np.percentile(lag, 99):.1f}"}
         report = NodeReport(self._stats, None if self._cloud is None else now - self._cloud.received, counts,
                             "" if self._cloud is not None else f"a cloud on '{self._cloud_sub.topic_name}'", extra)
         header = Header(frame_id=self._frames.world_frame, stamp=self.get_clock().now().to_msg())
