@@ -14,6 +14,7 @@ cause and dropped, and the previous scene stays.
 """
 from __future__ import annotations
 
+import os
 import threading
 import time
 from dataclasses import dataclass
@@ -48,9 +49,10 @@ class CloudIngest:
     """The worker thread and its two slots (pending message, ready result); see the module docstring."""
 
     def __init__(self, prepare: Callable[[np.ndarray, np.ndarray], PreparedScene], frames: FrameMap,
-                 max_points: int, report: Report) -> None:
+                 max_points: int, report: Report, nice: int = 0) -> None:
         self._prepare, self._frames, self._report = prepare, frames, report
         self.max_points = int(max_points)
+        self._nice = int(nice)
         self._cv = threading.Condition()
         self._pending: Optional[tuple[Any, float, float, np.ndarray]] = None   # msg, received, t0, centre
         self._ready: Optional[IngestedCloud] = None
@@ -86,6 +88,9 @@ class CloudIngest:
         self._thread.join(timeout)
 
     def _run(self) -> None:
+        if self._nice > 0 and hasattr(os, "setpriority"):       # Linux: a thread's own niceness, the timer's stays
+            tid = threading.get_native_id()
+            os.setpriority(os.PRIO_PROCESS, tid, min(19, os.getpriority(os.PRIO_PROCESS, tid) + self._nice))
         while True:
             with self._cv:
                 while self._pending is None and not self._closed:

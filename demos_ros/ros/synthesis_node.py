@@ -117,7 +117,8 @@ class SynthesisNode(Node):
         self._stats = TickStats(self._rate_hz)
         self._cloud_to_tick: deque[float] = deque(maxlen=100)  # s from a cloud's stamp to the tick that uses it
         self._every = {k: _Every() for k in ("motion", "path", "mesh", "points", "diagnostics")}
-        self._ingest = CloudIngest(synth.prepare_scene, frames, self._settings.max_cloud_points, self._report_cloud)
+        self._ingest = CloudIngest(synth.prepare_scene, frames, self._settings.max_cloud_points, self._report_cloud,
+                                   nice=self._settings.ingest_nice)
 
         self._cloud_sub = self._input(PointCloud2, "cloud", self._on_cloud)
         self._goal_subs, self._pose_subs = [], []
@@ -347,7 +348,8 @@ class SynthesisNode(Node):
         else:
             self._log("info", ("waiting",), f"waiting for a PointCloud2 on '{self._cloud_sub.topic_name}' "
                       f"in '{self._frames.world_frame}'{' or ' + str(self._frames.source_frames) if self._frames.source_frames else ''}")
-        self._stats.add(start, time.perf_counter() - wall)
+        if frame is not None:                     # the body stream's ticks (not the ones waiting for a cloud)
+            self._stats.add(start, time.perf_counter() - wall)
         if self._every["diagnostics"].lateness(start, self._rates["diagnostics"]) >= 0:
             self._every["diagnostics"].done(start, self._rates["diagnostics"])
             self._publish_diagnostics(start)

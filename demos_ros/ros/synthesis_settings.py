@@ -55,6 +55,7 @@ class SynthesisSettings:
     diagnostics_rate_hz: float = 1.0
     cloud_timeout_s: float = 2.0
     max_cloud_points: int = 1_000_000
+    ingest_nice: int = 5
 
 
 def _f(lo: float, hi: float) -> list[FloatingPointRange]:
@@ -96,6 +97,8 @@ DESCRIPTIONS: Mapping[str, tuple] = {
                         False, _f(0.01, 86400.0), None),
     "max_cloud_points": ("clouds with more points are thinned by a stride before they are prepared", False,
                          None, _i(1000, 100_000_000)),
+    "ingest_nice": ("niceness added to the cloud preparation thread (Linux): on a busy machine the ticks win; "
+                    "0 = the timer's priority", True, None, _i(0, 19)),
 }
 
 
