@@ -14,6 +14,9 @@ import shutil
 import numpy as np
 import pytest
 import rclpy
+from geometry_msgs.msg import PoseWithCovarianceStamped
+from rclpy.parameter import Parameter
+from rclpy.parameter_client import AsyncParameterClient
 
 from demos_ros.core import rotations
 from demos_ros.ros.frames import parse_transform
@@ -117,15 +120,28 @@ def test_two_bodies_have_their_own_goal_topics(tiny_weights):
             assert math.hypot(goal_bob[0] - 0.0, goal_bob[1] + 1.5) < 0.5, (goal_bob, ok(), proc.log())
             starts = {m.body_id: m for m in obs.bodies[:2]}
             assert set(starts) == {"alice", "bob"}
+
+            # RViz's 2D Pose Estimate on alice's topic places alice; bob stays where he was
+            bob_before = [m for m in obs.bodies if m.body_id == "bob"][-1].root_pose.position
+            placed = PoseWithCovarianceStamped(header=pose("map", 0.0, 1.5).header)
+            placed.pose.pose = pose("map", 0.0, 1.5, math.pi / 2).pose
+            obs.initial_pubs["alice"].publish(placed)
+            assert obs.spin_until(lambda: "alice: placed at x=0.00 y=1.50" in proc.log(100000), 10.0, proc,
+                                  every=cloud), proc.log()
+            obs.spin_for(0.5, every=cloud)
+            alice = [m for m in obs.bodies if m.body_id == "alice"][-1].root_pose.position
+            bob = [m for m in obs.bodies if m.body_id == "bob"][-1].root_pose.position
+            assert math.hypot(alice.x - 0.0, alice.y - 1.5) < 0.5, alice
+            assert math.hypot(bob.x - bob_before.x, bob.y - bob_before.y) < 0.5, (bob, bob_before)
             obs.close()
     finally:
         code = proc.stop()
     assert code == 0, proc.log()
 
 
-def test_unknown_cloud_frames_and_bad_goals_are_reported_and_skipped(tiny_weights):
+def test_unknown_frames_bad_goals_a_dead_cloud_publisher_and_bad_parameter_changes(tiny_weights):
     ns = namespace("synthesis_node_frames")
-    proc = start_node(ns, *_start_args(), "-p", f"weights_dir:={tiny_weights}")
+    proc = start_node(ns, *_start_args(), "-p", f"weights_dir:={tiny_weights}", "-p", "cloud_timeout_s:=0.5")
     try:
         with rclpy.init():
             obs = Observer(ns)
@@ -143,6 +159,24 @@ def test_unknown_cloud_frames_and_bad_goals_are_reported_and_skipped(tiny_weight
             assert "refused" in log
             assert obs.bodies_received_in(2.0) >= MIN_IN_2S, log
             assert obs.last_diag("synthesis")["cloud_frame"] == "map"     # the lidar clouds never replaced it
+
+            # the cloud publisher is gone (no cloud since the lidar ones): the last cloud stays, its age is reported
+            obs.spin_for(2.0)
+            main = obs.last_diag("synthesis")
+            assert float(main["cloud_age_s"]) > 1.0 and "old" in main["_message"] and main["_level"] == 1, main
+            assert obs.bodies_received_in(2.0) >= MIN_IN_2S
+
+            # parameters are validated on change
+            client = AsyncParameterClient(obs.node, f"{ns}/synthesis_node")
+            assert client.wait_for_services(timeout_sec=10.0)
+            results = {}
+            for name, value in (("start", [1.0, 2.0]), ("rate_hz", 500.0), ("bodies", ["x"]), ("mesh_rate_hz", 5.0)):
+                fut = client.set_parameters([Parameter(name, value=value)])
+                rclpy.spin_until_future_complete(obs.node, fut, timeout_sec=10.0)
+                results[name] = fut.result().results[0]
+            assert not results["start"].successful and "3 finite numbers" in results["start"].reason
+            assert not results["rate_hz"].successful and not results["bodies"].successful
+            assert results["mesh_rate_hz"].successful
             obs.close()
     finally:
         code = proc.stop()

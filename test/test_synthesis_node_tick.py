@@ -1,0 +1,88 @@
+"""The synthesis node's tick in-process (no spinning): a failing synthesis step publishes the last
+frame again, a goal burst is checked once per tick, and a cloud without a scene yet publishes nothing."""
+from __future__ import annotations
+
+import time
+
+import numpy as np
+import pytest
+import rclpy
+import torch
+from std_msgs.msg import Header
+
+from demos_ros.core.body.model import BodyModel
+from demos_ros.core.body.prior import VPoser
+from demos_ros.core.nets.bundle import Networks
+from demos_ros.core.nets.goalnet import GoalNet
+from demos_ros.core.nets.posenet import PoseNet
+from demos_ros.core.nets.routenet import RouteNet
+from demos_ros.core.synthesis.config import SynthesisConfig
+from demos_ros.core.synthesis.synthesiser import Synthesiser
+from demos_ros.ros.body_markers import BodySurface
+from demos_ros.ros.frames import FrameMap
+from demos_ros.ros.pointcloud2 import create_cloud
+from demos_ros.ros.synthesis_node import SynthesisNode
+from demos_ros.ros.synthesis_settings import SynthesisSettings
+from nets_samples import tiny_config
+from synthesis_node_driver import pose
+from synthesis_scenes import furnished_cloud
+
+
+@pytest.fixture(scope="module")
+def node():
+    torch.manual_seed(0)
+    cfg = tiny_config()
+    nets = Networks("tiny", None, GoalNet.build(cfg).eval(), RouteNet.build(cfg).eval(), PoseNet.build(cfg).eval(),
+                    VPoser(num_neurons=32).eval())
+    bm = BodyModel.from_config()
+    synth = Synthesiser(nets, bm, SynthesisConfig())
+    surface = BodySurface.build(bm, synth.joints_of, 50, 200)
+    with rclpy.init():
+        n = SynthesisNode(synth, bm, surface, FrameMap("map", {}),
+                          SynthesisSettings(start=(-1.5, 0.0, 0.0), diagnostics_rate_hz=10.0))
+        n.sent = []
+        n._body_pub.publish = n.sent.append                        # what the tick publishes, in order
+        yield n
+        n.destroy_node()
+
+
+def _tick_until_scene(node, timeout=10.0):
+    deadline = time.monotonic() + timeout
+    while node._cloud is None and time.monotonic() < deadline:
+        node._on_tick()
+        time.sleep(0.02)
+
+
+def test_no_body_before_a_cloud_then_a_failing_step_publishes_the_last_frame(node, monkeypatch):
+    node._on_tick()
+    assert node.sent == []                                          # no scene yet: nothing to publish
+    node._on_cloud(create_cloud(Header(frame_id="map"), furnished_cloud()))
+    _tick_until_scene(node)
+    assert node.sent, "no body after the first cloud"
+    last = node.sent[-1]
+
+    def fail():
+        raise RuntimeError("networks blew up")
+    monkeypatch.setattr(node._synth, "step", fail)
+    before = len(node.sent)
+    node._on_tick()
+    node._on_tick()
+    assert len(node.sent) == before + 2                             # the stream goes on ...
+    assert all(m.frame_index == last.frame_index for m in node.sent[-2:])   # ... with the last frame
+    np.testing.assert_allclose(node.sent[-1].root_pose.position.x, last.root_pose.position.x)
+    assert node._counts["step_failures"] == 2
+    monkeypatch.undo()
+    node._on_tick()
+    assert node.sent[-1].frame_index == last.frame_index + 1       # and synthesis resumes
+
+
+def test_a_burst_of_goals_is_checked_once_on_the_next_tick(node, monkeypatch):
+    _tick_until_scene(node)
+    calls = []
+    real = node._synth.set_goal
+    monkeypatch.setattr(node._synth, "set_goal", lambda *a, **k: calls.append(a) or real(*a, **k))
+    for x in np.linspace(-2.0, 0.0, 100):
+        node._on_goal(0, pose("map", x, -1.0))
+    node._on_goal(0, pose("map", float("nan"), 0.0))                # ignored: the last valid one stays
+    node._on_tick()
+    assert len(calls) == 1 and calls[0][0] == [(0.0, -1.0, 0.0)]
