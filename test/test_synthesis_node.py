@@ -18,10 +18,9 @@ from geometry_msgs.msg import PoseWithCovarianceStamped
 from rclpy.parameter import Parameter
 from rclpy.parameter_client import AsyncParameterClient
 
-from demos_ros.core import rotations
 from demos_ros.ros.frames import parse_transform
 from nets_samples import save_tiny_set
-from synthesis_node_driver import STARTUP_S, Observer, diag_values, namespace, pose, start_node
+from synthesis_node_driver import STARTUP_S, Observer, namespace, pose, start_node
 from synthesis_scenes import furnished_cloud
 
 CLOUD = furnished_cloud()                       # 6 x 6 m floor at z = 0, BOX ahead at x 0.4..1.0
@@ -113,11 +112,10 @@ def test_two_bodies_have_their_own_goal_topics(tiny_weights):
             for body in ("alice", "bob"):
                 assert obs.bodies_received_in(2.0, body) >= MIN_IN_2S, (body, proc.log())
             obs.goal_pubs["bob"].publish(pose("map", 0.0, -1.5))
-            ok = lambda: (obs.last_diag("bob") or {}).get("goal", "").startswith("0.0")  # noqa: E731
             obs.spin_until(lambda: "goal (0.00, -1.50) accepted" in proc.log(100000), 10.0, proc, every=cloud)
             obs.spin_for(1.5, every=cloud)
             goal_bob = [float(v) for v in obs.last_diag("bob")["goal"].split()]
-            assert math.hypot(goal_bob[0] - 0.0, goal_bob[1] + 1.5) < 0.5, (goal_bob, ok(), proc.log())
+            assert math.hypot(goal_bob[0] - 0.0, goal_bob[1] + 1.5) < 0.5, (goal_bob, proc.log())
             starts = {m.body_id: m for m in obs.bodies[:2]}
             assert set(starts) == {"alice", "bob"}
 

@@ -71,6 +71,8 @@ def test_tick_stats_count_missed_ticks_and_the_achieved_rate():
     assert s.missed == 3 and s.ticks == 31
     assert 25 < s.achieved_hz() < 30.5
     assert s.tick_ms()["p50"] == pytest.approx(5.0)
+    s.add(0.5, 0.001)                                                          # the clock went back
+    assert s.achieved_hz() == 0.0 and s.missed == 3 and s.tick_ms()["max"] == pytest.approx(1.0)
 
 
 def _msg(points, frame="map"):

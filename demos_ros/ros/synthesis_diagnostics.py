@@ -7,6 +7,18 @@ periods counts the periods it skipped).  :func:`diagnostics_msg` builds the
 ``diagnostic_msgs/DiagnosticArray``: status ``<node>: synthesis`` (rate
 achieved, tick time, cloud age and counts, failures) and one status
 ``<node>: <body id>`` per body (state, goal status, goal, position, last event).
+
+Keys of ``<node>: synthesis``: ``rate_hz_target``, ``rate_hz_achieved``, ``tick_ms_p50``,
+``tick_ms_p99``, ``tick_ms_max`` (over the last 300 ticks), ``ticks``, ``missed_ticks``,
+``cloud_age_s`` (node clock since the scene in use arrived; -1 before the first),
+``clouds_received``, ``clouds_superseded`` (replaced before they were prepared),
+``clouds_rejected``, ``clouds_prepared``, ``step_failures``, ``goals_received``,
+``goals_ignored`` and, once there is a scene, ``cloud_points``, ``cloud_prepare_ms`` (arrival to
+ready), ``cloud_frame``, ``cloud_to_tick_ms_p50`` / ``_p99`` (header stamp to the tick that swaps
+the cloud in).  Level WARN while waiting for a cloud, when the cloud is older than
+``cloud_timeout_s`` or the rate is below 95 % of the target.  Keys of ``<node>: <body id>``:
+``state``, ``goal_status`` (NONE, ACTIVE, REACHED, REFUSED), ``goal`` and ``position`` ("x y z"),
+``goals_reached``, ``goals_refused``, ``last_event``.
 """
 from __future__ import annotations
 
@@ -35,6 +47,9 @@ class TickStats:
         self.missed = 0
 
     def add(self, start: float, duration: float) -> None:
+        if self._starts and start < self._starts[-1]:     # the clock went back (a bag played again): start over
+            self._starts.clear()
+            self._durations.clear()
         if self._starts:
             period = start - self._starts[-1]
             nominal = 1.0 / self.rate_hz

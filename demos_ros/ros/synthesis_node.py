@@ -88,6 +88,8 @@ class _Every:
 
     def lateness(self, now: float, rate: float) -> float:
         """Seconds the output is overdue (>= 0), or -inf when it is not due."""
+        if rate > 0 and self._next - now > 1.0 / rate:
+            self._next = now                              # the clock went back (a bag played again)
         return -np.inf if rate <= 0 or now < self._next else now - self._next
 
     def done(self, now: float, rate: float) -> None:
