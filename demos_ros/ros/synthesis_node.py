@@ -11,13 +11,17 @@ With several ``bodies`` each id has ``<id>/goal_pose`` and ``<id>/initialpose``;
 Publishes, in ``world_frame`` (reliable QoS), on a timer of ``rate_hz`` on the node's clock
 (``use_sim_time`` makes it follow ``/clock``: a bag that ends stops the ticks):
   ``body``         demos_ros/BodyFrame       every tick, one message per body (the execution frame)
-  ``motion``       demos_ros/Motion          the latent buffer S̈_T per body, at ``motion_rate_hz``
+  ``motion``       demos_ros/Motion          the latent buffer S̈_T per body, at ``motion_rate_hz`` each
+                                             (the bodies in turn, one per tick)
   ``path``         nav_msgs/Path             the first body's planned route (pelvis of S̈_T), at ``path_rate_hz``;
                                              with several bodies also ``<id>/path`` per body
   ``markers``      visualization_msgs/MarkerArray  skeleton LINE_LIST every tick, goal, state text;
                                              the decimated mesh TRIANGLE_LIST at ``mesh_rate_hz``
   ``body_points``  sensor_msgs/PointCloud2   the body surfaces, at ``body_points_rate_hz``
   ``diagnostics``  diagnostic_msgs/DiagnosticArray  rate achieved, tick time, cloud age, state, goal status
+                                             (keys: :mod:`demos_ros.ros.synthesis_diagnostics`)
+At most one of motion, path, mesh and body points goes out per tick (the most overdue), so their
+costs spread over the ticks instead of adding up on one.
 Service ``reset`` (std_srvs/Trigger): every body back to ``start``, goals cleared.
 
 Clouds in another frame than ``world_frame`` are moved by a static transform parameter
@@ -119,6 +123,7 @@ class SynthesisNode(Node):
         self._stats = TickStats(self._rate_hz)
         self._cloud_to_tick: deque[float] = deque(maxlen=100)  # s from a cloud's stamp to the tick that uses it
         self._every = {k: _Every() for k in ("motion", "path", "mesh", "points", "diagnostics")}
+        self._motion_body = -1                            # the body whose motion went out last
         self._ingest = CloudIngest(synth.prepare_scene, frames, self._settings.max_cloud_points, self._report_cloud,
                                    nice=self._settings.ingest_nice)
 
@@ -375,18 +380,19 @@ class SynthesisNode(Node):
             for b, pub in enumerate(self._body_path_pubs):
                 pub.publish(path_msg(header, frame.plan_t[b]))
         elif extra == "motion" and self._synth.latent is not None:
-            for b, body_id in enumerate(self._ids):
-                self._motion_pub.publish(motion_msg(self._synth.latent, b, frame.betas[b], frame.goal_t[b],
-                                                    self._synth.joints_of, self._body_model, stamp,
-                                                    self._frames.world_frame, body_id, frame.tick))
+            b = self._motion_body = (self._motion_body + 1) % len(self._ids)      # one body per tick, in turn
+            self._motion_pub.publish(motion_msg(self._synth.latent, b, frame.betas[b], frame.goal_t[b],
+                                                self._synth.joints_of, self._body_model, stamp,
+                                                self._frames.world_frame, self._ids[b], frame.tick))
 
     def _next_extra(self, now: float) -> Optional[str]:
         """The most overdue of motion, path, mesh and body points (marked done), or None."""
-        late = {k: self._every[k].lateness(now, self._rates[k]) for k in ("motion", "path", "mesh", "points")}
+        rates = dict(self._rates, motion=self._rates["motion"] * len(self._ids))   # motion: one body at a time
+        late = {k: self._every[k].lateness(now, rates[k]) for k in ("motion", "path", "mesh", "points")}
         name = max(late, key=late.get)
         if late[name] == -np.inf:
             return None
-        self._every[name].done(now, self._rates[name])
+        self._every[name].done(now, rates[name])
         return name
 
     def _publish_diagnostics(self, now: float) -> None:
