@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import math
 import shutil
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -202,3 +203,12 @@ def test_bad_parameters_are_a_startup_error():
     proc = start_node(namespace("synthesis_node_params"), "-p", "bodies:=['a', 'a']")
     code = proc.proc.wait(timeout=120)
     assert code == 2 and "bad parameter" in proc.log() and "distinct" in proc.log(), proc.log()
+
+
+def test_the_shipped_parameter_file_is_read(tmp_path):
+    """config/ros/synthesis_node.yaml parses and its values reach the node (here: up to the weights)."""
+    params = Path(__file__).resolve().parents[1] / "config" / "ros" / "synthesis_node.yaml"
+    proc = start_node(namespace("synthesis_node_yaml"), "--params-file", str(params),
+                      "-p", f"weights_dir:={tmp_path / 'none'}")
+    code = proc.proc.wait(timeout=120)
+    assert code == 2 and f"checkpoint directory {tmp_path / 'none'} does not exist" in proc.log(), proc.log()
