@@ -86,3 +86,24 @@ def test_a_burst_of_goals_is_checked_once_on_the_next_tick(node, monkeypatch):
     node._on_goal(0, pose("map", float("nan"), 0.0))                # ignored: the last valid one stays
     node._on_tick()
     assert len(calls) == 1 and calls[0][0] == [(0.0, -1.0, 0.0)]
+
+
+def test_a_5_million_point_cloud_is_thinned_and_prepared_while_the_ticks_go_on(node):
+    _tick_until_scene(node)
+    node._ingest.max_points = 200_000
+    rng = np.random.default_rng(0)
+    huge = rng.uniform(-3, 3, (5_000_000, 3)).astype(np.float32)                  # 60 MB
+    huge[:, 2] = np.abs(huge[:, 2]) * 0.01                                         # a floor
+    prepared = node._ingest.prepared
+    node._on_cloud(create_cloud(Header(frame_id="map"), huge))
+    del huge
+    sent, ticks = len(node.sent), 0
+    deadline = time.monotonic() + 60
+    while node._ingest.prepared == prepared and time.monotonic() < deadline:
+        node._on_tick()                                                            # the timer does not wait
+        ticks += 1
+        time.sleep(0.005)
+    node._on_tick()
+    assert node._ingest.prepared == prepared + 1
+    assert len(node.sent) - sent == ticks + 1                                      # a body every tick meanwhile
+    assert node._cloud.received_points == 5_000_000 and node._cloud.prepared.points <= 200_000
