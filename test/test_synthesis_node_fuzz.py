@@ -1,9 +1,9 @@
 """Fuzzed input into a running synthesis node: random field tables, truncated data, NaN floods,
 a 5 M-point cloud, wrong frames and bursts of bad goals.  The node must not crash and its body
 stream must keep coming while it is fed (the tiny network set keeps the ticks cheap).  The 5 M-point
-cloud (60 MB) is published, but Fast DDS does not deliver a message of that size through the
-shipped 64 MB shared-memory segment; how the node handles one it does receive is tested
-in-process (test_synthesis_node_tick.py)."""
+cloud (60 MB) is published, but in the runs here the node never received it (a message of that
+size hardly fits the shipped 64 MB shared-memory segment); how the node handles one it does
+receive is tested in-process (test_synthesis_node_tick.py)."""
 from __future__ import annotations
 
 import array
