@@ -2,13 +2,16 @@
 start poses, body messages and paths, the decimated mesh."""
 from __future__ import annotations
 
+import dataclasses
 import math
 import threading
 import time
+from pathlib import Path
 from types import SimpleNamespace
 
 import numpy as np
 import pytest
+import yaml
 from builtin_interfaces.msg import Time
 from std_msgs.msg import Header
 
@@ -23,7 +26,7 @@ from demos_ros.ros.frames import FrameError, FrameMap, parse_transform
 from demos_ros.ros.pointcloud2 import create_cloud
 from demos_ros.ros.synthesis_diagnostics import TickStats
 from demos_ros.ros.synthesis_msgs import body_frame_msgs, path_msg, phase_step
-from demos_ros.ros.synthesis_settings import start_poses
+from demos_ros.ros.synthesis_settings import DESCRIPTIONS, SynthesisSettings, start_poses
 
 CAMERA = [0.0, 0.0, 1.2, -0.5, 0.5, -0.5, 0.5]
 
@@ -172,3 +175,12 @@ def test_the_decimated_mesh_indexes_its_cluster_vertices_without_degenerate_tria
     assert (faces[:, 0] != faces[:, 1]).all() and (faces[:, 1] != faces[:, 2]).all()
     assert len(np.unique(np.sort(faces, 1), axis=0)) == len(faces)
     assert BONES.shape == (54, 2)
+
+
+def test_the_shipped_parameter_file_holds_every_parameter_at_its_default():
+    path = Path(__file__).resolve().parents[1] / "config" / "ros" / "synthesis_node.yaml"
+    params = yaml.safe_load(path.read_text())["/**"]["ros__parameters"]
+    defaults = {f.name: getattr(SynthesisSettings(), f.name) for f in dataclasses.fields(SynthesisSettings)}
+    assert set(params) == set(defaults) == set(DESCRIPTIONS)
+    for name, value in defaults.items():
+        assert (list(value) if isinstance(value, tuple) else value) == params[name], name

@@ -36,26 +36,26 @@ class SettingsError(ValueError):
 class SynthesisSettings:
     """The node's parameters (described in :data:`DESCRIPTIONS`)."""
 
-    world_frame: str = "map"
-    rate_hz: float = FPS
-    bodies: tuple[str, ...] = ("demos_0",)
-    start: tuple[float, ...] = (0.0, 0.0, 0.0)
-    body_spacing: float = 1.0
-    method: str = "demos"
-    weights_dir: str = ""
-    synthesis_config: str = ""
-    seed: int = 0
-    torch_threads: int = 1
-    motion_rate_hz: float = 2.0
-    path_rate_hz: float = 10.0
-    mesh_rate_hz: float = 2.0
-    mesh_triangles: int = 1000
-    body_points_rate_hz: float = 5.0
-    body_points_count: int = 800
-    diagnostics_rate_hz: float = 1.0
-    cloud_timeout_s: float = 2.0
-    max_cloud_points: int = 1_000_000
-    ingest_nice: int = 5
+    world_frame: str = "map"                          # frame of every output (REP-105 'map')
+    rate_hz: float = FPS                              # tick rate, Hz (paper: 30 FPS)
+    bodies: tuple[str, ...] = ("demos_0",)            # body ids, one batched synthesiser
+    start: tuple[float, ...] = (0.0, 0.0, 0.0)        # x, y, yaw (m, m, rad) on reset; 3 or 3 per body
+    body_spacing: float = 1.0                         # m between bodies sharing one start triple
+    method: str = "demos"                             # demos | concat | iterative (paper's baselines)
+    weights_dir: str = ""                             # networks directory; "" = shipped weights
+    synthesis_config: str = ""                        # YAML with 'synthesis' + 'perception'; "" = shipped
+    seed: int = 0                                     # seed of z^g, z^p and goal sampling
+    torch_threads: int = 1                            # torch CPU threads (1: perception shares the core)
+    motion_rate_hz: float = 2.0                       # Motion (S̈_T, 60 frames) per body, Hz; 0 = off
+    path_rate_hz: float = 10.0                        # Path of the planned route, Hz; 0 = off
+    mesh_rate_hz: float = 2.0                         # mesh TRIANGLE_LIST marker, Hz; 0 = off
+    mesh_triangles: int = 1000                        # about this many triangles in the mesh marker
+    body_points_rate_hz: float = 5.0                  # body surface PointCloud2, Hz; 0 = off
+    body_points_count: int = 800                      # surface points per body
+    diagnostics_rate_hz: float = 1.0                  # DiagnosticArray, Hz
+    cloud_timeout_s: float = 2.0                      # s: an older cloud is reported stale (still used)
+    max_cloud_points: int = 1_000_000                 # larger clouds are thinned by a stride
+    ingest_nice: int = 5                              # niceness added to the cloud preparation thread
 
 
 def _f(lo: float, hi: float) -> list[FloatingPointRange]:
