@@ -18,12 +18,14 @@ from std_msgs.msg import Header
 from demos_ros.core.body.model import BodyModel
 from demos_ros.core.body.skinning import farthest_point_subset
 from demos_ros.core.constants import AnchorState
-from demos_ros.core.synthesis.synthesiser import GoalStatus, SynthesisFrame
+from demos_ros.core.synthesis.config import SynthesisConfig
+from demos_ros.core.synthesis.synthesiser import GoalStatus, SynthesisError, SynthesisFrame, prepare_scene
 from demos_ros.ros.body_markers import BONES, decimate_by_clustering
 from demos_ros.ros.body_msgs import msgs_to_frames
 from demos_ros.ros.cloud_ingest import CloudIngest
 from demos_ros.ros.frames import FrameError, FrameMap, parse_transform
 from demos_ros.ros.pointcloud2 import create_cloud
+from demos_ros.ros.scene_process import ScenePreparer
 from demos_ros.ros.synthesis_diagnostics import TickStats
 from demos_ros.ros.synthesis_msgs import body_frame_msgs, path_msg, phase_step
 from demos_ros.ros.synthesis_settings import DESCRIPTIONS, SynthesisSettings, start_poses
@@ -184,3 +186,19 @@ def test_the_shipped_parameter_file_holds_every_parameter_at_its_default():
     assert set(params) == set(defaults) == set(DESCRIPTIONS)
     for name, value in defaults.items():
         assert (list(value) if isinstance(value, tuple) else value) == params[name], name
+
+
+def test_a_child_process_prepares_the_same_scene_and_sends_back_its_errors():
+    cloud = np.concatenate([np.random.default_rng(0).uniform(-2, 2, (4000, 3)) * [1, 1, 0],
+                            [[0.5, 0.5, 0.6]] * 100]).astype(np.float32)
+    centre, cfg = np.array([0.0, 0.0, 0.9]), SynthesisConfig()
+    prep = ScenePreparer(cfg, nice=1)
+    try:
+        got = prep(cloud, centre)
+        want = prepare_scene(cloud, centre, cfg)
+        assert got.points == want.points and np.array_equal(got.graph.cls, want.graph.cls)
+        with pytest.raises(SynthesisError, match="no finite point"):
+            prep(np.full((5, 3), np.nan, np.float32), centre)
+        assert prep(cloud, centre).points == want.points          # still serving after an error
+    finally:
+        prep.close()

@@ -39,7 +39,7 @@ def node():
     surface = BodySurface.build(bm, synth.joints_of, 50, 200)
     with rclpy.init():
         n = SynthesisNode(synth, bm, surface, FrameMap("map", {}),
-                          SynthesisSettings(start=(-1.5, 0.0, 0.0), diagnostics_rate_hz=10.0))
+                          SynthesisSettings(start=(-1.5, 0.0, 0.0), diagnostics_rate_hz=10.0, ingest_process=False))
         n.sent = []
         n._body_pub.publish = n.sent.append                        # what the tick publishes, in order
         yield n

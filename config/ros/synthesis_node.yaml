@@ -24,7 +24,8 @@
     diagnostics_rate_hz: 1.0    # 'diagnostics' rate, 0.1..10
     cloud_timeout_s: 2.0        # a cloud older than this (s) is reported stale (still used)
     max_cloud_points: 1000000   # larger clouds are thinned by a stride before they are prepared
-    ingest_nice: 5              # niceness added to the cloud preparation thread (Linux): the ticks win; read-only
+    ingest_nice: 5              # niceness added to the cloud preparation (Linux): the ticks win; read-only
+    ingest_process: true        # prepare clouds in a child process (off the node's GIL and core); false: a thread; read-only
     # Static transforms of source frames (no tf2 here; see demos_ros/ros/frames.py), one per
     # frame: the pose of the frame in world_frame, [x, y, z, qx, qy, qz, qw] (the numbers of
     # tf2_ros static_transform_publisher). E.g. a y-down, z-forward camera 1.2 m up looking along +x:

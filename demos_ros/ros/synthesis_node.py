@@ -26,9 +26,10 @@ Service ``reset`` (std_srvs/Trigger): every body back to ``start``, goals cleare
 
 Clouds in another frame than ``world_frame`` are moved by a static transform parameter
 (``transform.<frame>``; :mod:`demos_ros.ros.frames` says how it maps onto tf2); a cloud or goal
-in an unknown frame is reported and skipped.  Clouds are read and prepared (perception index,
-elevation graph) in a worker thread (:mod:`demos_ros.ros.cloud_ingest`), so a 300 k-point cloud
-does not cost a tick; the timer swaps in the newest one before its tick.  Goals are kept per
+in an unknown frame is reported and skipped.  Clouds are read in a worker thread
+(:mod:`demos_ros.ros.cloud_ingest`) and prepared (perception index, elevation graph) in a child
+process (:mod:`demos_ros.ros.scene_process`; ``ingest_process: false``: in that thread), so a
+300 k-point cloud does not cost a tick; the timer swaps in the newest one before its tick.  Goals are kept per
 body (latest wins) and checked on the next tick.
 
 Bad input never stops the stream: a malformed cloud, one in an unknown frame or without finite
@@ -74,6 +75,7 @@ from demos_ros.ros.cloud_ingest import CloudIngest, IngestedCloud
 from demos_ros.ros.frames import FrameError, FrameMap
 from demos_ros.ros.log_throttle import CauseThrottle
 from demos_ros.ros.pointcloud2 import create_cloud
+from demos_ros.ros.scene_process import ScenePreparer
 from demos_ros.ros.spinning import run
 from demos_ros.ros.synthesis_diagnostics import BodyReport, NodeReport, TickStats, diagnostics_msg
 from demos_ros.ros.synthesis_msgs import body_frame_msgs, motion_msg, path_msg, phase_step
@@ -124,8 +126,10 @@ class SynthesisNode(Node):
         self._cloud_to_tick: deque[float] = deque(maxlen=100)  # s from a cloud's stamp to the tick that uses it
         self._every = {k: _Every() for k in ("motion", "path", "mesh", "points", "diagnostics")}
         self._motion_body = -1                            # the body whose motion went out last
-        self._ingest = CloudIngest(synth.prepare_scene, frames, self._settings.max_cloud_points, self._report_cloud,
-                                   nice=self._settings.ingest_nice)
+        st = self._settings
+        self._preparer = ScenePreparer(synth.cfg, st.ingest_nice) if st.ingest_process else None
+        self._ingest = CloudIngest(self._preparer or synth.prepare_scene, frames, st.max_cloud_points,
+                                   self._report_cloud, nice=0 if st.ingest_process else st.ingest_nice)
 
         self._cloud_sub = self._input(PointCloud2, "cloud", self._on_cloud)
         self._goal_subs, self._pose_subs = [], []
@@ -208,6 +212,8 @@ class SynthesisNode(Node):
 
     def destroy_node(self) -> None:
         self._ingest.close()
+        if self._preparer is not None:
+            self._preparer.close()
         super().destroy_node()
 
     # ------------------------------------------------------------------ inputs

@@ -55,7 +55,8 @@ class SynthesisSettings:
     diagnostics_rate_hz: float = 1.0                  # DiagnosticArray, Hz
     cloud_timeout_s: float = 2.0                      # s: an older cloud is reported stale (still used)
     max_cloud_points: int = 1_000_000                 # larger clouds are thinned by a stride
-    ingest_nice: int = 5                              # niceness added to the cloud preparation thread
+    ingest_nice: int = 5                              # niceness added to the cloud preparation
+    ingest_process: bool = True                       # prepare clouds in a child process (else a thread)
 
 
 def _f(lo: float, hi: float) -> list[FloatingPointRange]:
@@ -97,8 +98,10 @@ DESCRIPTIONS: Mapping[str, tuple] = {
                         False, _f(0.01, 86400.0), None),
     "max_cloud_points": ("clouds with more points are thinned by a stride before they are prepared", False,
                          None, _i(1000, 100_000_000)),
-    "ingest_nice": ("niceness added to the cloud preparation thread (Linux): on a busy machine the ticks win; "
-                    "0 = the timer's priority", True, None, _i(0, 19)),
+    "ingest_nice": ("niceness added to the cloud preparation (its process or thread, Linux): on a busy machine "
+                    "the ticks win; 0 = the timer's priority", True, None, _i(0, 19)),
+    "ingest_process": ("prepare clouds in a child process (off the node's GIL and core); false: in a thread of "
+                       "the node", True, None, None),
 }
 
 

@@ -66,7 +66,8 @@ from demos_ros.core.synthesis.route_correction import correct_route
 from demos_ros.core.synthesis.start_pose import standing_start
 from demos_ros.core.synthesis.tick_inputs import BodyState, TickScene, tick_inputs
 
-__all__ = ["GoalStatus", "METHODS", "PreparedScene", "SynthesisError", "SynthesisFrame", "Synthesiser"]
+__all__ = ["GoalStatus", "METHODS", "PreparedScene", "SynthesisError", "SynthesisFrame", "Synthesiser",
+           "prepare_scene"]
 
 log = logging.getLogger(__name__)
 
@@ -120,6 +121,37 @@ class PreparedScene:
 def _yaw_r6(yaw: np.ndarray) -> np.ndarray:
     """(B, 6) 6-D of Rz(yaw)."""
     return np.asarray(rotations.matrix_to_rot6d(rotations.matrix_from_yaw(np.asarray(yaw, np.float64))))
+
+
+def prepare_scene(cloud: np.ndarray, centre: np.ndarray, cfg: SynthesisConfig) -> PreparedScene:
+    """A cloud (N, 3) indexed for perception (TickScene) and its elevation graph around ``centre`` (3,)."""
+    pts = np.asarray(cloud, np.float32)
+    if pts.ndim != 2 or pts.shape[1] != 3 or len(pts) == 0:
+        raise SynthesisError(f"update_scene: the cloud must be a non-empty (N, 3) array, got shape {pts.shape}")
+    pts = pts[np.isfinite(pts).all(1)]
+    if len(pts) == 0:
+        raise SynthesisError("update_scene: the cloud has no finite point; send a cloud with x, y, z set")
+    centre = np.asarray(centre, np.float64).reshape(3)
+    if not np.isfinite(centre).all():
+        raise SynthesisError(f"prepare_scene: the graph centre must be finite, got {centre.tolist()}")
+    scene = TickScene.from_points(pts, cfg.perception, crop_voxel=cfg.loop.crop_voxel)
+    sub = pts[:: max(1, len(pts) // 20000)]                      # ≤ 20 k points for the percentiles (ms, not 10s of ms)
+    z_floor = float(floor_under(sub, centre[None, :2])[0])
+    half = cfg.graph.half_size                                   # the scanned extent, at most half_size around body 0
+    lo = np.maximum(np.percentile(sub[:, :2], 0.1, axis=0) - 0.5, centre[:2] - half)
+    hi = np.minimum(np.percentile(sub[:, :2], 99.9, axis=0) + 0.5, centre[:2] + half)
+    bounds = (lo, np.maximum(hi, lo + cfg.graph.cell))
+    graph = ElevationGraph.build(pts, centre, z_floor, cfg.graph, bounds=bounds)
+    return PreparedScene(scene, graph, len(pts))
+
+
+def floor_under(cloud: np.ndarray, xy: np.ndarray) -> np.ndarray:
+    """(B,) floor height under each xy: the 2nd percentile of the cloud's z within 1 m (B is small)."""
+    out = np.empty(len(xy))
+    for b, p in enumerate(xy):
+        near = cloud[np.sum((cloud[:, :2] - p) ** 2, 1) < 1.0, 2]
+        out[b] = np.percentile(near if len(near) else cloud[:, 2], 2)
+    return out
 
 
 class Synthesiser:
@@ -184,14 +216,14 @@ class Synthesiser:
             with torch.no_grad():
                 latent = self.nets.prior.encode(torch.as_tensor(np.stack([p for p, _ in stands]),
                                                                 dtype=torch.float32)).mean.double().numpy()
-            z = self._floor_under(np.asarray(cloud, np.float32), s[:, :2]) + np.array([h for _, h in stands])
+            z = floor_under(np.asarray(cloud, np.float32), s[:, :2]) + np.array([h for _, h in stands])
             bodies = BodyState(t=np.concatenate([s[:, :2], z[:, None]], 1), r6=_yaw_r6(s[:, 2]), betas=b,
                                latent=latent, hand=np.zeros((B, 24)), phase=np.zeros(B))
         self._bodies = bodies
         B = len(bodies)
         j = self.joints_of.joints(bodies.t, bodies.r6, bodies.betas, np.concatenate([bodies.latent, bodies.hand], 1))
         feet = anchor_weights()[0]                                                    # (55,) both feet
-        self._foot_height = j[:, :, 2] @ feet - self._floor_under(np.asarray(cloud, np.float32), bodies.t[:, :2])
+        self._foot_height = j[:, :, 2] @ feet - floor_under(np.asarray(cloud, np.float32), bodies.t[:, :2])
         self._state0 = np.full(B, int(AnchorState.IDLE))
         self._goal_t = np.full((B, 3), np.nan)
         self._goal_r = np.tile(_yaw_r6(np.zeros(1))[0], (B, 1))
@@ -200,41 +232,16 @@ class Synthesiser:
         self._events: list[str] = []
         self.update_scene(cloud, stamp)
 
-    @staticmethod
-    def _floor_under(cloud: np.ndarray, xy: np.ndarray) -> np.ndarray:
-        """(B,) floor height under each xy: the 2nd percentile of the cloud's z within 1 m (B is small)."""
-        out = np.empty(len(xy))
-        for b, p in enumerate(xy):
-            near = cloud[np.sum((cloud[:, :2] - p) ** 2, 1) < 1.0, 2]
-            out[b] = np.percentile(near if len(near) else cloud[:, 2], 2)
-        return out
-
     def prepare_scene(self, cloud: np.ndarray, centre: Optional[np.ndarray] = None) -> PreparedScene:
         """Index a new cloud (N, 3) for perception and build its elevation graph around ``centre``
         (3,) (default: body 0 now).  Pure: it changes nothing in the synthesiser, so it may run in
-        another thread while :meth:`step` runs; hand the result to :meth:`use_scene`."""
-        pts = np.asarray(cloud, np.float32)
-        if pts.ndim != 2 or pts.shape[1] != 3 or len(pts) == 0:
-            raise SynthesisError(f"update_scene: the cloud must be a non-empty (N, 3) array, got shape {pts.shape}")
-        pts = pts[np.isfinite(pts).all(1)]
-        if len(pts) == 0:
-            raise SynthesisError("update_scene: the cloud has no finite point; send a cloud with x, y, z set")
+        another thread while :meth:`step` runs (or, as :func:`prepare_scene`, in another process);
+        hand the result to :meth:`use_scene`."""
         if centre is None:
             if self._bodies is None:
                 raise SynthesisError("update_scene before reset: call reset(starts, cloud) first")
             centre = self._current().t[0]
-        centre = np.asarray(centre, np.float64).reshape(3)
-        if not np.isfinite(centre).all():
-            raise SynthesisError(f"prepare_scene: the graph centre must be finite, got {centre.tolist()}")
-        scene = TickScene.from_points(pts, self.cfg.perception, crop_voxel=self.cfg.loop.crop_voxel)
-        sub = pts[:: max(1, len(pts) // 20000)]                  # ≤ 20 k points for the percentiles (ms, not 10s of ms)
-        z_floor = float(self._floor_under(sub, centre[None, :2])[0])
-        half = self.cfg.graph.half_size                          # the scanned extent, at most half_size around body 0
-        lo = np.maximum(np.percentile(sub[:, :2], 0.1, axis=0) - 0.5, centre[:2] - half)
-        hi = np.minimum(np.percentile(sub[:, :2], 99.9, axis=0) + 0.5, centre[:2] + half)
-        bounds = (lo, np.maximum(hi, lo + self.cfg.graph.cell))
-        graph = ElevationGraph.build(pts, centre, z_floor, self.cfg.graph, bounds=bounds)
-        return PreparedScene(scene, graph, len(pts))
+        return prepare_scene(cloud, centre, self.cfg)
 
     def use_scene(self, prepared: PreparedScene, stamp: Optional[float] = None) -> None:
         """Swap in a scene from :meth:`prepare_scene` (cheap); the routes are re-planned at the next tick."""
