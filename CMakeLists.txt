@@ -41,6 +41,7 @@ set(DEMOS_NODES
   "scenario_node=demos_ros.ros.scenario_node"
   "cloud_file_node=demos_ros.ros.cloud_file_node"
   "bag_player=demos_ros.ros.bag_player"
+  "synthesis_node=demos_ros.ros.synthesis_node"
 )
 foreach(_entry IN LISTS DEMOS_NODES)
   string(REPLACE "=" ";" _pair "${_entry}")
