@@ -24,9 +24,16 @@ motion:
   elbow_flexion_deg: 25.0      # mean elbow flexion while walking
   yaw_smoothing: 0.35          # s, gaussian time constant of the body yaw following the path
   idle_duration: [1.0, 2.5]    # s, standing still between activities
-  sit_duration: [1.8, 2.2]     # s, stand-to-sit and sit-to-stand
+  sit_duration: [1.8, 2.2]     # s, stand-to-sit
   sit_idle_duration: [2.0, 4.0]   # s, sitting still
-  trunk_flexion_deg: 38.0      # peak trunk flexion while sitting down / standing up
+  trunk_flexion_deg: 38.0      # peak trunk flexion while sitting down
+  # sit-to-stand (its own motion: feet back, lean forward over the feet, rise)
+  stand_up_duration: [1.6, 2.2]   # s, lean start to standing (1.5-2.5)
+  stand_up_seat_off: 0.4       # share of stand_up_duration at which the pelvis starts to rise
+  stand_up_lean_deg: [34.0, 42.0] # peak pelvis -> neck lean, just after seat-off (30-45)
+  stand_up_pelvis_ahead: 0.04  # m, pelvis in front of the rearmost heel at seat-off
+  stand_up_heel_gap: 0.02      # m, drawn-back heels in front of the seat's front edge
+  feet_back_duration: 0.6      # s, drawing the feet back one after the other
   lie_duration: [3.5, 4.5]     # s, sit-to-lie and lie-to-sit
   lie_idle_duration: [2.0, 4.0]   # s, lying still
   betas_std: 1.0               # betas ~ N(0, std^2) clipped to +-betas_clip

@@ -66,12 +66,29 @@ class MotionConfig:
     yaw_smoothing: float = 0.35
     # s, standing still between activities
     idle_duration: tuple[float, float] = (1.0, 2.5)
-    # s, stand-to-sit and sit-to-stand (1.5-2.5 s)
+    # s, stand-to-sit (1.5-2.5 s)
     sit_duration: tuple[float, float] = (1.8, 2.2)
     # s, sitting still
     sit_idle_duration: tuple[float, float] = (2.0, 4.0)
-    # deg, peak trunk flexion while sitting down / standing up (30-45 deg)
+    # deg, peak trunk flexion while sitting down (30-45 deg)
     trunk_flexion_deg: float = 38.0
+    # --- sit-to-stand (demos_ros.core.procedural.stand_up): its own motion, not the
+    # sit-down reversed; MOTION_FACTS "Sitting down / standing up"
+    # s, from the start of the forward lean to standing (sit-to-stand takes 1.5-2.5 s)
+    stand_up_duration: tuple[float, float] = (1.6, 2.2)
+    # share of stand_up_duration at which the pelvis starts to rise (end of the
+    # flexion-momentum phase, ~35-45 % of the movement)
+    stand_up_seat_off: float = 0.4
+    # deg, peak forward lean of the pelvis -> neck line, reached just after seat-off
+    # (30-45 deg), sampled per motion
+    stand_up_lean_deg: tuple[float, float] = (34.0, 42.0)
+    # m, the pelvis slides forward on the seat until it is this far in front of the
+    # rearmost heel at seat-off (centre of mass over the feet)
+    stand_up_pelvis_ahead: float = 0.04
+    # m, drawn back, the heels stop this far in front of the seat's front edge
+    stand_up_heel_gap: float = 0.02
+    # s, drawing the feet back (one after the other) before leaning forward
+    feet_back_duration: float = 0.6
     # s, sit-to-lie and lie-to-sit (3-5 s)
     lie_duration: tuple[float, float] = (3.5, 4.5)
     # s, lying still
@@ -97,6 +114,14 @@ class MotionConfig:
         for name in ("idle_duration", "sit_duration", "sit_idle_duration", "lie_duration",
                      "lie_idle_duration"):
             check_range(f"motion.{name}", getattr(self, name), 0.0)
+        check_range("motion.stand_up_duration", self.stand_up_duration, 0.5)
+        check_range("motion.stand_up_lean_deg", self.stand_up_lean_deg, 0.0)
+        if not 0.15 <= self.stand_up_seat_off <= 0.7:
+            raise ValueError(f"motion.stand_up_seat_off must be in [0.15, 0.7], got {self.stand_up_seat_off}")
+        if self.stand_up_lean_deg[1] > 60.0:
+            raise ValueError(f"motion.stand_up_lean_deg must stay <= 60 deg, got {self.stand_up_lean_deg}")
+        if self.stand_up_heel_gap < 0 or self.feet_back_duration < 0.2:
+            raise ValueError("motion.stand_up_heel_gap must be >= 0 m and feet_back_duration >= 0.2 s")
         if self.sit_duration[0] < 0.5 or self.lie_duration[0] < 1.0:
             raise ValueError("motion.sit_duration must start >= 0.5 s and lie_duration >= 1.0 s")
         if not 0.0 < self.double_support < 0.25:

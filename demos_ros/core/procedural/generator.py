@@ -26,6 +26,7 @@ from dataclasses import dataclass
 from typing import Callable, Iterable, Optional
 
 import numpy as np
+import torch
 from scipy.ndimage import gaussian_filter1d, maximum_filter1d
 
 from demos_ros.core import rotations
@@ -36,9 +37,10 @@ from demos_ros.core.constants import FPS, NUM_BETAS, NUM_HAND_PCA
 from demos_ros.core.procedural.config import MotionConfig
 from demos_ros.core.procedural.lie import fit_lying, lie_down_track, lie_idle_track
 from demos_ros.core.procedural.pose import solve_track, to_smplx_body_pose
-from demos_ros.core.procedural.sit import fit_seated, reverse, sit_down_track, sit_idle_track
+from demos_ros.core.procedural.sit import fit_seated, reverse, seated_frame, sit_down_track, sit_idle_track
 from demos_ros.core.procedural.skeleton import Skeleton
-from demos_ros.core.procedural.stand import Stand, idle_track, stand_at, standing_frame
+from demos_ros.core.procedural.stand import Stand, idle_track, stand_at
+from demos_ros.core.procedural.stand_up import stand_up_track
 from demos_ros.core.procedural.track import Track
 from demos_ros.core.procedural.walk import WalkError, max_speed, walk_track
 from demos_ros.core.record import MotionRecord, ProceduralLabels, motion_kind, phase_steps, segment_goal_frames
@@ -62,6 +64,14 @@ RELAXED_HANDS[:, 0] = 1.0
 
 class MotionGenerationError(RuntimeError):
     """No motion of the requested program fits this scene (e.g. no reachable seat)."""
+
+
+class NoFurnitureError(MotionGenerationError):
+    """The scene has no seat (program ``sit``) or no bed (program ``lie``) at all."""
+
+
+class NoUsableFurnitureError(MotionGenerationError):
+    """The scene has seats or beds, but none is reachable or none fits this body."""
 
 
 @dataclass
@@ -127,6 +137,25 @@ class MotionGenerator:
         c = self.cfg
         return np.clip(rng.normal(0.0, c.betas_std, self.model.num_betas), -c.betas_clip, c.betas_clip)
 
+    def betas_for_stature(self, stature: float) -> np.ndarray:
+        """Betas (num_betas,) of a body ``stature`` m tall (rest mesh height): the first
+        shape coefficient, interpolated over a sweep of it, the others 0."""
+        b0 = np.linspace(-5.0, 5.0, 11)
+        B = np.zeros((len(b0), self.model.num_betas))
+        B[:, 0] = b0
+        with torch.no_grad():
+            out = self.model.forward_smplx(torch.as_tensor(B, dtype=torch.float32),
+                                           torch.zeros(len(b0), 63), torch.zeros(len(b0), 2, 45))
+        v = out.vertices.numpy()                                          # (11, V, 3) SMPL-X frame, y up
+        h = v[..., 1].max(1) - v[..., 1].min(1)                           # (11,) statures
+        order = np.argsort(h)
+        if not h[order[0]] <= stature <= h[order[-1]]:
+            raise MotionGenerationError(f"stature {stature} m is outside the {h.min():.2f}-{h.max():.2f} m "
+                                        "this body model spans with its first shape coefficient")
+        out_b = np.zeros(self.model.num_betas)
+        out_b[0] = np.interp(stature, h[order], b0[order])
+        return out_b
+
     def _free_points(self, ctx: SceneContext) -> np.ndarray:
         """Centres of the largest free region (with the walking clearance where there is one)."""
         free = ctx.wide.free if ctx.wide is not None and ctx.wide.free.sum() > 20 else ctx.planner.free
@@ -164,10 +193,20 @@ class MotionGenerator:
         if program == "auto":
             options = ["walk"] + ["sit"] * bool(seats) * 2 + ["lie"] * bool(beds) * 2
             program = options[int(rng.integers(len(options)))]
+        sid = ctx.scene.scene_id
+        if program == "sit" and not ctx.semantics.seats:
+            raise NoFurnitureError(f"scene {sid} has no seat (chair, sofa, bench): generate program 'walk' "
+                                   "or 'lie' here, or use scenes with seats (world.room.chairs / sofas)")
         if program == "sit" and not seats:
-            raise MotionGenerationError(f"scene {ctx.scene.scene_id} has no reachable seat")
+            raise NoUsableFurnitureError(f"scene {sid} has {len(ctx.semantics.seats)} seat(s) but none is "
+                                         "reachable from the free floor: generate program 'walk' here")
+        if program == "lie" and not ctx.semantics.beds:
+            raise NoFurnitureError(f"scene {sid} has no bed: generate program 'walk' or 'sit' here, or use "
+                                   "scenes with a bed (world.room.beds)")
         if program == "lie" and not beds:
-            raise MotionGenerationError(f"scene {ctx.scene.scene_id} has no reachable bed side")
+            raise NoUsableFurnitureError(f"scene {sid} has {len(ctx.semantics.beds)} bed(s) but no long side "
+                                         "of one is reachable from the free floor: generate program 'walk' "
+                                         "or 'sit' here")
         floor = 0.0
         for _ in range(50):
             p0 = free[int(rng.integers(len(free)))]
@@ -205,34 +244,32 @@ class MotionGenerator:
                     break
                 seated = None
             if seated is None:
-                raise MotionGenerationError(f"scene {ctx.scene.scene_id}: no seat fits this body")
+                raise NoUsableFurnitureError(f"scene {sid}: none of its {len(seats)} reachable seat(s) fits "
+                                             "this body (seated pose penetrates or does not rest on the seat): "
+                                             "try another seed (body shape) or program 'walk'")
             tr, stand = self._walk(sk, ctx, stand, seat.approach, rng, end_yaw=seat.yaw,
                                    tail=seated.stand.pelvis_xy(sk))
             add("walk", tr)
             down = sit_down_track(sk, cfg, seated, rng.uniform(*cfg.sit_duration), self.contact)
             add("sit_down", down)
             add("sit_idle", sit_idle_track(sk, cfg, seated, rng.uniform(*cfg.sit_idle_duration), rng))
-            add("stand_up", reverse(down, standing_frame(sk, cfg, seated.stand)))
-            add("idle", idle_track(sk, cfg, seated.stand, rng.uniform(*cfg.idle_duration), rng))
+            up, stand = self._stand_up(sk, seated, rng)
+            add("stand_up", up)
+            add("idle", idle_track(sk, cfg, stand, rng.uniform(*cfg.idle_duration), rng))
             return tracks, names
         # lie: sit on the edge of a bed (a side the body fits), lie down, get up
         fit = None
         for k in rng.permutation(len(beds)):
             bed, side = beds[int(k)]
-            approach = np.asarray(bed.approach[side])
-            c = np.asarray(bed.center[:2])
-            out = approach - c
-            out /= np.linalg.norm(out)
-            yaw = float(np.arctan2(out[1], out[0]))             # sit on the edge facing out
-            edge_xy = c + out * (0.5 * bed.size[1] - 0.12)
-            near = self._near_primitives(ctx, c, 0.5 * bed.size[0] + 1.0)
-            seated = fit_seated(self.model, sk, self.parts, edge_xy, bed.height, yaw,
-                                self._floor_at(ctx, approach), near)
+            approach, yaw, near, seated = self.bed_edge_pose(sk, ctx, bed, side)
             if seated.usable(self.contact.contact_distance):
                 fit = (bed, approach, yaw, near, seated)
                 break
         if fit is None:
-            raise MotionGenerationError(f"scene {ctx.scene.scene_id}: no bed edge fits this body")
+            raise NoUsableFurnitureError(f"scene {sid}: no reachable edge of its {len(ctx.semantics.beds)} "
+                                         "bed(s) fits this body (the seated pose on the edge penetrates or "
+                                         "does not rest on the mattress): try another seed (body shape) "
+                                         "or program 'walk' or 'sit'")
         bed, approach, yaw, near, seated = fit
         lying = fit_lying(self.model, sk, self.parts, bed, seated, near)
         tr, stand = self._walk(sk, ctx, stand, approach, rng, end_yaw=yaw, tail=seated.stand.pelvis_xy(sk))
@@ -244,12 +281,32 @@ class MotionGenerator:
                              self.contact)
         add("lie_down", lie)
         add("lie_idle", lie_idle_track(sk, cfg, lying, rng.uniform(*cfg.lie_idle_duration), rng))
-        up = reverse(lie, sit_idle_track(sk, cfg, seated, 1.0 / FPS, rng))
-        add("get_up", up)
+        add("get_up", reverse(lie, seated_frame(sk, seated)))
         add("sit_idle", sit_idle_track(sk, cfg, seated, 0.5, rng))
-        add("stand_up", reverse(down, standing_frame(sk, cfg, seated.stand)))
-        add("idle", idle_track(sk, cfg, seated.stand, rng.uniform(*cfg.idle_duration), rng))
+        up, stand = self._stand_up(sk, seated, rng)
+        add("stand_up", up)
+        add("idle", idle_track(sk, cfg, stand, rng.uniform(*cfg.idle_duration), rng))
         return tracks, names
+
+    def _stand_up(self, sk, seated, rng) -> tuple[Track, Stand]:
+        """Sit-to-stand from ``seated`` with a sampled duration and peak lean; (track, stand)."""
+        c = self.cfg
+        return stand_up_track(sk, c, seated, rng.uniform(*c.stand_up_duration), rng.uniform(*c.stand_up_lean_deg),
+                              self.contact)
+
+    def bed_edge_pose(self, sk: Skeleton, ctx: SceneContext, bed, side: int):
+        """Seated pose on the middle of long side ``side`` of ``bed``, facing out:
+        (approach point (2,), yaw, primitives near the bed, :class:`SeatedPose`)."""
+        approach = np.asarray(bed.approach[side])
+        c = np.asarray(bed.center[:2])
+        out = approach - c
+        out /= np.linalg.norm(out)
+        yaw = float(np.arctan2(out[1], out[0]))                 # sit on the edge facing out
+        edge_xy = c + out * (0.5 * bed.size[1] - 0.12)
+        near = self._near_primitives(ctx, c, 0.5 * bed.size[0] + 1.0)
+        seated = fit_seated(self.model, sk, self.parts, edge_xy, bed.height, yaw,
+                            self._floor_at(ctx, approach), near)
+        return approach, yaw, near, seated
 
     @staticmethod
     def _floor_at(ctx, xy) -> float:

@@ -35,6 +35,7 @@ from demos_ros.core.states.annotation import AnnotationConfig
 from demos_ros.core.world.geometry import footprint_sdf, primitive_sdf
 
 MATTRESS_SINK = 0.004
+LIE_SIDE_MARGIN = 0.03      # m, a lying body stays this far inside the bed's long sides
 LONG_SIT_HIP_DEG = 102.0    # legs lifted a little above horizontal while turning onto the bed
 
 
@@ -89,7 +90,8 @@ def fit_lying(model: BodyModel, sk: Skeleton, parts: dict, bed, seated: SeatedPo
     """Supine pose on ``bed`` (a :class:`~demos_ros.core.world.semantics.Bed`).
 
     The gluteus stays where it sat (the body rolls back about it), unless the
-    head would then come closer than 8 cm to the head end of the bed.
+    head would then come closer than 8 cm to the head end of the bed or a
+    part of the body would lie over a long side (then it moves inwards).
     """
     u = np.array([np.cos(bed.yaw), np.sin(bed.yaw)])             # head end -> foot end
     c = np.asarray(bed.center[:2])
@@ -107,6 +109,15 @@ def fit_lying(model: BodyModel, sk: Skeleton, parts: dict, bed, seated: SeatedPo
     along_min = -0.5 * bed.size[0] + 0.06 + head_extent + 0.08
     along = float((xy - c) @ u)
     xy = xy + max(along_min - along, 0.0) * u
+    # across the bed: the whole body on the mattress, LIE_SIDE_MARGIN inside its long sides
+    # (a body that sat perched on the edge slides inwards as it lies back)
+    side = np.array([-u[1], u[0]])
+    lat = (v[:, :2] + xy - c) @ side                             # (V,) across the bed
+    room = 0.5 * bed.size[1] - LIE_SIDE_MARGIN
+    shift = min(room - lat.max(), 0.0) + max(-room - lat.min(), 0.0)
+    if lat.max() - lat.min() > 2.0 * room:                       # narrower than the body: centred
+        shift = -0.5 * (lat.max() + lat.min())
+    xy = xy + shift * side
     # the back and gluteus rest on the mattress; nothing else over the bed may sink deeper
     # than 1.2 cm (heels, calves); parts beyond the bed's ends (feet of a tall body) do not count
     carry = np.union1d(parts["back"], parts["gluteus"])

@@ -12,8 +12,8 @@ body-model pass and the scene's exact primitive distances.
 The stand-to-sit transition keeps the feet planted on the same footprints
 the walk ended on: the trunk flexes forward (peak ``trunk_flexion_deg``),
 the pelvis travels back first and then down, reaching the seat at the end;
-the arms move from hanging to resting on the thighs.  Sit-to-stand is the
-same track played backwards.
+the arms move from hanging to resting on the thighs.  Sit-to-stand is its
+own motion (:mod:`demos_ros.core.procedural.stand_up`).
 """
 from __future__ import annotations
 
@@ -47,6 +47,12 @@ PROXIMAL = 0.12
 PEN_OK = 0.017
 #: m, how deep the gluteus and upper thighs may rest in the seat
 REST_SINK = 0.012
+#: m, largest gluteus gap over the seat of a candidate seated pose (legs too short to reach the
+#: floor from deep on a high seat lift the body off it: such a body sits nearer the front edge)
+SEATED_GAP_OK = 0.025
+#: share of the gluteus vertices that must be over the seat (2 cm inside its edge); a body
+#: perched on the front edge of a high bed has ~0.45 of them there
+GLUTEUS_OVER = 0.4
 KNEE_BEYOND_EDGE = 0.07            # m, knee joint in front of the seat's front edge
 SEATED_LEAN = np.deg2rad(6.0)        # forward trunk lean while seated
 SEATED_TILT = np.deg2rad(15.0)       # posterior pelvic tilt while seated (the spine keeps the trunk upright)
@@ -64,6 +70,7 @@ class SeatedPose:
     height: float         # seat top height
     gluteus_gap: float    # lowest gluteus vertex above the seat top in the fitted pose (m)
     clear: bool = True    # no vertex deeper than PEN_OK in the furniture, back clear of a backrest
+    edge: float = 0.3     # m, from the pelvis forward (along yaw) to the seat's front edge
 
     def usable(self, contact_distance: float) -> bool:
         """The gluteus rests on the seat (well within the contact distance) and nothing sinks in."""
@@ -149,9 +156,10 @@ def fit_seated(model: BodyModel, sk: Skeleton, parts: dict, seat_xy, seat_height
     back_gap = db.reshape(C, -1).min(1)
     Vg = V[:, g_ids]
     g_over = (footprint_sdf(Vg.reshape(-1, 3)[:, :2], support).reshape(C, -1) < -0.02).mean(1)
-    ok = (pen > -PEN_OK) & (back_gap > BACK_CLEARANCE) & (g_over > 0.6)
-    log.debug("fit_seated offsets %s pen %s back %s glute %s", offsets.round(2), pen.round(3),
-              back_gap.round(3), g_over.round(2))
+    g_gap = V[:, g_ids, 2].min(1) + lift - seat_height                           # (C,)
+    ok = (pen > -PEN_OK) & (back_gap > BACK_CLEARANCE) & (g_over > GLUTEUS_OVER) & (g_gap < SEATED_GAP_OK)
+    log.debug("fit_seated offsets %s pen %s back %s glute %s gap %s", offsets.round(2), pen.round(3),
+              back_gap.round(3), g_over.round(2), g_gap.round(3))
     # preferred: the knees just beyond the front edge of the seat
     march = seat_xy[None] + np.arange(0.0, 1.5, 0.01)[:, None] * fwd[None]
     outside = np.flatnonzero(footprint_sdf(march, support) > 0.0)
@@ -169,8 +177,10 @@ def fit_seated(model: BodyModel, sk: Skeleton, parts: dict, seat_xy, seat_height
                               g_ids, body_ids, support, seat_height)
         dmin = _min_distance(v, primitives)
         dback = _min_distance(v[np.asarray(parts["back"])], primitives)
-        score = min(dmin + PEN_OK, 0.0) + min(dback - BACK_CLEARANCE, 0.0)
-        log.debug("fit_seated candidate %.2f: deepest %.3f m, back gap %.3f m", offsets[c], dmin, dback)
+        gap = float(v[g_ids, 2].min() - seat_height)
+        score = min(dmin + PEN_OK, 0.0) + min(dback - BACK_CLEARANCE, 0.0) + min(SEATED_GAP_OK - gap, 0.0)
+        log.debug("fit_seated candidate %.2f: deepest %.3f m, back gap %.3f m, gluteus gap %.3f m", offsets[c],
+                  dmin, dback, gap)
         if best is None or score > best[0]:
             best = (score, c, t, v)
         if score >= 0.0:
@@ -179,7 +189,7 @@ def fit_seated(model: BodyModel, sk: Skeleton, parts: dict, seat_xy, seat_height
     g_gap = float(v[g_ids, 2].min() - seat_height)
     clear = bool(score >= 0.0)
     return SeatedPose(t=t, yaw=float(yaw), stand=stands[c], height=float(seat_height), gluteus_gap=g_gap,
-                      clear=clear)
+                      clear=clear, edge=float(e0 - offsets[c]) if len(outside) else 0.3)
 
 
 def _distances(v: np.ndarray, primitives: list) -> np.ndarray:
@@ -253,6 +263,11 @@ def sit_down_track(sk: Skeleton, cfg: MotionConfig, seated: SeatedPose, duration
     contact[:, 3] = False
     tr = standing_track(t, R, st, local, states=states, contact=contact)
     return Track(**{k: v[1:] for k, v in tr.__dict__.items()})
+
+
+def seated_frame(sk: Skeleton, seated: SeatedPose) -> Track:
+    """One frame of the fitted seated pose, without breathing (what sitting tracks start and end with)."""
+    return _seated_track(sk, seated.t, seated.yaw, seated.stand)
 
 
 def reverse(track: Track, last) -> Track:
