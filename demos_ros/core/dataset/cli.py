@@ -1,11 +1,14 @@
 """Command line of the dataset: generate and inspect.
 
     python -m demos_ros.core.dataset generate --out DIR --scenes N --motions-per-scene M --seed S [--workers 2]
-        [--prior-checkpoint CKPT_DIR/prior.pt]
+        [--prior-checkpoint CKPT_DIR/prior.pt] [--balance-states]
     python -m demos_ros.core.dataset info DIR
 
 ``generate`` shows a progress bar per scene, writes ``DIR/manifest.json`` and
-prints samples per split and per state and the samples per second.  This is
+prints samples per split and per state, the state mix and the samples per
+second; ``--balance-states`` picks each motion's program (lie, sit, auto) so
+lying and sitting reach ``dataset.balance_lying`` / ``balance_sitting`` of
+the frames where the scenes allow it.  This is
 the entry point: it reads the config files (``--config``, default the shipped
 ``config/*.yaml``) and builds the motion generator, and hands both down typed.
 Pictures of a scene with a motion or of a dataset sample:
@@ -54,7 +57,7 @@ def _generate(a: argparse.Namespace) -> int:
         manifest = generate_dataset(a.out, a.scenes, a.motions_per_scene, a.seed, a.workers, a.motions, cfg,
                                     WorldConfig.from_config(a.config), PerceptionConfig.from_config(a.config),
                                     generator=generator_for(a.motions, a.config), overwrite=a.overwrite,
-                                    progress=not a.quiet)
+                                    progress=not a.quiet, balance_states=a.balance_states)
     except (GenerationSetupError, FileExistsError, PriorCheckpointError) as exc:
         log.error("%s", exc)
         return 2
@@ -100,6 +103,9 @@ def build_parser() -> argparse.ArgumentParser:
                    help="pose prior (VPoser v2 or `python -m demos_ros.core.train prior` weights): also store "
                         "every frame's theta_p latent (replaces dataset.prior_checkpoint)")
     g.add_argument("--config", type=Path, nargs="*", default=None, help="YAML files (default: config/*.yaml)")
+    g.add_argument("--balance-states", action="store_true",
+                   help="pick programs so lying and sitting reach dataset.balance_lying / balance_sitting of the "
+                        "frames (generator source)")
     g.add_argument("--overwrite", action="store_true", help="replace a dataset already in --out")
     g.add_argument("--quiet", action="store_true", help="no progress bar")
     g.set_defaults(func=_generate)

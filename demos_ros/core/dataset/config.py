@@ -35,6 +35,10 @@ class DatasetConfig:
     motion_seconds: float = 10.0     # length of one synthetic test motion (--motions synthetic)
     motion_program: str = "auto"     # motion generator program: auto (what the scene allows), walk, sit, lie
     precompute_perception: bool = False   # also store SAP/BEP maps per sample (perceive_batch)
+    # state balancing (generate --balance-states, demos_ros.core.dataset.balance): programs are
+    # picked so these shares of the frames are reached where the scenes allow it
+    balance_lying: float = 0.10      # lying frames (program auto gives ~3 %; the training target is >= 8 %)
+    balance_sitting: float = 0.15    # sitting frames
     # VPoser checkpoint (file or experiment dir, demos_ros.core.body.prior.VPoser.from_checkpoint);
     # when set, every frame also stores theta_p = the encoder mean of its 21x3 body pose.
     # "" = no prior: only the 21x3 axis-angle pose is stored (index.json has_latent: false).
@@ -59,6 +63,9 @@ class DatasetConfig:
             raise ValueError(f"scene_kinds must be a non-empty list of room/hall/street, got {self.scene_kinds}")
         if self.motion_program not in ("auto", "walk", "sit", "lie"):
             raise ValueError(f"motion_program must be auto, walk, sit or lie, got {self.motion_program!r}")
+        if not (0.0 <= self.balance_lying <= 1.0 and 0.0 <= self.balance_sitting <= 1.0):
+            raise ValueError(f"balance_lying and balance_sitting must be shares in [0, 1], got "
+                             f"{self.balance_lying}, {self.balance_sitting}")
         if not self.motion_seconds * FPS >= self.horizon + 1:
             raise ValueError(f"motion_seconds must give at least horizon + 1 = {self.horizon + 1} frames")
 

@@ -53,6 +53,7 @@ from demos_ros.core.body.prior import VPoser
 from demos_ros.core.dataset import format as fmt
 from demos_ros.core.dataset.config import DatasetConfig
 from demos_ros.core.dataset.format import GenerationSetupError
+from demos_ros.core.dataset.balance import StateBalancedSource
 from demos_ros.core.dataset.motion_source import GeneratorMotionSource
 from demos_ros.core.dataset.synthetic import SyntheticMotionSource
 from demos_ros.core.dataset.windows import split_scenes, window_starts
@@ -128,10 +129,11 @@ def load_prior(ds_cfg: DatasetConfig) -> Optional[VPoser]:
 
 
 def make_motion_source(name: str, world_cfg: WorldConfig, ds_cfg: DatasetConfig,
-                       generator: Optional[MotionGenerator] = None) -> MotionSource:
+                       generator: Optional[MotionGenerator] = None, balance_states: bool = False) -> MotionSource:
     """``"generator"``: ``generator`` (the project's motion generator, built by the entry
-    point, e.g. ``MotionGenerator.from_config()``); ``"synthetic"``: kinematic test walks
-    (:mod:`demos_ros.core.dataset.synthetic`)."""
+    point, e.g. ``MotionGenerator.from_config()``), with ``balance_states`` its programs
+    picked to balance the states (:mod:`demos_ros.core.dataset.balance`); ``"synthetic"``:
+    kinematic test walks (:mod:`demos_ros.core.dataset.synthetic`)."""
     if name == "synthetic":
         return SyntheticMotionSource(world_cfg, FPS, ds_cfg.motion_seconds)
     if name == "generator":
@@ -140,17 +142,20 @@ def make_motion_source(name: str, world_cfg: WorldConfig, ds_cfg: DatasetConfig,
                 "the generator motion source needs a MotionGenerator: build one with "
                 "demos_ros.core.procedural.generator.MotionGenerator.from_config() and pass it as generator=, "
                 "or use the synthetic source (--motions synthetic)")
+        if balance_states:
+            return StateBalancedSource(generator, world_cfg, ds_cfg)
         return GeneratorMotionSource(generator, world_cfg, ds_cfg)
     raise GenerationSetupError(f"motion source {name!r} is not one of {MOTION_SOURCES}")
 
 
 def generation_setup(source: str, ds_cfg: DatasetConfig, world_cfg: WorldConfig,
                      perception_cfg: PerceptionConfig,
-                     generator: Optional[MotionGenerator] = None) -> GenerationSetup:
+                     generator: Optional[MotionGenerator] = None, balance_states: bool = False) -> GenerationSetup:
     """The set-up of every worker: motion source ``source`` (see :func:`make_motion_source`)
     and the pose prior of ``ds_cfg.prior_checkpoint`` (a bad checkpoint fails here)."""
     return GenerationSetup(ds_cfg, world_cfg, perception_cfg,
-                           make_motion_source(source, world_cfg, ds_cfg, generator), load_prior(ds_cfg))
+                           make_motion_source(source, world_cfg, ds_cfg, generator, balance_states),
+                           load_prior(ds_cfg))
 
 
 def configure_process() -> None:
@@ -402,18 +407,21 @@ def generate_dataset(out_dir: str | Path, num_scenes: int, motions_per_scene: in
                      workers: int = 2, source: str = "generator", cfg: DatasetConfig = DatasetConfig(),
                      world_cfg: WorldConfig = WorldConfig(), perception_cfg: PerceptionConfig = PerceptionConfig(),
                      generator: Optional[MotionGenerator] = None, overwrite: bool = False, progress: bool = True,
-                     on_scene: Optional[Callable[[SceneResult], None]] = None) -> dict:
+                     on_scene: Optional[Callable[[SceneResult], None]] = None, balance_states: bool = False) -> dict:
     """Generate the dataset into ``out_dir``; returns the manifest (also written to manifest.json).
 
     ``source`` names the motion source (:data:`MOTION_SOURCES`); ``"generator"`` needs
     ``generator``, built by the caller (e.g. ``MotionGenerator.from_config()``).  The
     configs are the caller's typed objects (the dataclass defaults when omitted).
+    ``balance_states``: the generator's programs are picked to reach ``cfg.balance_lying``
+    and ``cfg.balance_sitting`` (:mod:`demos_ros.core.dataset.balance`).
     """
     t_start = time.perf_counter()
     if workers < 1:
         raise GenerationSetupError(f"workers must be >= 1, got {workers}")
     jobs = plan_jobs(num_scenes, motions_per_scene, seed, cfg, source)
-    setup = generation_setup(source, cfg, world_cfg, perception_cfg, generator)   # a bad source/prior fails here
+    setup = generation_setup(source, cfg, world_cfg, perception_cfg, generator,
+                             balance_states)                      # a bad source/prior fails here
     versions = _versions()              # of the code that starts the run
     pshape = (perception_cfg.L1, perception_cfg.L2, perception_cfg.M) if cfg.precompute_perception else None
     has_latent = setup.prior is not None
@@ -440,7 +448,7 @@ def generate_dataset(out_dir: str | Path, num_scenes: int, motions_per_scene: in
     manifest = {
         "format": fmt.FORMAT_NAME, "version": fmt.FORMAT_VERSION,
         "seed": seed, "scenes": num_scenes, "motions_per_scene": motions_per_scene,
-        "workers": workers, "motion_source": source, "has_latent": has_latent,
+        "workers": workers, "motion_source": source, "has_latent": has_latent, "balance_states": balance_states,
         "counts": counts,
         "samples_total": total,
         "config": {"dataset": _asdict(cfg), "world": _asdict(world_cfg), "perception": _asdict(perception_cfg)},
@@ -460,6 +468,15 @@ def generate_dataset(out_dir: str | Path, num_scenes: int, motions_per_scene: in
     return manifest
 
 
+def state_mix(manifest: dict) -> dict[str, float]:
+    """Share of the samples of all splits per state (by the state of each sample's start frame)."""
+    total: Counter = Counter()
+    for c in manifest["counts"].values():
+        total.update(c["samples_per_state"])
+    n = max(sum(total.values()), 1)
+    return {k: total[k] / n for k in ("idle", "locomotion", "sitting", "lying")}
+
+
 def summary_lines(manifest: dict) -> list[str]:
     """Readable lines of what a manifest says was generated."""
     lines = [f"dataset: {manifest['scenes']} scenes x {manifest['motions_per_scene']} motions, seed "
@@ -470,6 +487,9 @@ def summary_lines(manifest: dict) -> list[str]:
         st = c["samples_per_state"]
         lines.append(f"{split:6} {c['scenes']:6d} {c['motions']:7d} {c['frames']:8d} {c['samples']:8d}   "
                      f"{st['idle']:6d} {st['locomotion']:6d} {st['sitting']:7d} {st['lying']:6d}")
+    mix = state_mix(manifest)
+    lines.append("state mix (samples, all splits): " + ", ".join(f"{k} {100 * v:.1f} %" for k, v in mix.items())
+                 + (" (programs balanced)" if manifest.get("balance_states") else ""))
     tm = manifest["timings"]
     stages = ", ".join(f"{k} {v:.1f}" for k, v in tm["stage_s"].items())
     lines.append(f"time: {tm['wall_s']:.1f} s wall; {manifest['samples_total']} samples -> "
