@@ -9,6 +9,15 @@ reported as a ratio to it.  Timings are from a shared 2-core machine: noisy.
 
     .venv/bin/python bench/world.py [--scenes 3] [--programs walk,sit,lie] [--kinds room,street]
                                     [--speed 1.6] [--json out.json]
+                                    [--lie-rooms 30-44] [--lie-statures 1.5,1.7,1.9]
+
+Sit-to-stand balance (every sit and lie motion, demos_ros.core.eval.transfer):
+trunk lean at seat-off, the pelvis's place in the heel-to-toe support, the
+peak lean and when it comes; the stand-to-sit is measured the same way with
+its time reversed (its "seat-off" is the touch-down).  ``joins``: the head's
+largest step across a segment join against the steps beside it.
+``--lie-rooms``: share of the procedural rooms with a bed (those seeds) in
+which a lie motion is made for bodies of each stature.
 """
 from __future__ import annotations
 
@@ -18,14 +27,94 @@ import sys
 import time
 from pathlib import Path
 
+import numpy as np
 import torch
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
 from demos_ros.core.body.sequence import forward_record  # noqa: E402
+from demos_ros.core.eval.transfer import seat_off_frame, sit_to_stand  # noqa: E402
 from demos_ros.core.procedural.generator import MotionGenerationError, MotionGenerator, SceneContext  # noqa: E402
 from demos_ros.core.procedural.quality import measure, summarize  # noqa: E402
 from demos_ros.core.world.layout import generate_scene  # noqa: E402
+
+
+HEAD = 15                     # SMPL-X head joint
+#: the gluteus's lowest vertex rising this far above its seated height is seat-off
+SEAT_OFF_RISE = 0.01
+
+
+def transfer_figures(rec, joints: np.ndarray, vertices: np.ndarray, parts) -> list[dict]:
+    """Sit-to-stand figures of every ``stand_up`` segment of ``rec`` and, time-reversed, of
+    every ``sit_down`` (from the seated frame next to it to standing)."""
+    glute = np.asarray(parts["gluteus"])
+    feet = np.concatenate([np.asarray(parts[k]) for k in ("left_heel", "right_heel", "left_toe", "right_toe")])
+    out = []
+    for name, a, k in rec.labels.segments:
+        if name == "stand_up":
+            idx = np.arange(a - 1, a + k)                       # the last seated frame, then the rise
+        elif name == "sit_down":
+            idx = np.arange(a + k, a - 2, -1)                   # the first seated frame back to standing
+        else:
+            continue
+        idx = idx[(idx >= 0) & (idx < len(joints))]
+        try:
+            off = seat_off_frame(vertices[idx][:, glute, 2].min(1), SEAT_OFF_RISE)
+        except ValueError as exc:
+            out.append({"segment": name, "first_frame": int(a), "error": str(exc)})
+            continue
+        f = sit_to_stand(joints[idx], off, vertices[idx][:, feet])
+        out.append({"segment": name, "first_frame": int(a), "frames": int(k), **f.as_dict()})
+    return out
+
+
+def join_jumps(rec, joints: np.ndarray) -> list[dict]:
+    """Head step (m/frame) across each segment join (the largest of the steps into the last
+    frame before the join, into the first frame after it and the one between) against the
+    median step of the 6 frames on either side: a jump is a step much larger than its neighbours."""
+    step = np.linalg.norm(np.diff(joints[:, HEAD], axis=0), axis=1)   # (T-1,) step into frame i+1
+    segs = rec.labels.segments
+    out = []
+    for (n0, _, _), (n1, a, _) in zip(segs[:-1], segs[1:]):
+        if a < 9 or a + 7 >= len(joints):
+            continue
+        beside = np.median(np.r_[step[a - 9:a - 3], step[a + 1:a + 7]])
+        out.append({"join": f"{n0}->{n1}", "frame": int(a), "head_step": float(step[a - 2:a + 1].max()),
+                    "head_step_beside": float(beside)})
+    return out
+
+
+def stature_betas(gen: MotionGenerator, stature: float) -> np.ndarray:
+    """Betas of the body of ``stature`` m (first shape coefficient; the others 0)."""
+    return gen.betas_for_stature(stature)
+
+
+def lie_coverage(gen: MotionGenerator, seeds, statures) -> dict:
+    """Rooms (procedural, ``seeds``) that have a bed, and in how many of them a lie motion
+    is made, per body stature; with each failure's message."""
+    bed_rooms, made, failures = [], {str(h): 0 for h in statures}, []
+    for s in seeds:
+        ctx = SceneContext.build(generate_scene(s, "room"))
+        if not ctx.semantics.beds:
+            continue
+        bed_rooms.append(ctx.scene.scene_id)
+        for h in statures:
+            try:
+                gen.generate(ctx, s, "lie", betas=stature_betas(gen, h))
+                made[str(h)] += 1
+            except MotionGenerationError as exc:
+                failures.append({"scene": ctx.scene.scene_id, "stature": h, "error": str(exc)})
+    n = max(len(bed_rooms), 1)
+    return {"rooms": len(list(seeds)), "bed_rooms": len(bed_rooms), "lie_made": made,
+            "lie_share": {h: m / n for h, m in made.items()},
+            "lie_share_worst": min(made.values()) / n if made else 0.0, "failures": failures}
+
+
+def _seeds(text: str) -> list[int]:
+    if not text:
+        return []
+    a, _, b = text.partition("-")
+    return list(range(int(a), int(b or a) + 1))
 
 
 def main(argv=None) -> int:
@@ -37,11 +126,13 @@ def main(argv=None) -> int:
     ap.add_argument("--json", default=None)
     ap.add_argument("--speed", type=float, default=None,
                     help="walk every motion at this speed (m/s) instead of sampling speed_range")
+    ap.add_argument("--lie-rooms", default="", help="room seeds A-B: measure lie coverage over them (slow)")
+    ap.add_argument("--lie-statures", default="1.5,1.7,1.9", help="body statures (m) for --lie-rooms")
     args = ap.parse_args(argv)
     torch.set_num_threads(1)
     speed = {} if args.speed is None else {"speed_range": (args.speed, args.speed)}
     gen = MotionGenerator.from_config(**speed)
-    rows, quals = [], []
+    rows, quals, transfers, joins = [], [], [], []
     prof = {"scene_context_s": 0.0, "generate_s": 0.0, "forward_s": 0.0, "measure_s": 0.0}
     frames_total = 0
     for k in range(args.scenes):
@@ -66,6 +157,9 @@ def main(argv=None) -> int:
             prof["measure_s"] += t3 - t2
             frames_total += len(rec)
             quals.append(q)
+            transfers += [{"scene": ctx.scene.scene_id, "program": program, **f}
+                          for f in transfer_figures(rec, fw["joints"], fw["vertices"], gen.parts)]
+            joins += [{"scene": ctx.scene.scene_id, "program": program, **j} for j in join_jumps(rec, fw["joints"])]
             rows.append({"scene": ctx.scene.scene_id, "program": program, "frames": len(rec),
                          "generate_s": t1 - t0, "forward_s": t2 - t1, **q.as_dict()})
     summary = summarize(quals) if quals else {}
@@ -85,11 +179,40 @@ def main(argv=None) -> int:
         print(f"{r['scene']:12s} {r['program']:8s} {r['frames']:6d} {100 * r['skating_p95']:7.2f}c "
               f"{100 * r['penetration_p99']:6.2f}c {100 * r['penetration_max']:6.2f}c "
               f"{r['max_joint_step']:6.3f} {r['agreement']:6.3f} {r['generate_s']:6.2f} {r['forward_s']:6.2f}")
+    rises = [f for f in transfers if f["segment"] == "stand_up" and "error" not in f]
+    if rises:
+        summary["stand_up_lean_at_seat_off_min_deg"] = min(f["lean_at_seat_off_deg"] for f in rises)
+        summary["stand_up_pelvis_ahead_of_heel_min"] = min(f["pelvis_ahead_of_heel"] for f in rises)
+        summary["stand_up_within_support_share"] = float(np.mean([f["within_support"] for f in rises]))
+        targets["stand_up lean at seat-off >= 30 deg"] = summary["stand_up_lean_at_seat_off_min_deg"] >= 30.0
+        targets["stand_up pelvis within the foot support"] = summary["stand_up_within_support_share"] == 1.0
+    if joins:
+        worst = max(joins, key=lambda j: j["head_step"] - j["head_step_beside"])
+        summary["join_head_excess_max"] = worst["head_step"] - worst["head_step_beside"]
+        summary["join_head_excess_at"] = worst["join"]
+    print(f"{'scene':12s} {'program':8s} {'segment':9s} {'seatoff':>7s} {'lean':>6s} {'heel+':>6s} "
+          f"{'toe+':>6s} {'in':>3s} {'peak':>6s} {'peak@s':>7s}")
+    for f in transfers:
+        if "error" in f:
+            print(f"{f['scene']:12s} {f['program']:8s} {f['segment']:9s} error: {f['error']}")
+            continue
+        print(f"{f['scene']:12s} {f['program']:8s} {f['segment']:9s} {f['seat_off']:7d} "
+              f"{f['lean_at_seat_off_deg']:6.1f} {f['pelvis_ahead_of_heel']:6.3f} {f['pelvis_behind_toe']:6.3f} "
+              f"{'y' if f['within_support'] else 'n':>3s} {f['peak_lean_deg']:6.1f} {f['peak_lean_after_seat_off_s']:7.2f}")
+    lie = None
+    if args.lie_rooms:
+        lie = lie_coverage(gen, _seeds(args.lie_rooms), [float(h) for h in args.lie_statures.split(",")])
+        print(f"lie coverage: {lie['bed_rooms']} of {lie['rooms']} rooms have a bed; lie made per stature "
+              f"{lie['lie_made']}")
+        for f in lie["failures"]:
+            print(f"  {f['scene']} stature {f['stature']}: {f['error']}")
+        targets["lie in >= 90 % of bed rooms"] = lie["lie_share_worst"] >= 0.9
     print("summary:", {k: (round(v, 4) if isinstance(v, float) else v) for k, v in summary.items()})
     print("targets:", targets)
     print("profile (s):", {k: round(v, 2) for k, v in prof.items()},
           "(generate includes the penetration check's body-model passes)")
     out = {"rows": rows, "summary": summary, "targets": targets, "profile_s": prof,
+           "sit_to_stand": transfers, "joins": joins, "lie_coverage": lie,
            "note": "shared 2-core machine, timings noisy; baseline = body-model forward over the same frames"}
     print(json.dumps(out, default=float))
     if args.json:
