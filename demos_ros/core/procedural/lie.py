@@ -27,7 +27,7 @@ from demos_ros.core.procedural.config import MotionConfig
 from demos_ros.core.procedural.pose import LEG_JOINTS, slerp, solve_track, to_smplx_body_pose
 from demos_ros.core.procedural.sit import SeatedPose, _seated_track
 from demos_ros.core.procedural.skeleton import ANKLES, HIPS, KNEES, SPINE2, SPINE3, Skeleton, rot_y, rot_z
-from demos_ros.core.procedural.stand import breathing, minjerk, wrap
+from demos_ros.core.procedural.stand import breathing, minjerk, smoothstep, wrap
 from demos_ros.core.procedural.track import Track
 from demos_ros.core.procedural.upper import upper_body
 from demos_ros.core.states.anchor_state import AnchorState
@@ -36,6 +36,7 @@ from demos_ros.core.world.geometry import footprint_sdf, primitive_sdf
 
 MATTRESS_SINK = 0.004
 LIE_SIDE_MARGIN = 0.03      # m, a lying body stays this far inside the bed's long sides
+SLIDE_FROM = 0.35           # share of sit-to-lie after which the gluteus slides to its lying place
 LONG_SIT_HIP_DEG = 102.0    # legs lifted a little above horizontal while turning onto the bed
 
 
@@ -171,8 +172,10 @@ def lie_down_track(model: BodyModel, sk: Skeleton, cfg: MotionConfig, seated: Se
     Ra = slerp(np.broadcast_to(R0, (n, 3, 3)), np.broadcast_to(R1, (n, 3, 3)), w_turn)
     Rb = slerp(np.broadcast_to(R1, (n, 3, 3)), np.broadcast_to(lying.R, (n, 3, 3)), w_b)
     R = np.where(stage_a[:, None, None], Ra, Rb)
-    # pivot: the gluteus centroid moves only from its seated to its lying place (stage B)
-    g = g0 + (g2 - g0) * w_b[:, None]                            # (n, 3) world
+    # pivot: the gluteus centroid moves from its seated to its lying place from the middle of
+    # the turn on, slowly (a body perched on the edge shuffles back onto the bed; the gluteus
+    # stays below the annotation's contact speed)
+    g = g0 + (g2 - g0) * smoothstep((s - SLIDE_FROM) / (1.0 - SLIDE_FROM))[:, None]   # (n, 3) world
     g_rel = g_rel0 + (g_rel2 - g_rel0) * w_b[:, None]            # (n, 3) pelvis frame
     t = g - np.einsum("nij,nj->ni", R, g_rel)
     # keep the gluteus on the bed: its lowest vertex follows its seated -> lying height
