@@ -198,7 +198,8 @@ def main(argv=None) -> int:
             continue
         print(f"{f['scene']:12s} {f['program']:8s} {f['segment']:9s} {f['seat_off']:7d} "
               f"{f['lean_at_seat_off_deg']:6.1f} {f['pelvis_ahead_of_heel']:6.3f} {f['pelvis_behind_toe']:6.3f} "
-              f"{'y' if f['within_support'] else 'n':>3s} {f['peak_lean_deg']:6.1f} {f['peak_lean_after_seat_off_s']:7.2f}")
+              f"{'y' if f['within_support'] else 'n':>3s} {f['peak_lean_deg']:6.1f} "
+              f"{f['peak_lean_after_seat_off_s']:7.2f}")
     lie = None
     if args.lie_rooms:
         lie = lie_coverage(gen, _seeds(args.lie_rooms), [float(h) for h in args.lie_statures.split(",")])

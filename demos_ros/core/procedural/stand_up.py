@@ -64,7 +64,7 @@ def _trunk_lean(sk: Skeleton, R: np.ndarray, local: np.ndarray) -> np.ndarray:
     return np.arctan2(ahead, v[:, 2])
 
 
-def _posture(T: int, u: np.ndarray, u_peak: float, amp: float):
+def _posture(u: np.ndarray, u_peak: float, amp: float):
     """Root pitch (T,), trunk pitch (T,) and the lean command (T,) over STS time ``u``:
     the seated posture fades while the lean rises to ``amp`` at ``u_peak``, then all
     return to upright."""
@@ -181,7 +181,7 @@ def stand_up_track(sk: Skeleton, cfg: MotionConfig, seated: SeatedPose, duration
     amp, lo = target, None
     w_end = minjerk((u - u_peak) / (1.0 - u_peak))
     for _ in range(3):
-        root, trunk, lean = _posture(T, u, u_peak, amp)
+        root, trunk, lean = _posture(u, u_peak, amp)
         R = rot_z(np.full(T, seated.yaw)) @ rot_y(root)
         local = _upper(T, trunk, lean / max(amp, 1e-9), w_end)
         got = float(_trunk_lean(sk, R, local).max())
