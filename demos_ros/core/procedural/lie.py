@@ -27,7 +27,7 @@ from demos_ros.core.procedural.config import MotionConfig
 from demos_ros.core.procedural.pose import LEG_JOINTS, slerp, solve_track, to_smplx_body_pose
 from demos_ros.core.procedural.sit import SeatedPose, _seated_track
 from demos_ros.core.procedural.skeleton import ANKLES, HIPS, KNEES, SPINE2, SPINE3, Skeleton, rot_y, rot_z
-from demos_ros.core.procedural.stand import breathing, minjerk, wrap
+from demos_ros.core.procedural.stand import breathing, minjerk, smoothstep, wrap
 from demos_ros.core.procedural.track import Track
 from demos_ros.core.procedural.upper import upper_body
 from demos_ros.core.states.anchor_state import AnchorState
@@ -35,6 +35,8 @@ from demos_ros.core.states.annotation import AnnotationConfig
 from demos_ros.core.world.geometry import footprint_sdf, primitive_sdf
 
 MATTRESS_SINK = 0.004
+LIE_SIDE_MARGIN = 0.03      # m, a lying body stays this far inside the bed's long sides
+SLIDE_FROM = 0.35           # share of sit-to-lie after which the gluteus slides to its lying place
 LONG_SIT_HIP_DEG = 102.0    # legs lifted a little above horizontal while turning onto the bed
 
 
@@ -89,7 +91,8 @@ def fit_lying(model: BodyModel, sk: Skeleton, parts: dict, bed, seated: SeatedPo
     """Supine pose on ``bed`` (a :class:`~demos_ros.core.world.semantics.Bed`).
 
     The gluteus stays where it sat (the body rolls back about it), unless the
-    head would then come closer than 8 cm to the head end of the bed.
+    head would then come closer than 8 cm to the head end of the bed or a
+    part of the body would lie over a long side (then it moves inwards).
     """
     u = np.array([np.cos(bed.yaw), np.sin(bed.yaw)])             # head end -> foot end
     c = np.asarray(bed.center[:2])
@@ -107,6 +110,15 @@ def fit_lying(model: BodyModel, sk: Skeleton, parts: dict, bed, seated: SeatedPo
     along_min = -0.5 * bed.size[0] + 0.06 + head_extent + 0.08
     along = float((xy - c) @ u)
     xy = xy + max(along_min - along, 0.0) * u
+    # across the bed: the whole body on the mattress, LIE_SIDE_MARGIN inside its long sides
+    # (a body that sat perched on the edge slides inwards as it lies back)
+    side = np.array([-u[1], u[0]])
+    lat = (v[:, :2] + xy - c) @ side                             # (V,) across the bed
+    room = 0.5 * bed.size[1] - LIE_SIDE_MARGIN
+    shift = min(room - lat.max(), 0.0) + max(-room - lat.min(), 0.0)
+    if lat.max() - lat.min() > 2.0 * room:                       # narrower than the body: centred
+        shift = -0.5 * (lat.max() + lat.min())
+    xy = xy + shift * side
     # the back and gluteus rest on the mattress; nothing else over the bed may sink deeper
     # than 1.2 cm (heels, calves); parts beyond the bed's ends (feet of a tall body) do not count
     carry = np.union1d(parts["back"], parts["gluteus"])
@@ -160,8 +172,10 @@ def lie_down_track(model: BodyModel, sk: Skeleton, cfg: MotionConfig, seated: Se
     Ra = slerp(np.broadcast_to(R0, (n, 3, 3)), np.broadcast_to(R1, (n, 3, 3)), w_turn)
     Rb = slerp(np.broadcast_to(R1, (n, 3, 3)), np.broadcast_to(lying.R, (n, 3, 3)), w_b)
     R = np.where(stage_a[:, None, None], Ra, Rb)
-    # pivot: the gluteus centroid moves only from its seated to its lying place (stage B)
-    g = g0 + (g2 - g0) * w_b[:, None]                            # (n, 3) world
+    # pivot: the gluteus centroid moves from its seated to its lying place from the middle of
+    # the turn on, slowly (a body perched on the edge shuffles back onto the bed; the gluteus
+    # stays below the annotation's contact speed)
+    g = g0 + (g2 - g0) * smoothstep((s - SLIDE_FROM) / (1.0 - SLIDE_FROM))[:, None]   # (n, 3) world
     g_rel = g_rel0 + (g_rel2 - g_rel0) * w_b[:, None]            # (n, 3) pelvis frame
     t = g - np.einsum("nij,nj->ni", R, g_rel)
     # keep the gluteus on the bed: its lowest vertex follows its seated -> lying height
