@@ -1,33 +1,39 @@
-"""The README's demo command runs headless, records every topic into a readable bag and synthesises
-the scenario with the shipped networks."""
+"""The README's demo command runs headless: synthesis_node walks a body through a dynamic scenario,
+every topic goes into a readable bag, and the video and summary come from that bag alone."""
 import json
 import subprocess
 import sys
 from pathlib import Path
 
 from rosbags.rosbag2 import Reader
-from rosbags.typesys import Stores, get_typestore
+
+from demos_ros.ros.bag_types import project_typestore
 
 REPO = Path(__file__).resolve().parents[1]
 
 
-def test_demo_records_scenario_and_perception_topics(tmp_path):
-    run = subprocess.run([sys.executable, str(REPO / "tools" / "demo.py"), "--seconds", "5", "--out", str(tmp_path),
-                          "--scenario", "forklift_across", "--synthesis-seconds", "1"],
-                         capture_output=True, text=True, timeout=300)
+def test_demo_synthesises_records_and_summarises_from_the_bag(tmp_path):
+    run = subprocess.run([sys.executable, str(REPO / "tools" / "demo.py"), "--seconds", "4", "--out", str(tmp_path),
+                          "--scenario", "forklift_across", "--every", "15", "--max-frames", "4"],
+                         capture_output=True, text=True, timeout=420)
     assert run.returncode == 0, run.stdout[-3000:] + run.stderr[-3000:]
     bag = tmp_path / "forklift_across_0"
-    store = get_typestore(Stores.ROS2_KILTED)
+    store = project_typestore()
     seen = {}
     with Reader(bag) as reader:
         for conn, _, raw in reader.messages():
             seen.setdefault(conn.topic, store.deserialize_cdr(raw, conn.msgtype))
-    assert set(seen) == {"/demo/cloud", "/demo/body_pose", "/demo/goal_pose", "/demo/perception/bev_elevation",
-                         "/demo/perception/bev_points", "/demo/perception/sap_points"}
-    grid = seen["/demo/perception/bev_elevation"]
-    assert grid.info.width == grid.info.height == 41 and (grid.data >= 0).sum() > 100  # floor seen around the body
-    assert seen["/demo/cloud"].width > 10_000
-    # then the same scenario synthesised offline with the shipped networks
-    summary = json.loads((tmp_path / "forklift_across_0_synthesis" / "summary.json").read_text())
-    assert summary["ticks"] == 30 and summary["source"] == "forklift_across"
-    assert (tmp_path / "forklift_across_0_synthesis" / "motion.mp4").stat().st_size > 0
+    for topic in ("cloud", "goal_pose", "body", "motion", "path", "markers", "body_points", "diagnostics"):
+        assert f"/demo/{topic}" in seen, (topic, sorted(seen))
+    body = seen["/demo/body"]
+    assert body.body_id == "demos_0" and body.header.frame_id == "map" and len(body.joints) == 55 * 3
+    goal = seen["/demo/goal_pose"].pose.position
+    assert abs(goal.x) + abs(goal.y) > 0                                   # the scenario's goal reached the node
+    summary = json.loads((tmp_path / "forklift_across_0_video" / "summary.json").read_text())
+    stream = summary["bodies"]["demos_0"]
+    assert stream["frames"] > 30 and stream["rate_hz"] > 10                # a body stream, not a few frames
+    assert summary["node"]["tick_ms_p99"] > 0 and "collisions" in summary
+    assert summary["video"]["frames"] == 4
+    assert (tmp_path / "forklift_across_0_video" / "body.mp4").stat().st_size > 0
+    out = run.stdout
+    assert "rate achieved" in out and "tick time" in out and "collisions" in out and "goal reached" in out

@@ -134,6 +134,8 @@ class CloudIngest:
                          "scene. Fix the publisher's PointCloud2 layout.")
             return None
         except Exception as exc:  # noqa: BLE001 - any failure on one cloud is that cloud's fault
+            if self._closed:        # shutting down: the preparation process is stopped under the cloud
+                return None
             self._report(("cloud", type(exc).__name__), f"dropped a cloud that could not be prepared "
                          f"({type(exc).__name__}: {exc}); keeping the previous scene")
             return None
