@@ -35,7 +35,20 @@ def test_interfaces_are_registered():
     assert set(index.read_text().split()) >= {"msg/BodyFrame.msg", "msg/Motion.msg", "msg/BodyFrame.idl"}
 
 
-@pytest.mark.parametrize("executable, node_name", [("perception_node", "perception_node"), ("scenario_node", "scenario_node")])
+def test_every_node_of_the_cmake_build_is_installed():
+    """Each executable CMakeLists.txt registers (DEMOS_NODES) has its shim under lib/demos_ros."""
+    cmake = (Path(__file__).resolve().parents[1] / "CMakeLists.txt").read_text()
+    block = cmake.split("set(DEMOS_NODES", 1)[1].split(")", 1)[0]
+    names = [entry.strip().strip('"').split("=")[0] for entry in block.split() if "=" in entry]
+    assert {"perception_node", "scenario_node", "synthesis_node", "cloud_file_node", "bag_player"} <= set(names)
+    for name in names:
+        shim = PREFIX / "lib" / "demos_ros" / name
+        assert shim.is_file() and os.access(shim, os.X_OK), f"{shim} is missing (run `make setup`)"
+
+
+@pytest.mark.parametrize("executable, node_name", [("perception_node", "perception_node"),
+                                                   ("scenario_node", "scenario_node"),
+                                                   ("synthesis_node", "synthesis_node")])
 def test_node_executable_starts_the_node_without_an_activated_venv(executable, node_name):
     """What `ros2 run demos_ros <executable>` and launch_ros start: lib/demos_ros/<executable>."""
     shim = PREFIX / "lib" / "demos_ros" / executable
