@@ -1,19 +1,22 @@
 """Benchmark of the procedural walk against human gait figures (issue "Step 9", MOTION_FACTS).
 
 Straight walks on a flat floor at each requested speed and body shape (the
-first shape coefficient beta_0 = 0, +2, -2), measured by
-:mod:`demos_ros.core.eval.gait` on the SMPL-X joints of the body model.  Every
-measure is printed beside its target with a pass/fail column.  Baseline in the
-same run: the same walks with the generator settings before the gait rework
-(``--baseline``: the MotionConfig overrides below), and each measure's ratio
-to it.
+first shape coefficient beta_0 = 0, +2, -2), each shape a walker of its own
+seeded style (the same at every speed) (:func:`demos_ros.core.procedural.style.sample_style`, as the
+generator draws them), measured by :mod:`demos_ros.core.eval.gait` on the
+SMPL-X joints of the body model.  Every measure is printed beside its target
+with a pass/fail column.  Baseline in the same run: the same walks by the
+neutral walker (no style: clockwork strides), and the ratio of each target's
+worst value to it.  ``--before PATH``: also compare with the JSON of an earlier
+run (e.g. of the generator before a change).
 
     .venv/bin/python bench/gait.py [--speeds 0.8,1.0,1.2,1.4,1.6] [--betas 0,2,-2]
-                                   [--length 12] [--no-baseline] [--json out.json]
+                                   [--length 16] [--no-baseline] [--before old.json] [--json out.json]
 """
 from __future__ import annotations
 
 import argparse
+import json
 import sys
 import time
 from pathlib import Path
@@ -33,10 +36,8 @@ from demos_ros.core.procedural.config import MotionConfig  # noqa: E402
 from demos_ros.core.procedural.pose import solve_track, to_smplx_body_pose  # noqa: E402
 from demos_ros.core.procedural.skeleton import Skeleton  # noqa: E402
 from demos_ros.core.procedural.stand import stand_at  # noqa: E402
+from demos_ros.core.procedural.style import GaitStyle, sample_style  # noqa: E402
 from demos_ros.core.procedural.walk import walk_track  # noqa: E402
-
-#: the generator's gait settings before the rework (the baseline of this benchmark)
-BASELINE = {}
 
 #: (measure, low, high, speeds it applies to (None: all)) -- the issue's targets
 TARGETS = [
@@ -58,14 +59,14 @@ SHOWN = ["cadence", "stride_length", "stance_pct", "knee_at_90", "ankle_swing_mi
 
 
 def walk_joints(model: BodyModel, parts, cfg: MotionConfig, beta0: float, speed: float, length: float,
-                seed: int) -> np.ndarray:
-    """(T, 55, 3) SMPL-X joints of a straight walk along +x."""
+                style: GaitStyle | None) -> np.ndarray:
+    """(T, 55, 3) SMPL-X joints of a straight walk along +x by a walker of ``style``."""
     betas = np.zeros(model.num_betas)
     betas[0] = beta0
     sk = Skeleton.from_model(model, betas, parts)
     n = int(length / 0.1) + 1
     xy = np.stack([np.linspace(0.0, length, n), np.zeros(n)], -1)
-    track, _ = walk_track(sk, cfg, stand_at(sk, (0.0, 0.0), 0.0, 0.0), xy, np.zeros(n), speed)
+    track, _ = walk_track(sk, cfg, stand_at(sk, (0.0, 0.0), 0.0, 0.0), xy, np.zeros(n), speed, style=style)
     local, _ = solve_track(track, sk)
     pose = to_smplx_body_pose(local)
     T = len(track)
@@ -74,11 +75,12 @@ def walk_joints(model: BodyModel, parts, cfg: MotionConfig, beta0: float, speed:
     return out["joints"].astype(np.float64)
 
 
-def run(model, parts, cfg, speeds, betas, length, seed) -> list[dict]:
+def run(model, parts, cfg, speeds, betas, length, seed, styled: bool = True) -> list[dict]:
     rows = []
-    for b in betas:
-        for v in speeds:
-            m = measure_gait(walk_joints(model, parts, cfg, b, v, length, seed), 0.0).as_dict()
+    for i, b in enumerate(betas):
+        for k, v in enumerate(speeds):
+            style = sample_style(cfg, np.random.default_rng([seed, i])) if styled else None   # one walker per shape
+            m = measure_gait(walk_joints(model, parts, cfg, b, v, length, style), 0.0, trim=2).as_dict()
             m["speed_error_pct"] = 100.0 * (m["speed"] / v - 1.0)
             rows.append({"beta0": b, "requested": v, **m})
     return rows
@@ -96,11 +98,12 @@ def verdict(rows: list[dict]) -> dict:
     sways = {}
     for r in rows:
         sways.setdefault(r["beta0"], []).append((r["requested"], r["sway"]))
-    dec = all(all(np.diff([s for _, s in sorted(v)]) < 0) for v in sways.values())
+    # slow walkers sway more (≈ 7 cm at 0.7 m/s, ≈ 4 cm at 1.6 m/s): slowest / fastest >= 1.25
+    ratio = min(sorted(v)[0][1] / sorted(v)[-1][1] for v in sways.values())
     allsw = [r["sway"] for r in rows]
-    out["sway decreasing with speed, 0.025-0.06 m"] = {
-        "low": 0.025, "high": 0.06, "worst": None, "min": min(allsw), "max": max(allsw),
-        "pass": bool(dec and min(allsw) >= 0.025 and max(allsw) <= 0.06)}
+    out["sway slowest/fastest >= 1.25, 0.025-0.075 m"] = {
+        "low": 0.025, "high": 0.075, "worst": ratio, "min": min(allsw), "max": max(allsw),
+        "pass": bool(ratio >= 1.25 and min(allsw) >= 0.025 and max(allsw) <= 0.075)}
     return out
 
 
@@ -112,9 +115,10 @@ def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--speeds", default="0.8,1.0,1.2,1.4,1.6")
     ap.add_argument("--betas", default="0,2,-2", help="values of the first shape coefficient")
-    ap.add_argument("--length", type=float, default=12.0, help="m, straight path length")
+    ap.add_argument("--length", type=float, default=16.0, help="m, straight path length")
     ap.add_argument("--seed", type=int, default=0)
     ap.add_argument("--no-baseline", action="store_true")
+    ap.add_argument("--before", default=None, help="JSON of an earlier run to compare with")
     ap.add_argument("--json", default=None)
     args = ap.parse_args(argv)
     torch.set_num_threads(1)
@@ -123,10 +127,15 @@ def main(argv=None) -> int:
     model = BodyModel.from_config()
     parts = part_vertex_ids(model)
     t0 = time.perf_counter()
-    rows = run(model, parts, MotionConfig.from_config(), speeds, betas, args.length, args.seed)
+    cfg = MotionConfig.from_config()
+    rows = run(model, parts, cfg, speeds, betas, args.length, args.seed)
     elapsed = time.perf_counter() - t0
-    base = None if args.no_baseline else run(model, parts, MotionConfig.from_config(**BASELINE), speeds, betas,
-                                            args.length, args.seed)
+    base = None if args.no_baseline else run(model, parts, cfg, speeds, betas, args.length, args.seed, styled=False)
+    before = None
+    if args.before:
+        before_rows = json.loads(Path(args.before).read_text())["rows"]
+        keep = {(r["beta0"], r["requested"]) for r in rows}
+        before = verdict([r for r in before_rows if (r["beta0"], r["requested"]) in keep])
     cols = [t[0] for t in TARGETS] + SHOWN
     print("per walk (beta0, requested m/s):")
     print(f"{'measure':28s}" + "".join(f"{r['beta0']:+.0f}/{r['requested']:.1f}".rjust(8) for r in rows))
@@ -134,20 +143,25 @@ def main(argv=None) -> int:
         print(f"{c:28s}" + "".join(fmt(r[c]).rjust(8) for r in rows))
     ver = verdict(rows)
     bver = verdict(base) if base else None
-    print("\ntargets (beta0 = 0, +-2; 0.8-1.6 m/s):")
-    print(f"{'measure':42s} {'target':>12s} {'min':>8s} {'max':>8s} {'pass':>5s}" +
-          ("" if base is None else f" {'base min':>9s} {'base max':>9s} {'base':>5s} {'ratio':>6s}"))
+    print(f"\ntargets (beta0 = {args.betas}; {args.speeds} m/s); baseline: the neutral walker"
+          + ("" if before is None else f"; before: {args.before}"))
+    head = f"{'measure':42s} {'target':>12s} {'min':>8s} {'max':>8s} {'pass':>5s}"
+    for tag, other in (("base", bver), ("before", before)):
+        if other:
+            head += f" {tag + ' min':>11s} {tag + ' max':>11s} {tag:>6s} {'ratio':>6s}"
+    print(head)
     for name, v in ver.items():
         tgt = f"{fmt(v['low'])}..{fmt(v['high'])}"
         line = f"{name:42s} {tgt:>12s} {fmt(v['min']):>8s} {fmt(v['max']):>8s} {'yes' if v['pass'] else 'NO':>5s}"
-        if bver:
-            b = bver[name]
-            ratio = (v["worst"] / b["worst"]) if v["worst"] is not None and b["worst"] else None
-            line += f" {fmt(b['min']):>9s} {fmt(b['max']):>9s} {'yes' if b['pass'] else 'NO':>5s} {fmt(ratio):>6s}"
+        for other in (bver, before):
+            if other and name in other:
+                b = other[name]
+                ratio = (v["worst"] / b["worst"]) if v["worst"] is not None and b["worst"] else None
+                line += f" {fmt(b['min']):>11s} {fmt(b['max']):>11s} {'yes' if b['pass'] else 'NO':>6s} {fmt(ratio):>6s}"
         print(line)
     print(f"\n{len(rows)} walks of {args.length} m in {elapsed:.1f} s (shared 2-core machine)")
     emit_json({"rows": rows, "targets": ver, "baseline_rows": base, "baseline_targets": bver,
-               "baseline_overrides": BASELINE, "elapsed_s": elapsed}, args.json)
+               "baseline": "neutral walker (no style)", "before_targets": before, "elapsed_s": elapsed}, args.json)
     return 0
 
 

@@ -10,13 +10,12 @@ motion:
   step_width: 0.16             # m, lateral distance between the two ankles while walking
   double_support: 0.10         # share of the gait cycle at each end of stance
   accel_steps: 2               # steps to reach (and to leave) the steady speed
-  knee_swing_peak_deg: 61.0    # peak knee flexion in early swing
-  swing_peak_at: 0.35          # where in the swing the knee peaks (0..1)
-  toe_off_pitch_deg: 45.0      # heel-up angle of the foot at toe-off
-  heel_strike_pitch_deg: 8.0   # toe-up angle of the foot at heel strike
+  knee_swing_peak_deg: 52.0    # peak knee flexion in early swing
+  swing_peak_at: 0.22          # where in the swing the knee peaks (0..1)
+  toe_off_pitch_deg: 68.0      # heel-up angle of the foot at toe-off (60-90)
+  heel_strike_pitch_deg: 25.0  # toe-up angle of the foot at heel strike (20-35)
   foot_clearance: 0.015        # m, minimal toe/heel clearance in swing
-  pelvis_bob: 0.022            # m, half the vertical pelvis excursion per step
-  pelvis_sway: 0.02            # m, lateral pelvis amplitude
+  pelvis_sway: 0.02            # m, lateral pelvis amplitude at 1.3 m/s
   pelvis_rotation_deg: 4.0     # axial pelvis rotation amplitude
   pelvis_obliquity_deg: 3.0    # pelvic list amplitude
   knee_stand_deg: 6.0          # knee flexion when standing (legs never lock)
@@ -33,3 +32,16 @@ motion:
   betas_clip: 2.0
   max_penetration: 0.015       # m, the generator lifts a body out of furniture deeper than this
   max_joint_step: 0.145        # m/frame, planned peak of the swinging foot joint (~2.7x the walking speed): caps walks at 1.63 m/s
+  # ---- gait shape and walker variability (bench/gait.py) ----
+  knee_heel_strike_deg: 5.0    # stance knee at heel strike; the stance leg sets the pelvis height
+  knee_loading_deg: 16.0       # loading-response peak of the stance knee ...
+  knee_loading_at: 0.11        # ... at this share of the gait cycle
+  knee_midstance_deg: 4.0      # stance knee at mid-stance
+  knee_preswing_deg: 15.0      # the trailing knee bent at least this much at toe-off (no re-extension)
+  pelvis_sway_exponent: 0.7    # sway x (1.3 m/s / v) ** this
+  style_stride_scale: [0.94, 1.06]        # per motion: step length and duration x this, same speed
+  style_arm_swing_scale: [0.75, 1.25]     # per motion: x shoulder swing
+  style_sway_scale: [0.75, 1.25]          # per motion: x pelvis sway
+  style_step_time_asymmetry: [0.0, 0.02]  # per motion: |left/right step-time asymmetry|
+  style_knee_peak_asymmetry_deg: [0.0, 1.5]   # per motion: |left/right swing knee peak difference| / 2
+  style_step_time_noise: [0.028, 0.042]   # per motion: CV of step durations (stride CV ≈ this / sqrt 2)

@@ -8,7 +8,7 @@ import torch
 from demos_ros.core.body.model import BodyModel
 from demos_ros.core.body.parts import part_vertex_ids
 from demos_ros.core.procedural.config import MotionConfig
-from demos_ros.core.procedural.ik import distance_for_knee_angle
+from demos_ros.core.procedural.ik import distance_for_line_angle
 from demos_ros.core.procedural.skeleton import ANKLES, HIPS, KNEES, L_ANKLE, R_ANKLE, Skeleton
 from demos_ros.core.procedural.stand import stand_at
 from demos_ros.core.procedural.walk import (
@@ -195,7 +195,7 @@ def test_pelvis_below_dips_smoothly_around_a_short_deficit():
 @pytest.mark.parametrize("drop", [0.0, 0.15])
 def test_walking_pelvis_stays_within_reach_of_the_stance_feet(sk, drop):
     """The pelvis height of a walk (by pelvis_below) keeps every stance leg within its length
-    (knee bent at least MIN_KNEE_STANCE), on level floor and down a step."""
+    (knee line angle at least MIN_KNEE_STANCE), on level floor and down a step."""
     xy, _ = straight(4.0, 41)
 
     def floor_fn(q):
@@ -204,7 +204,7 @@ def test_walking_pelvis_stays_within_reach_of_the_stance_feet(sk, drop):
     z = floor_fn(xy)
     tr, _ = walk_track(sk, CFG, stand_at(sk, (0.0, 0.0), 0.0, 0.0), xy, z, 1.6, floor_fn=floor_fn)
     for f in (0, 1):
-        reach = distance_for_knee_angle(sk.rest[KNEES[f]] - sk.rest[HIPS[f]],
+        reach = distance_for_line_angle(sk.rest[KNEES[f]] - sk.rest[HIPS[f]],
                                         sk.rest[ANKLES[f]] - sk.rest[KNEES[f]],
                                         np.array([MIN_KNEE_STANCE]))[0]
         hip = tr.t + np.einsum("tij,j->ti", tr.R, sk.rest[HIPS[f]])             # (F, 3)

@@ -35,22 +35,22 @@ class MotionConfig:
     double_support: float = 0.10
     # steps to reach the steady speed (and to stop): "2-3 steps"
     accel_steps: int = 2
-    # deg, peak knee flexion in early swing (60-65 deg)
-    knee_swing_peak_deg: float = 61.0
+    # deg, knee flexion the swing knee reaches at least (the clearance of the toes, which
+    # point down in early swing, bends it further: measured peak 60-70 deg)
+    knee_swing_peak_deg: float = 52.0
     # where in the swing (0 = toe-off, 1 = heel strike) the knee peaks (~70 % of
-    # the cycle = ~25-35 % of the swing)
-    swing_peak_at: float = 0.35
+    # the cycle = ~20-35 % of the swing; the Zeni toe-off comes a little after lift-off)
+    swing_peak_at: float = 0.22
     # deg, heel-up foot pitch (foot against the floor) at toe-off: the foot rolls
     # over the toes (the shank leans forward too, so the ankle itself is only
-    # ~15-20 deg plantarflexed); a raised heel lets the trailing leg reach
-    toe_off_pitch_deg: float = 45.0
-    # deg, toe-up foot pitch at heel strike (the foot rolls over the heel)
-    heel_strike_pitch_deg: float = 8.0
+    # ~15-20 deg plantarflexed); a raised heel lets the trailing leg reach.
+    # Measured motion capture: 60-90 deg at toe-off
+    toe_off_pitch_deg: float = 68.0
+    # deg, toe-up foot pitch at heel strike (the foot rolls over the heel; 20-35 deg)
+    heel_strike_pitch_deg: float = 25.0
     # m, minimal toe/heel clearance during swing (1-2 cm)
     foot_clearance: float = 0.015
-    # m, half the vertical pelvis excursion (4-5 cm peak to peak per step)
-    pelvis_bob: float = 0.022
-    # m, lateral pelvis sway amplitude (~4 cm peak to peak)
+    # m, lateral pelvis sway amplitude at 1.3 m/s (~4 cm peak to peak); see pelvis_sway_exponent
     pelvis_sway: float = 0.02
     # deg, axial pelvis rotation amplitude (+-4 deg)
     pelvis_rotation_deg: float = 4.0
@@ -92,6 +92,38 @@ class MotionConfig:
     # further (the outer foot in a tight turn)
     max_joint_step: float = 0.145
 
+    # ---- gait shape and walker variability (bench/gait.py measures them; eval.gait) ----
+    # The pelvis height of a walk follows from the stance leg: the leg of the last heel
+    # strike holds it where its knee has the flexion below (the vertical excursion,
+    # 4-5 cm per step, comes out of the leg geometry).
+    # deg, stance knee at heel strike (clinical 0-6, motion capture 4-6)
+    knee_heel_strike_deg: float = 5.0
+    # deg, peak loading-response flexion of the stance knee (15-20 deg) ...
+    knee_loading_deg: float = 16.0
+    # ... at this share of the gait cycle (≈ 0.15)
+    knee_loading_at: float = 0.11
+    # deg, stance knee at mid-stance (≈ 35 % of the cycle; 0-5 deg)
+    knee_midstance_deg: float = 4.0
+    # deg, the trailing knee is bent at least this much at toe-off (pre-swing; with the heel
+    # rise it reaches ≈ 35-40 deg): the knee never re-extends before toe-off
+    knee_preswing_deg: float = 15.0
+    # the sway amplitude scales with (1.3 m/s / v) ** this: slow walkers sway more
+    # (mediolateral excursion ≈ 7 cm at 0.7 m/s, ≈ 4 cm at 1.6 m/s peak to peak)
+    pelvis_sway_exponent: float = 0.7
+    # per-motion style (demos_ros.core.procedural.style.GaitStyle), uniform in these ranges:
+    # step length and duration x this at the same speed (stride within the normal band)
+    style_stride_scale: tuple[float, float] = (0.94, 1.06)
+    # x the shoulder swing amplitude
+    style_arm_swing_scale: tuple[float, float] = (0.75, 1.25)
+    # x the lateral pelvis sway
+    style_sway_scale: tuple[float, float] = (0.75, 1.25)
+    # |left/right step-time asymmetry| (left steps 1 + a, right 1 - a; small, random side)
+    style_step_time_asymmetry: tuple[float, float] = (0.0, 0.02)
+    # deg, |left/right difference of the swing knee peak| / 2
+    style_knee_peak_asymmetry_deg: tuple[float, float] = (0.0, 1.5)
+    # CV of single step durations (stride-time CV ≈ this / sqrt(2): 2-3 % in healthy adults)
+    style_step_time_noise: tuple[float, float] = (0.028, 0.042)
+
     def __post_init__(self) -> None:
         check_range("motion.speed_range", self.speed_range, 0.1)
         for name in ("idle_duration", "sit_duration", "sit_idle_duration", "lie_duration",
@@ -115,6 +147,14 @@ class MotionConfig:
             raise ValueError("motion.step_width, foot_clearance >= 0 and max_penetration > 0")
         if self.betas_std < 0 or self.betas_clip <= 0:
             raise ValueError("motion.betas_std >= 0 and betas_clip > 0")
+        for name in ("style_stride_scale", "style_arm_swing_scale", "style_sway_scale",
+                     "style_step_time_asymmetry", "style_knee_peak_asymmetry_deg", "style_step_time_noise"):
+            check_range(f"motion.{name}", getattr(self, name), 0.0)
+        if not 0.0 < self.knee_loading_at < 0.25:
+            raise ValueError(f"motion.knee_loading_at must be in (0, 0.25) of the cycle, got {self.knee_loading_at}")
+        if min(self.knee_heel_strike_deg, self.knee_midstance_deg) < 3.0 or self.knee_loading_deg > 40.0:
+            raise ValueError("motion.knee_heel_strike_deg and knee_midstance_deg must be >= 3 deg "
+                             "(the reach limit of a stance leg) and knee_loading_deg <= 40 deg")
         if self.max_joint_step <= 0:
             raise ValueError(f"motion.max_joint_step must be > 0, got {self.max_joint_step}")
 

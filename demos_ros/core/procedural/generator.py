@@ -39,6 +39,7 @@ from demos_ros.core.procedural.pose import solve_track, to_smplx_body_pose
 from demos_ros.core.procedural.sit import fit_seated, reverse, sit_down_track, sit_idle_track
 from demos_ros.core.procedural.skeleton import Skeleton
 from demos_ros.core.procedural.stand import Stand, idle_track, stand_at, standing_frame
+from demos_ros.core.procedural.style import GaitStyle, sample_style
 from demos_ros.core.procedural.track import Track
 from demos_ros.core.procedural.walk import WalkError, max_speed, walk_track
 from demos_ros.core.record import MotionRecord, ProceduralLabels, motion_kind, phase_steps, segment_goal_frames
@@ -139,7 +140,7 @@ class MotionGenerator:
         return ctx.semantics.grid.cell_center(cells)
 
     # ------------------------------------------------------------- building
-    def _walk(self, sk, ctx, stand: Stand, goal_xy, rng, end_yaw=None, tail=None):
+    def _walk(self, sk, ctx, stand: Stand, goal_xy, rng, end_yaw=None, tail=None, style: GaitStyle | None = None):
         """Walk from ``stand`` to ``goal_xy`` (plus a straight ``tail`` point); (track, stand)."""
         start = stand.pelvis_xy(sk)
         path = ctx.wide.try_plan(start, goal_xy) if ctx.wide is not None else None
@@ -154,9 +155,11 @@ class MotionGenerator:
         lo, hi = self.cfg.speed_range
         speed = rng.uniform(lo, max(lo, min(hi, max_speed(self.cfg))))   # within the joint-step cap
         return walk_track(sk, self.cfg, stand, pts, z, speed, end_yaw, int(rng.integers(2)),
-                          floor_fn=ctx.semantics.grid.floor_height, clearance_fn=ctx.clearance_at)
+                          floor_fn=ctx.semantics.grid.floor_height, clearance_fn=ctx.clearance_at,
+                          style=style)
 
-    def _program(self, sk, ctx: SceneContext, program: str, rng) -> tuple[list, list]:
+    def _program(self, sk, ctx: SceneContext, program: str, rng,
+                 style: GaitStyle | None = None) -> tuple[list, list]:
         cfg = self.cfg
         free = self._free_points(ctx)
         seats = [s for s in ctx.semantics.seats if s.reachable]
@@ -190,7 +193,7 @@ class MotionGenerator:
                     g = free[int(rng.integers(len(free)))]
                     if np.linalg.norm(g - stand.pelvis_xy(sk)) > 2.0:
                         break
-                tr, stand = self._walk(sk, ctx, stand, g, rng)
+                tr, stand = self._walk(sk, ctx, stand, g, rng, style=style)
                 add("walk", tr)
                 add("idle", idle_track(sk, cfg, stand, rng.uniform(*cfg.idle_duration), rng))
             return tracks, names
@@ -207,7 +210,7 @@ class MotionGenerator:
             if seated is None:
                 raise MotionGenerationError(f"scene {ctx.scene.scene_id}: no seat fits this body")
             tr, stand = self._walk(sk, ctx, stand, seat.approach, rng, end_yaw=seat.yaw,
-                                   tail=seated.stand.pelvis_xy(sk))
+                                   tail=seated.stand.pelvis_xy(sk), style=style)
             add("walk", tr)
             down = sit_down_track(sk, cfg, seated, rng.uniform(*cfg.sit_duration), self.contact)
             add("sit_down", down)
@@ -235,7 +238,8 @@ class MotionGenerator:
             raise MotionGenerationError(f"scene {ctx.scene.scene_id}: no bed edge fits this body")
         bed, approach, yaw, near, seated = fit
         lying = fit_lying(self.model, sk, self.parts, bed, seated, near)
-        tr, stand = self._walk(sk, ctx, stand, approach, rng, end_yaw=yaw, tail=seated.stand.pelvis_xy(sk))
+        tr, stand = self._walk(sk, ctx, stand, approach, rng, end_yaw=yaw, tail=seated.stand.pelvis_xy(sk),
+                               style=style)
         add("walk", tr)
         down = sit_down_track(sk, cfg, seated, rng.uniform(*cfg.sit_duration), self.contact)
         add("sit_down", down)
@@ -276,9 +280,11 @@ class MotionGenerator:
         rng = np.random.default_rng(seed)
         b = self.sample_betas(rng) if betas is None else np.asarray(betas, dtype=np.float64)
         sk = Skeleton.from_model(self.model, b, self.parts)
+        # the walker's style, from its own stream (the scene choices stay those of the seed)
+        style = sample_style(self.cfg, np.random.default_rng([int(seed), 9]))
         for attempt in range(5):
             try:
-                tracks, names = self._program(sk, ctx, program, rng)
+                tracks, names = self._program(sk, ctx, program, rng, style)
                 break
             except (NoPathError, WalkError) as exc:
                 log.debug("motion seed %d attempt %d: %s", seed, attempt, exc)
@@ -286,7 +292,7 @@ class MotionGenerator:
                 if program != "auto":
                     raise
                 log.debug("motion seed %d: %s; walking instead", seed, exc)
-                tracks, names = self._program(sk, ctx, "walk", rng)
+                tracks, names = self._program(sk, ctx, "walk", rng, style)
                 break
         else:
             raise MotionGenerationError(f"scene {ctx.scene.scene_id}, seed {seed}: no plannable program")

@@ -4,8 +4,15 @@ Given the hip (fixed in the pelvis frame), an ankle target, the direction the
 knee should point and the desired global foot orientation, return the local
 rotations of hip, knee and ankle.  The knee bends about its own +y axis
 (flexion, see :mod:`demos_ros.core.procedural.skeleton`); the reach is limited
-so that the knee never flexes less than ``min_knee`` (the caller keeps the
-targets reachable by lowering the pelvis, so the limit is a safety net).
+so that the hip-knee and knee-ankle lines never come closer than ``min_knee``
+to a straight line (the caller keeps the targets reachable by lowering the
+pelvis, so the limit is a safety net).
+
+Two knee angles appear here: the *flexion* ``k`` is the rotation of the knee
+joint from the rest pose (about +y), the *line angle* is the geometric angle
+between the hip->knee and knee->ankle lines (0 = straight leg), as gait
+analysis measures it.  A rest pose whose shank is not in line with its thigh
+has a line angle of a few degrees at ``k = 0``.
 """
 from __future__ import annotations
 
@@ -39,13 +46,20 @@ def distance_for_knee_angle(u1: np.ndarray, u2: np.ndarray, k: np.ndarray) -> np
     return np.linalg.norm(v, axis=-1)
 
 
+def distance_for_line_angle(u1: np.ndarray, u2: np.ndarray, g: np.ndarray) -> np.ndarray:
+    """Hip-ankle distance (T,) at knee line angle ``g (T,)`` (rad, 0 = straight leg)."""
+    a, b = np.linalg.norm(u1), np.linalg.norm(u2)
+    return np.sqrt(a * a + b * b + 2.0 * a * b * np.cos(g))
+
+
 def leg_ik(hip: np.ndarray, knee_rest: np.ndarray, ankle_rest: np.ndarray, target: np.ndarray,
-           pole: np.ndarray, foot_R: np.ndarray, min_knee: float = np.deg2rad(2.0)):
+           pole: np.ndarray, foot_R: np.ndarray, min_knee: float = np.deg2rad(1.0)):
     """Two-link IK of one leg over T frames (pelvis frame).
 
     ``hip, knee_rest, ankle_rest (3,)`` rest joints; ``target (T, 3)`` ankle
     target; ``pole (T, 3)`` direction the knee points to (forward);
-    ``foot_R (T, 3, 3)`` desired global foot orientation.  Returns local
+    ``foot_R (T, 3, 3)`` desired global foot orientation; ``min_knee`` the
+    smallest knee line angle (rad).  Returns local
     rotations ``(R_hip, R_knee, R_ankle)`` each (T, 3, 3) and the knee
     angle (T,).
     """
@@ -53,7 +67,7 @@ def leg_ik(hip: np.ndarray, knee_rest: np.ndarray, ankle_rest: np.ndarray, targe
     u2 = ankle_rest - knee_rest
     w = target - hip                                              # (T, 3)
     d = np.linalg.norm(w, axis=-1)
-    d_max = distance_for_knee_angle(u1, u2, np.array([min_knee]))[0]
+    d_max = distance_for_line_angle(u1, u2, np.array([min_knee]))[0]
     d_min = 0.35 * (np.linalg.norm(u1) + np.linalg.norm(u2))
     d = np.clip(d, d_min, d_max)
     k = knee_angle_for_distance(u1, u2, d)                        # (T,)

@@ -48,7 +48,7 @@ function per part below; the stages pass typed results (:class:`WalkPlan`,
 """
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from typing import Callable
 
 import numpy as np
@@ -58,9 +58,10 @@ from scipy.ndimage import gaussian_filter1d, maximum_filter1d
 from demos_ros.core.constants import FPS
 from demos_ros.core.polyline import arc_lengths, point_at
 from demos_ros.core.procedural.config import MotionConfig
-from demos_ros.core.procedural.ik import distance_for_knee_angle, knee_angle_for_distance
+from demos_ros.core.procedural.ik import distance_for_knee_angle, distance_for_line_angle, knee_angle_for_distance
 from demos_ros.core.procedural.skeleton import ANKLES, HIPS, KNEES, L_ANKLE, TOES, Skeleton, rot_x, rot_y, rot_z
 from demos_ros.core.procedural.stand import ELBOW_REST, Stand, smoothstep, standing_height, wrap
+from demos_ros.core.procedural.style import GaitStyle, neutral_style
 from demos_ros.core.procedural.track import Track
 from demos_ros.core.procedural.upper import upper_body
 from demos_ros.core.rotations import yaw_of_matrix
@@ -69,14 +70,24 @@ from demos_ros.core.states.anchor_state import AnchorState
 SIDE = np.array([1.0, -1.0])    # lateral sign of the left / right foot
 PREP = 0.25                     # s, weight shift before the first step
 SETTLE = 0.3                    # s, after the closing step
-MIN_KNEE_STANCE = np.deg2rad(4.0)
-WALK_CROUCH = 0.025             # m, the pelvis walks this much below standing height (stance knee flexion)
+MIN_KNEE_STANCE = np.deg2rad(3.0)   # smallest knee line angle (hip-knee vs knee-ankle) of a holding leg
+WALK_KNEE = np.deg2rad(2.0)         # knee line angle of the pelvis's highest walking height
 ARM_CLEAR_MIN = 0.28            # m, free space around the pelvis below which the arms do not swing
 ARM_CLEAR_RANGE = 0.12          # m, ... and above ARM_CLEAR_MIN + this they swing fully
 LOOK_AHEAD = 0.08               # m, the swing clears the floor this far ahead of the toes
 STEP_SLOWDOWN = 4.0             # step duration grows by this per metre of height change
 LATE_SWING = 0.6                # share of the swing after which the swinging leg reaches for the floor
-SWING_RAMP = 0.12               # share of the swing spent accelerating (and decelerating) the foot
+SWING_RAMP = 0.12               # share of the swing spent accelerating (and decelerating) the foot at the cap
+SWING_RISE_MAX = 0.2            # ... its acceleration share where the joint-step cap leaves room
+SWING_DECAY_MAX = 0.4           # ... and its deceleration share (the foot is nearly there by late swing)
+SHAPE_MARGIN = 0.8              # a front-loaded swing keeps its foot joint under this share of max_joint_step
+                                # (the knee, swinging round a turn, then moves nearly as fast as the foot)
+KNEE_EXTENDED_AT = 0.9          # share of the swing by which the swing knee has re-extended
+MIDSTANCE = 0.7                 # share of a step (own heel strike to the other's) at mid-stance (35 % of the cycle)
+HEEL_OFF = 0.3                  # the heel rises this share of a step before the other heel strikes (terminal stance)
+PITCH_CARRY = 0.3               # share of the swing over which the toe-off pitch rate dies out
+PITCH_OVERSHOOT = np.deg2rad(5.0)   # the foot pitches at most this much beyond toe_off_pitch_deg after toe-off
+CLEARANCE_FADE = 0.4            # the heel comes down to the floor over this last share of the swing
 
 
 class WalkError(ValueError):
@@ -95,6 +106,7 @@ class Footsteps:
     x: np.ndarray        # (n+1,) arc length of each footprint along the path (x[0] = 0)
     ramp: np.ndarray     # (n+1,) step-length ramp factor in (0, 1] (ramp[0] = 0)
     lat: np.ndarray      # (n+1,) lateral offset of each footprint from the path (left +)
+    shape: np.ndarray    # (n+1,) swing_profile shape of each step (0: at the joint-step cap)
 
 
 class PathCurve:
@@ -239,7 +251,7 @@ class FootJointPath:
 
 
 def plan_footsteps(sk: Skeleton, cfg: MotionConfig, curve: PathCurve, heading, speed: float,
-                   first_foot: int, floor_fn=None, start_feet=None) -> Footsteps:
+                   first_foot: int, floor_fn=None, start_feet=None, style: GaitStyle | None = None) -> Footsteps:
     """Footstep positions and heel-strike times along ``curve`` (see the module doc).
 
     ``heading``: h(s) of :func:`heading_profile`; ``first_foot``: the foot of
@@ -247,12 +259,18 @@ def plan_footsteps(sk: Skeleton, cfg: MotionConfig, curve: PathCurve, heading, s
     heights (N,) (NaN where unknown): footprints are moved off floor edges
     and rest on the highest floor under them; ``start_feet (2, 3)``: the
     ankles of the standing start (left, right), from which the first steps
-    up or down are measured.
+    up or down are measured; ``style``: the walker's stride scale, left/right
+    step-time asymmetry and step-to-step noise (default: none).
+
+    The steps are shortened by a common factor so that a whole number of them
+    fits the path; their durations shrink by the same factor, so the steady
+    steps walk at the requested speed.
     """
+    style = neutral_style() if style is None else style
     L = curve.length
     # dynamic similarity: lengths scale with the leg, times with its square root
     leg = sk.leg_length / cfg.reference_leg_length
-    ell = leg * float(cfg.step_length(speed / np.sqrt(leg)))
+    ell = leg * float(cfg.step_length(speed / np.sqrt(leg))) * style.stride_scale
     A = cfg.accel_steps
     for n in range(2, 400):                                   # fewest steps not longer than ell
         i = np.arange(1, n)                                   # moving steps 1..n-1
@@ -273,7 +291,9 @@ def plan_footsteps(sk: Skeleton, cfg: MotionConfig, curve: PathCurve, heading, s
         x = level_footprints(sk, curve, heading, x, SIDE[foot] * width, floor_fn, n)
     ell_i = np.concatenate([[0.0], np.diff(x)[:n - 1], [ells[-1]]])
     a, b = cfg.cadence_at_rest, cfg.cadence_per_speed
-    tau = np.sqrt(leg) * (60.0 - b * ell_i / leg) / a        # s per step (cadence law, scaled)
+    k = style.stride_scale * L / tot                          # steps (and their times) scaled by this
+    tau = k * np.sqrt(leg) * (60.0 - b * ell_i / (k * leg)) / a   # s per step (cadence law, scaled)
+    tau[1:] *= (1.0 + style.step_time_asymmetry * SIDE[foot[1:]]) * style.step_noise(n, L)
     tau[0] = 0.0
     yaw = heading(x)
     p = curve.at(x)
@@ -310,26 +330,56 @@ def plan_footsteps(sk: Skeleton, cfg: MotionConfig, curve: PathCurve, heading, s
         travel[i] = FootJointPath(sk, curve, heading, f).peak_length(x_from[i], x[i], lat_from[i], lat[i])
     swing_share = 1.0 - 2.0 * double_support(cfg, speed)
     tau = np.maximum(tau, travel * SWING_PEAK_FACTOR / (swing_share * cfg.max_joint_step * FPS))
+    # the swing is as front-loaded as SHAPE_MARGIN of the cap allows (shape 0 near the cap)
+    shape = shape_for_peak(SHAPE_MARGIN * swing_share * tau * cfg.max_joint_step * FPS / np.maximum(travel, 1e-9))
     T = PREP + np.cumsum(tau)                                 # (n+1,), T[0] = PREP
-    return Footsteps(foot, T, tau, pos, yaw, x, ramp, lat)
+    return Footsteps(foot, T, tau, pos, yaw, x, ramp, lat, shape)
 
 
-_U = np.linspace(0.0, 1.0, 1001)
-_VEL = smoothstep(_U / SWING_RAMP) * smoothstep((1.0 - _U) / SWING_RAMP)
-_POS = np.concatenate([[0.0], np.cumsum(0.5 * (_VEL[1:] + _VEL[:-1]))])
-_POS /= _POS[-1]
-#: peak / mean horizontal swing-foot speed of :func:`swing_profile`
-SWING_PEAK_FACTOR = float(_VEL.max() / _VEL.mean())
+def _ramp_area(x: np.ndarray) -> np.ndarray:
+    """Integral of smoothstep from 0 to ``x`` in [0, 1] (1/2 at 1)."""
+    x = np.clip(x, 0.0, 1.0)
+    return x ** 3 - 0.5 * x ** 4
 
 
-def swing_profile(u: np.ndarray) -> np.ndarray:
+def swing_ramps(shape) -> tuple[np.ndarray, np.ndarray]:
+    """Acceleration and deceleration shares of the swing for ``shape`` in [0, 1] (scalar or array)."""
+    q = np.clip(np.asarray(shape, dtype=np.float64), 0.0, 1.0)
+    return SWING_RAMP + (SWING_RISE_MAX - SWING_RAMP) * q, SWING_RAMP + (SWING_DECAY_MAX - SWING_RAMP) * q
+
+
+def swing_peak_factor(shape) -> np.ndarray:
+    """Peak / mean horizontal swing-foot speed of :func:`swing_profile` with ``shape``."""
+    a, d = swing_ramps(shape)
+    return 1.0 / (1.0 - 0.5 * (a + d))
+
+
+def shape_for_peak(factor) -> np.ndarray:
+    """The most front-loaded ``shape`` in [0, 1] whose peak factor is at most ``factor`` (array)."""
+    excess = 2.0 * (1.0 - 1.0 / np.maximum(np.asarray(factor, dtype=np.float64), 1e-9)) - 2.0 * SWING_RAMP
+    return np.clip(excess / ((SWING_RISE_MAX - SWING_RAMP) + (SWING_DECAY_MAX - SWING_RAMP)), 0.0, 1.0)
+
+
+#: peak / mean horizontal swing-foot speed of :func:`swing_profile` at the joint-step cap (shape 0)
+SWING_PEAK_FACTOR = float(swing_peak_factor(0.0))
+
+
+def swing_profile(u: np.ndarray, shape=0.0) -> np.ndarray:
     """Horizontal progress 0 -> 1 of a swinging foot over swing time u in [0, 1].
 
-    Smooth trapezoidal speed (ramps of ``SWING_RAMP``): zero speed at lift-off
-    and heel strike, a flat top, so the peak foot speed stays only
-    ``SWING_PEAK_FACTOR`` above the mean (a minimum-jerk profile peaks at 1.9x).
+    The speed rises (smoothstep) over the first ``a`` of the swing, stays flat,
+    and falls over the last ``d`` (:func:`swing_ramps`): zero at lift-off and
+    heel strike.  ``shape`` 0 (both ramps ``SWING_RAMP``) has the lowest peak,
+    only ``SWING_PEAK_FACTOR`` above the mean (a minimum-jerk profile peaks at
+    1.9x), for steps at the joint-step cap; up to 1 the ramps lengthen, most
+    the deceleration, so the foot is nearly at its footprint in late swing and
+    the leg reaches forward before it lands, as people's do.
     """
-    return np.interp(np.clip(u, 0.0, 1.0), _U, _POS)
+    u = np.clip(np.asarray(u, dtype=np.float64), 0.0, 1.0)
+    a, d = swing_ramps(shape)
+    p = (a * _ramp_area(u / a) + np.clip(np.minimum(u, 1.0 - d) - a, 0.0, None)
+         + d * (0.5 - _ramp_area((1.0 - u) / d)) * (u > 1.0 - d))
+    return np.where(u >= 1.0, 1.0, np.minimum(p / (1.0 - 0.5 * (a + d)), 1.0))
 
 
 def double_support(cfg: MotionConfig, speed):
@@ -380,8 +430,10 @@ class FootStances:
     yaw: np.ndarray       # (K,) footprint yaw
     tau_land: np.ndarray  # (K,) s duration of the step that lands here (0 for the standing start)
     tau_lift: np.ndarray  # (K,) s duration of the step that lifts off here (1 where none does)
+    heel_off: np.ndarray  # (K,) s the heel starts to rise (the toe rocker; inf for a foot that stays)
     x: np.ndarray         # (K,) arc length of the footprint along the path
     lat: np.ndarray       # (K,) lateral offset of the footprint from the path (left +)
+    shape: np.ndarray     # (K,) swing_profile shape of the step that lands here (0 for the start)
 
 
 @dataclass(frozen=True)
@@ -408,7 +460,10 @@ def foot_trajectory(sk: Skeleton, cfg: MotionConfig, stances: FootStances, times
     land, lift, pos, yaw = stances.land, stances.lift, stances.pos, stances.yaw
     xs, lats = stances.x, stances.lat
     hr = 0.12 * stances.tau_land                                # (K,) heel-rocker durations
-    tr = np.minimum(0.45 * stances.tau_lift, 0.45 * (lift - land))  # (K,) toe-rocker durations
+    fin = np.isfinite(lift) & np.isfinite(stances.heel_off)
+    span = np.where(fin, lift, 1.0) - np.where(fin, land, 0.0)
+    tr = np.where(fin, np.minimum(np.where(fin, lift - np.where(fin, stances.heel_off, 0.0), 1.0), 0.6 * span),
+                  0.45)                                         # (K,) toe-rocker durations
     psi_to = np.deg2rad(cfg.toe_off_pitch_deg)
     psi_hs = np.deg2rad(cfg.heel_strike_pitch_deg)
     k = np.clip(np.searchsorted(land, times, side="right") - 1, 0, len(land) - 1)
@@ -426,7 +481,7 @@ def foot_trajectory(sk: Skeleton, cfg: MotionConfig, stances: FootStances, times
     toe_ph = np.isfinite(lift[ks]) & (u_t > 0.0)
     pitch = np.zeros(len(ts))
     pitch[heel_ph] = -psi_hs * (1.0 - smoothstep(u_h[heel_ph]))
-    pitch[toe_ph] = psi_to * smoothstep(u_t[toe_ph])
+    pitch[toe_ph] = psi_to * u_t[toe_ph] ** 2         # the heel rises faster and faster into toe-off
     piv = np.where(toe_ph[:, None], toep[:len(ts)], heel[:len(ts)])
     a_s, R_s = _pivot_pose(pos[ks], yaw[ks], pitch, piv)
     ankle[in_stance], foot_R[in_stance] = a_s, R_s
@@ -442,12 +497,17 @@ def foot_trajectory(sk: Skeleton, cfg: MotionConfig, stances: FootStances, times
         u = np.clip((tw - lift[kw]) / (land[kn] - lift[kw]), 0.0, 1.0)
         a0, R0 = _pivot_pose(pos[kw], yaw[kw], np.full(len(tw), psi_to), toep[:len(tw)])
         a1, R1 = _pivot_pose(pos[kn], yaw[kn], np.full(len(tw), -psi_hs), heel[:len(tw)])
-        m = swing_profile(u)
+        m = swing_profile(u, stances.shape[kn])
         s0, s1, l0, l1 = xs[kw], xs[kn], lats[kw], lats[kn]
         sm = s0 + (s1 - s0) * m
         # the foot turns with the path it follows (blended into its stance yaws)
         yw = path.heading(sm) + (1.0 - m) * wrap(yaw[kw] - path.heading(s0)) + m * wrap(yaw[kn] - path.heading(s1))
-        pw = psi_to * (1.0 - smoothstep(u / 0.45)) - psi_hs * smoothstep((u - 0.45) / 0.55)
+        # the foot pitch goes on rising through toe-off at its toe-rocker rate, then the
+        # ankle stays near neutral: the foot follows the shank (toes down while the knee
+        # is bent, level as it extends) and lifts its toes for heel strike
+        rate = 2.0 * psi_to * (land[kn] - lift[kw]) / np.maximum(tr[kw], 1e-3)     # d pitch / du at toe-off
+        bump = u * (1.0 - np.minimum(u, PITCH_CARRY) / PITCH_CARRY) ** 2
+        pw = swing_pitch(u, psi_to, psi_hs) + np.minimum(rate, PITCH_OVERSHOOT / (PITCH_CARRY * 4.0 / 27.0)) * bump
         Rf = rot_z(yw) @ rot_y(pw)
         # the foot joint (the fastest point of the leg) moves along the path on the
         # swing profile, blended into its toe-off and heel-strike positions; the
@@ -464,6 +524,14 @@ def foot_trajectory(sk: Skeleton, cfg: MotionConfig, stances: FootStances, times
         toe[sw] = -psi_to * (1.0 - smoothstep(u / 0.3))
         swing_u[sw], swing_k[sw] = u, kw
     return FootMotion(ankle, foot_R, toe, swing_u, swing_k, in_stance)
+
+
+def swing_pitch(u: np.ndarray, psi_to: float, psi_hs: float) -> np.ndarray:
+    """(N,) rad, foot pitch (heel up +) over the swing ``u (N,)``: ``psi_to`` at toe-off, toes
+    down while the knee is bent, level by late swing, ``-psi_hs`` at heel strike."""
+    keys_u = np.array([0.0, 0.35, 0.5, 0.7, 0.85, 1.0])
+    keys_p = np.array([psi_to, 0.35 * psi_to, 0.15 * psi_to, 0.0, -psi_hs, -psi_hs])
+    return PchipInterpolator(keys_u, keys_p)(np.clip(u, 0.0, 1.0))
 
 
 def pelvis_below(z_nom: np.ndarray, feasible: np.ndarray, width: int = 5,
@@ -516,7 +584,7 @@ class PelvisPath:
 
     s: np.ndarray       # (F,) arc length along the path
     xy: np.ndarray      # (F, 2) world position, swaying towards the stance foot
-    z_nom: np.ndarray   # (F,) nominal height: floor + standing height - crouch + bob
+    z_nom: np.ndarray   # (F,) highest height: floor + standing height (+ straighter legs while walking)
     R: np.ndarray       # (F, 3, 3) world orientation (yaw + axial rotation, obliquity, tilt)
     yaw: np.ndarray     # (F,) heading, smoothed in time
     rot: np.ndarray     # (F,) rad, axial rotation (left +)
@@ -534,11 +602,11 @@ class WalkLabels:
 
 
 def plan_walk(sk: Skeleton, cfg: MotionConfig, start: Stand, curve: PathCurve, speed: float,
-              end_yaw: float | None, first_foot: int, floor_fn=None) -> WalkPlan:
+              end_yaw: float | None, first_foot: int, floor_fn=None, style: GaitStyle | None = None) -> WalkPlan:
     """Stage 1: heading profile, footsteps (:func:`plan_footsteps`) and the frame clock."""
     heading = heading_profile(curve, start.yaw, end_yaw)
     speed = min(float(speed), max_speed(cfg))
-    fs = plan_footsteps(sk, cfg, curve, heading, speed, first_foot, floor_fn, start.feet)
+    fs = plan_footsteps(sk, cfg, curve, heading, speed, first_foot, floor_fn, start.feet, style)
     ds = 2.0 * double_support(cfg, speed) * fs.tau                   # (n+1,)
     T_end = fs.T[-1] + SETTLE
     F = int(np.ceil(T_end * FPS))
@@ -554,18 +622,28 @@ def foot_stances(plan: WalkPlan, start: Stand, side: int) -> FootStances:
     first_lift = (fs.T[steps[0] - 1] + ds[steps[0]]) if steps else np.inf
     rel = start.feet[side, :2] - plan.curve.at(np.array([0.0]))[0]
     lat0 = float(-np.sin(h0) * rel[0] + np.cos(h0) * rel[1])          # the start foot beside the path
+    def heel_off(nxt):                 # terminal stance: HEEL_OFF of a step before the other foot strikes
+        return fs.T[nxt - 1] - HEEL_OFF * fs.tau[nxt - 1] if nxt > 1 else fs.T[0] + ds[nxt] - 0.45 * fs.tau[nxt]
     rows = [(-np.inf, first_lift, start.feet[side], start.feet_yaw[side], 0.0,
-             fs.tau[steps[0]] if steps else 1.0, 0.0, lat0)]
+             fs.tau[steps[0]] if steps else 1.0, 0.0, lat0, 0.0, heel_off(steps[0]) if steps else np.inf)]
     for a, i in enumerate(steps):
         nxt = steps[a + 1] if a + 1 < len(steps) else None
         lift = fs.T[nxt - 1] + ds[nxt] if nxt is not None else np.inf
         rows.append((fs.T[i], lift, fs.pos[i], fs.yaw[i], fs.tau[i],
-                     fs.tau[nxt] if nxt is not None else 1.0, fs.x[i], fs.lat[i]))
-    land, lift, pos, yaw, tau_land, tau_lift, x, lat = (np.array(col) for col in zip(*rows))
-    return FootStances(land, lift, pos, yaw, tau_land, tau_lift, x, lat)
+                     fs.tau[nxt] if nxt is not None else 1.0, fs.x[i], fs.lat[i], fs.shape[i],
+                     heel_off(nxt) if nxt is not None else np.inf))
+    land, lift, pos, yaw, tau_land, tau_lift, x, lat, shape, off = (np.array(col) for col in zip(*rows))
+    return FootStances(land=land, lift=lift, pos=pos, yaw=yaw, tau_land=tau_land, tau_lift=tau_lift,
+                       heel_off=off, x=x, lat=lat, shape=shape)
 
 
-def pelvis_path(sk: Skeleton, cfg: MotionConfig, plan: WalkPlan) -> PelvisPath:
+def sway_amplitude(cfg: MotionConfig, speed: float, style: GaitStyle | None = None) -> float:
+    """m, lateral pelvis sway amplitude at ``speed``: ``pelvis_sway`` at 1.3 m/s, more when slower."""
+    scale = 1.0 if style is None else style.sway_scale
+    return cfg.pelvis_sway * scale * (1.3 / max(float(speed), 0.5)) ** cfg.pelvis_sway_exponent
+
+
+def pelvis_path(sk: Skeleton, cfg: MotionConfig, plan: WalkPlan, style: GaitStyle | None = None) -> PelvisPath:
     """Stage 3: the pelvis keyframed on the step events (see the module doc, 4.)."""
     fs, ds, n, times, curve = plan.steps, plan.ds, plan.n, plan.times, plan.curve
     L, T_end, F = curve.length, plan.T_end, len(plan.times)
@@ -579,10 +657,8 @@ def pelvis_path(sk: Skeleton, cfg: MotionConfig, plan: WalkPlan) -> PelvisPath:
     r = fs.ramp[1:]
     edge_t = [0.0, fs.T[0], fs.T[n], T_end]
     zeros4 = [0.0] * 4
-    sway, _ = _keys(times, edge_t + list(mid), zeros4 + list(cfg.pelvis_sway * stance_side * r))
+    sway, _ = _keys(times, edge_t + list(mid), zeros4 + list(sway_amplitude(cfg, plan.speed, style) * stance_side * r))
     strikes = np.array([fs.T[i] for i in range(1, n)])       # (n-1,)
-    bob, _ = _keys(times, edge_t + list(mid) + list(strikes),
-                   zeros4 + list(cfg.pelvis_bob * r) + list(-cfg.pelvis_bob * r[:-1]))
     obl, _ = _keys(times, edge_t + list(mid),
                    zeros4 + list(np.deg2rad(cfg.pelvis_obliquity_deg) * stance_side * r))
     rot, _ = _keys(times, edge_t + list(strikes),
@@ -598,33 +674,82 @@ def pelvis_path(sk: Skeleton, cfg: MotionConfig, plan: WalkPlan) -> PelvisPath:
     xy = np.empty((F, 2))
     xy[:, 0] = p[:, 0] - sn * sway
     xy[:, 1] = p[:, 1] + c * sway
-    z_nom = curve.floor(s_t) + standing_height(sk, cfg) - WALK_CROUCH * np.minimum(amp, 1.0) + bob
+    # walking, the legs straighten beyond the standing knee (knee_stand_deg) when they can
+    u1, u2 = sk.rest[KNEES[0]] - sk.rest[HIPS[0]], sk.rest[ANKLES[0]] - sk.rest[KNEES[0]]
+    rise = (distance_for_line_angle(u1, u2, np.array([WALK_KNEE]))[0]
+            - distance_for_knee_angle(u1, u2, np.array([np.deg2rad(cfg.knee_stand_deg)]))[0])
+    z_nom = curve.floor(s_t) + standing_height(sk, cfg) + rise * smoothstep(amp / 0.3)
     return PelvisPath(s_t, xy, z_nom, R, yaw, rot, amp)
 
 
-def pelvis_height(sk: Skeleton, pelvis: PelvisPath, feet: tuple[FootMotion, FootMotion]) -> np.ndarray:
-    """Stage 4: (F,) pelvis height, lowered (:func:`pelvis_below`) where a leg cannot reach its foot.
+def stance_knee_profile(cfg: MotionConfig, w: np.ndarray) -> np.ndarray:
+    """(N,) rad, planned knee line angle of the leading stance leg over ``w (N,)`` in [0, 1]:
+    the share of the step from its own heel strike (0 % of its cycle) to the other
+    foot's (50 %): ``knee_heel_strike_deg``, the loading-response peak
+    ``knee_loading_deg`` at ``knee_loading_at``, ``knee_midstance_deg`` at 35 %
+    (``MIDSTANCE``; later the leg is only kept within reach while its heel rises)."""
+    keys_w = np.array([0.0, 2.0 * cfg.knee_loading_at, MIDSTANCE])
+    keys_k = np.deg2rad([cfg.knee_heel_strike_deg, cfg.knee_loading_deg, cfg.knee_midstance_deg])
+    return PchipInterpolator(keys_w, keys_k)(np.clip(w, 0.0, MIDSTANCE))
 
-    A foot on the ground, or reaching for it in late swing (the knee
-    extends), holds the pelvis down to where its leg, knee bent
-    ``MIN_KNEE_STANCE``, reaches the ankle; in early swing the knee flexes
-    and lifts the foot to its leg instead (:func:`swing_ankles`).
+
+def leading_share(plan: WalkPlan, side: int) -> np.ndarray:
+    """(F,) share of the current step since foot ``side`` struck (NaN where the other foot
+    struck last, before the first step and after the closing step's strike)."""
+    fs, n, times = plan.steps, plan.n, plan.times
+    i = np.searchsorted(fs.T[1:n], times, side="right")       # (F,) strikes of steps 1..n-1 so far
+    ok = (i >= 1) & (i <= n - 1)
+    i = np.clip(i, 1, n - 1)
+    w = (times - fs.T[i]) / (fs.T[i + 1] - fs.T[i])
+    return np.where(ok & (fs.foot[i] == side), w, np.nan)
+
+
+def preswing_share(plan: WalkPlan, side: int) -> np.ndarray:
+    """(F,) share of the pre-swing of foot ``side`` done (from the other foot's heel strike to
+    its own toe-off), NaN outside it."""
+    fs, times = plan.steps, plan.times
+    i = np.clip(np.searchsorted(fs.T, times, side="right"), 1, plan.n)   # (F,) the step under way
+    w = (times - fs.T[i - 1]) / np.maximum(plan.ds[i], 1e-6)
+    return np.where((fs.foot[i] == side) & (times >= fs.T[i - 1]) & (w < 1.0), w, np.nan)
+
+
+def pelvis_height(sk: Skeleton, cfg: MotionConfig, plan: WalkPlan, pelvis: PelvisPath,
+                  feet: tuple[FootMotion, FootMotion]) -> np.ndarray:
+    """Stage 4: (F,) pelvis height, held by the legs.
+
+    The leg of the last heel strike holds the pelvis where its knee has the
+    flexion of :func:`stance_knee_profile` (nearly straight at heel strike,
+    the loading-response wave, straight at mid-stance), so the pelvis is low
+    in double support and high in mid-stance.  Every other foot on the ground,
+    or reaching for it in late swing, keeps the pelvis within reach of it
+    (knee bent at least ``MIN_KNEE_STANCE``, and in pre-swing, from the other
+    heel strike to toe-off, increasingly up to ``knee_preswing_deg``).  Never above standing height
+    (``pelvis.z_nom``); smoothed, then clipped to the reach again.
     """
-    feasible = np.full(len(pelvis.z_nom), np.inf)             # (F,)
+    profile = np.full(len(pelvis.z_nom), np.inf)               # (F,)
+    reach = np.full(len(pelvis.z_nom), np.inf)
     for f in (0, 1):
-        d_max = distance_for_knee_angle(sk.rest[KNEES[f]] - sk.rest[HIPS[f]],
-                                        sk.rest[ANKLES[f]] - sk.rest[KNEES[f]],
-                                        np.array([MIN_KNEE_STANCE]))[0]
+        u1, u2 = sk.rest[KNEES[f]] - sk.rest[HIPS[f]], sk.rest[ANKLES[f]] - sk.rest[KNEES[f]]
         o = np.einsum("tij,j->ti", pelvis.R, sk.rest[HIPS[f]])   # (F, 3) hip offset, world
-        hxy = pelvis.xy + o[:, :2] - feet[f].ankle[:, :2]          # (F, 2) hip over the ankle
-        rad = np.sqrt(np.maximum(d_max ** 2 - np.sum(hxy ** 2, -1), 1e-6))
+        horiz2 = np.sum((pelvis.xy + o[:, :2] - feet[f].ankle[:, :2]) ** 2, -1)   # (F,) hip over the ankle
+
+        def height(knee):
+            d = distance_for_line_angle(u1, u2, knee)
+            return feet[f].ankle[:, 2] - o[:, 2] + np.sqrt(np.maximum(d ** 2 - horiz2, 1e-6))
         holds = feet[f].contact | (np.nan_to_num(feet[f].swing_u, nan=0.0) > LATE_SWING)
-        feasible = np.minimum(feasible, np.where(holds, feet[f].ankle[:, 2] - o[:, 2] + rad, np.inf))
-    return pelvis_below(pelvis.z_nom, feasible)
+        # in pre-swing the trailing knee bends on into toe-off (it never re-extends)
+        pre = np.nan_to_num(preswing_share(plan, f), nan=0.0)
+        k_min = MIN_KNEE_STANCE + (np.deg2rad(cfg.knee_preswing_deg) - MIN_KNEE_STANCE) * smoothstep(pre)
+        reach = np.minimum(reach, np.where(holds, height(k_min), np.inf))
+        w = leading_share(plan, f)
+        lead = feet[f].contact & np.isfinite(w) & (w <= MIDSTANCE)
+        profile = np.minimum(profile, np.where(lead, height(stance_knee_profile(cfg, np.nan_to_num(w))), np.inf))
+    z = np.minimum(np.minimum(profile, reach), pelvis.z_nom)
+    return np.minimum(np.minimum(gaussian_filter1d(z, 1.5, mode="nearest"), reach), pelvis.z_nom)
 
 
 def swing_ankles(sk: Skeleton, cfg: MotionConfig, plan: WalkPlan, pelvis: PelvisPath, t: np.ndarray,
-                 feet: tuple[FootMotion, FootMotion], floor_fn=None) -> np.ndarray:
+                 feet: tuple[FootMotion, FootMotion], floor_fn=None, style: GaitStyle | None = None) -> np.ndarray:
     """Stage 5: (F, 2, 3) ankles with the swinging feet lifted.
 
     The swing knee follows a flexion curve from its toe-off angle up to
@@ -633,11 +758,13 @@ def swing_ankles(sk: Skeleton, cfg: MotionConfig, plan: WalkPlan, pelvis: Pelvis
     at ``t (F, 3)`` puts it, then further where the heel, toe, toe tip or
     points just ahead of / behind the foot would come closer than
     ``foot_clearance`` to the floor (``floor_fn``, else the path's height).
+    ``style``: the walker's left/right knee-peak difference.
     """
     ankle = np.stack([feet[0].ankle, feet[1].ankle], axis=1)   # (F, 2, 3)
-    k_pk = np.deg2rad(cfg.knee_swing_peak_deg)
+    asym = 0.0 if style is None else style.knee_peak_asymmetry_deg
     up = cfg.swing_peak_at
     for f in (0, 1):
+        k_pk = np.deg2rad(cfg.knee_swing_peak_deg + SIDE[f] * asym)
         su, sid = feet[f].swing_u, feet[f].swing_k
         sw = sid >= 0
         if not sw.any():
@@ -655,7 +782,7 @@ def swing_ankles(sk: Skeleton, cfg: MotionConfig, plan: WalkPlan, pelvis: Pelvis
         k1 = np.repeat(k_base[last], np.diff(np.concatenate([np.flatnonzero(first), [len(ids)]])))
         u = su[sw]
         k_want = np.where(u < up, k0 + (k_pk - k0) * smoothstep(u / up),
-                          k_pk + (k1 - k_pk) * smoothstep((u - up) / (1.0 - up)))
+                          k_pk + (k1 - k_pk) * smoothstep((u - up) / (KNEE_EXTENDED_AT - up)))
         k_want = np.maximum(k_want, k_base)
         d_want = distance_for_knee_angle(u1, u2, k_want)
         ok = d_want ** 2 > horiz2 + 1e-4
@@ -672,7 +799,8 @@ def swing_ankles(sk: Skeleton, cfg: MotionConfig, plan: WalkPlan, pelvis: Pelvis
             floor = np.where(np.isfinite(under), np.maximum(under, floor), floor)
         gap = (wpts[..., 2] - floor).min(1)                                      # (S,)
         win = smoothstep(u / 0.15) * smoothstep((1.0 - u) / 0.15)
-        a[:, 2] += gaussian_filter1d(np.maximum(cfg.foot_clearance - gap, 0.0) * win, 1.0)
+        fade = smoothstep((1.0 - u) / CLEARANCE_FADE) ** 2      # (S,) a near-straight leg: 7 mm = 15 deg of knee
+        a[:, 2] += gaussian_filter1d(np.maximum(cfg.foot_clearance - gap, 0.0) * win, 1.0) * fade
         ankle[sw, f] = a
     return ankle
 
@@ -738,7 +866,8 @@ def end_stand(plan: WalkPlan) -> Stand:
 
 def walk_track(sk: Skeleton, cfg: MotionConfig, start: Stand, path_xy: np.ndarray,
                path_z: np.ndarray, speed: float, end_yaw: float | None = None,
-               first_foot: int = 0, floor_fn=None, clearance_fn=None) -> tuple[Track, Stand]:
+               first_foot: int = 0, floor_fn=None, clearance_fn=None,
+               style: GaitStyle | None = None) -> tuple[Track, Stand]:
     """Walk from ``start`` along ``path_xy (P, 2)`` (floor heights ``path_z (P,)``).
 
     The path should start at the pelvis of ``start``.  Returns the track
@@ -748,21 +877,23 @@ def walk_track(sk: Skeleton, cfg: MotionConfig, start: Stand, path_xy: np.ndarra
     the path's height), used for the footprints and the swing-foot clearance
     over steps.  ``clearance_fn`` maps xy points (N, 2) to the free distance
     around them (m); in passages narrower than a swinging arm the arm swing
-    is damped.  The stages: :func:`plan_walk`, :func:`foot_stances` and
+    is damped.  ``style``: the walker's :class:`~demos_ros.core.procedural.style.GaitStyle`
+    (default: the neutral walker).  The stages: :func:`plan_walk`, :func:`foot_stances` and
     :func:`foot_trajectory`, :func:`pelvis_path`, :func:`pelvis_height`,
     :func:`swing_ankles`, :func:`walk_labels`, :func:`arm_swing`.
     """
     curve = PathCurve(path_xy, path_z)
     if curve.length < 0.05:
         raise WalkError(f"walk: the path is only {curve.length:.3f} m long; stand or turn instead")
-    plan = plan_walk(sk, cfg, start, curve, speed, end_yaw, first_foot, floor_fn)
+    plan = plan_walk(sk, cfg, start, curve, speed, end_yaw, first_foot, floor_fn, style)
     feet = tuple(foot_trajectory(sk, cfg, foot_stances(plan, start, f), plan.times, f,
                                  FootJointPath(sk, curve, plan.heading, f)) for f in (0, 1))
-    pelvis = pelvis_path(sk, cfg, plan)
-    t = np.concatenate([pelvis.xy, pelvis_height(sk, pelvis, feet)[:, None]], axis=1)   # (F, 3)
-    ankle = swing_ankles(sk, cfg, plan, pelvis, t, feet, floor_fn)                       # (F, 2, 3)
+    pelvis = pelvis_path(sk, cfg, plan, style)
+    t = np.concatenate([pelvis.xy, pelvis_height(sk, cfg, plan, pelvis, feet)[:, None]], axis=1)   # (F, 3)
+    ankle = swing_ankles(sk, cfg, plan, pelvis, t, feet, floor_fn, style)               # (F, 2, 3)
     labels = walk_labels(plan, feet)
-    local = arm_swing(cfg, pelvis, labels.cycles, t, clearance_fn)
+    arm_cfg = cfg if style is None else replace(cfg, arm_swing_deg=cfg.arm_swing_deg * style.arm_swing_scale)
+    local = arm_swing(arm_cfg, pelvis, labels.cycles, t, clearance_fn)
     foot_R = np.stack([feet[0].foot_R, feet[1].foot_R], axis=1)                         # (F, 2, 3, 3)
     F = len(t)
     pole = np.stack([np.stack([np.cos(y), np.sin(y), np.zeros(F)], -1)
