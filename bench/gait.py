@@ -11,7 +11,7 @@ worst value to it.  ``--before PATH``: also compare with the JSON of an earlier
 run (e.g. of the generator before a change).
 
     .venv/bin/python bench/gait.py [--speeds 0.8,1.0,1.2,1.4,1.6] [--betas 0,2,-2]
-                                   [--length 16] [--no-baseline] [--before old.json] [--json out.json]
+                                   [--length 24] [--no-baseline] [--before old.json] [--json out.json]
 """
 from __future__ import annotations
 
@@ -115,7 +115,7 @@ def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--speeds", default="0.8,1.0,1.2,1.4,1.6")
     ap.add_argument("--betas", default="0,2,-2", help="values of the first shape coefficient")
-    ap.add_argument("--length", type=float, default=16.0, help="m, straight path length")
+    ap.add_argument("--length", type=float, default=24.0, help="m, straight path length")
     ap.add_argument("--seed", type=int, default=0)
     ap.add_argument("--no-baseline", action="store_true")
     ap.add_argument("--before", default=None, help="JSON of an earlier run to compare with")

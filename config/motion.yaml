@@ -37,11 +37,11 @@ motion:
   knee_loading_deg: 16.0       # loading-response peak of the stance knee ...
   knee_loading_at: 0.11        # ... at this share of the gait cycle
   knee_midstance_deg: 4.0      # stance knee at mid-stance
-  knee_preswing_deg: 15.0      # the trailing knee bent at least this much at toe-off (no re-extension)
+  knee_preswing_deg: 25.0      # the trailing knee bent at least this much at toe-off (no re-extension)
   pelvis_sway_exponent: 0.7    # sway x (1.3 m/s / v) ** this
   style_stride_scale: [0.94, 1.06]        # per motion: step length and duration x this, same speed
   style_arm_swing_scale: [0.75, 1.25]     # per motion: x shoulder swing
   style_sway_scale: [0.75, 1.25]          # per motion: x pelvis sway
   style_step_time_asymmetry: [0.0, 0.02]  # per motion: |left/right step-time asymmetry|
   style_knee_peak_asymmetry_deg: [0.0, 1.5]   # per motion: |left/right swing knee peak difference| / 2
-  style_step_time_noise: [0.028, 0.042]   # per motion: CV of step durations (stride CV ≈ this / sqrt 2)
+  style_step_time_noise: [0.035, 0.05]    # per motion: CV of step durations (stride CV ≈ this / sqrt 2)

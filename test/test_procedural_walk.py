@@ -11,9 +11,11 @@ from demos_ros.core.procedural.config import MotionConfig
 from demos_ros.core.procedural.ik import distance_for_line_angle
 from demos_ros.core.procedural.skeleton import ANKLES, HIPS, KNEES, L_ANKLE, R_ANKLE, Skeleton
 from demos_ros.core.procedural.stand import stand_at
+from demos_ros.core.procedural.style import GaitStyle
 from demos_ros.core.procedural.walk import (
-    MIN_KNEE_STANCE, PREP, SIDE, SWING_PEAK_FACTOR, PathCurve, WalkError, heading_profile,
-    pelvis_below, plan_footsteps, swing_profile, walk_track,
+    MIDSTANCE, MIN_KNEE_STANCE, PREP, SIDE, SWING_PEAK_FACTOR, PathCurve, WalkError, heading_profile,
+    pelvis_below, plan_footsteps, shape_for_peak, stance_knee_profile, sway_amplitude, swing_peak_factor,
+    swing_profile, walk_track,
 )
 
 torch.set_num_threads(1)
@@ -216,3 +218,58 @@ def test_a_path_with_mismatched_heights_is_rejected():
     xy, _ = straight()
     with pytest.raises(WalkError, match="heights"):
         PathCurve(xy, np.zeros(3))
+
+
+# ----------------------------------------------------------------- swing shape, speed, style
+@pytest.mark.parametrize("shape", [0.0, 0.5, 1.0])
+def test_front_loaded_swing_covers_the_step_and_peaks_at_its_factor(shape):
+    u = np.linspace(0.0, 1.0, 20001)
+    m = swing_profile(u, shape)
+    v = np.gradient(m, u)
+    assert m[0] == 0.0 and m[-1] == 1.0 and np.all(np.diff(m) >= 0)
+    assert v[0] < 0.01 and v[-1] < 0.01
+    assert v.max() == pytest.approx(float(swing_peak_factor(shape)), rel=1e-3)
+    if shape > 0:
+        assert swing_profile(np.array([0.75]), shape)[0] > swing_profile(np.array([0.75]), 0.0)[0]
+
+
+def test_shape_for_peak_is_the_most_front_loaded_shape_under_a_peak_factor():
+    f = np.array([1.0, SWING_PEAK_FACTOR, 1.25, 1.3, 3.0])
+    q = shape_for_peak(f)
+    assert q[0] == 0.0 and q[1] == pytest.approx(0.0, abs=1e-9) and q[-1] == 1.0
+    np.testing.assert_allclose(swing_peak_factor(q[2:4]), f[2:4], rtol=1e-9)
+
+
+def test_steady_steps_walk_at_the_requested_speed(sk):
+    _, fs = plan(sk, *straight(10.3, 104))                   # a length that does not fit whole steps
+    n = len(fs.T) - 1
+    ell, tau = np.diff(fs.x)[: n - 1], fs.tau[1:n]
+    mid = slice(CFG.accel_steps + 1, -CFG.accel_steps - 1)
+    np.testing.assert_allclose(ell[mid] / tau[mid], SPEED, rtol=1e-9)
+
+
+def test_a_styled_walker_varies_its_steps_and_favours_one_leg(sk):
+    xy, z = straight(20.0, 201)
+    curve = PathCurve(xy, z)
+    heading = heading_profile(curve, 0.0, None)
+    style = GaitStyle(step_time_asymmetry=0.02, step_time_noise=0.03, noise_seed=1)
+    fs = plan_footsteps(sk, CFG, curve, heading, SPEED, 0, style=style)
+    base = plan_footsteps(sk, CFG, curve, heading, SPEED, 0)
+    mid = np.arange(CFG.accel_steps + 2, len(fs.T) - CFG.accel_steps - 2)
+    r = fs.tau[mid] / base.tau[mid]
+    assert 0.015 < np.std(r) < 0.05                           # stride-to-stride variation
+    left, right = r[fs.foot[mid] == 0], r[fs.foot[mid] == 1]
+    assert left.mean() > right.mean()                        # left steps take longer
+
+
+def test_stance_knee_profile_passes_through_its_keys():
+    k = np.rad2deg(stance_knee_profile(CFG, np.array([0.0, 2 * CFG.knee_loading_at, MIDSTANCE, 0.9])))
+    np.testing.assert_allclose(k[:3], [CFG.knee_heel_strike_deg, CFG.knee_loading_deg, CFG.knee_midstance_deg])
+    assert k[3] == pytest.approx(CFG.knee_midstance_deg)
+
+
+def test_slow_walkers_sway_more():
+    a = [sway_amplitude(CFG, v) for v in (0.8, 1.3, 1.6)]
+    assert a[1] == pytest.approx(CFG.pelvis_sway)
+    assert a[0] > a[1] > a[2]
+    assert sway_amplitude(CFG, 1.3, GaitStyle(sway_scale=1.2)) == pytest.approx(1.2 * CFG.pelvis_sway)

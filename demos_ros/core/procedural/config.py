@@ -106,7 +106,7 @@ class MotionConfig:
     knee_midstance_deg: float = 4.0
     # deg, the trailing knee is bent at least this much at toe-off (pre-swing; with the heel
     # rise it reaches ≈ 35-40 deg): the knee never re-extends before toe-off
-    knee_preswing_deg: float = 15.0
+    knee_preswing_deg: float = 25.0
     # the sway amplitude scales with (1.3 m/s / v) ** this: slow walkers sway more
     # (mediolateral excursion ≈ 7 cm at 0.7 m/s, ≈ 4 cm at 1.6 m/s peak to peak)
     pelvis_sway_exponent: float = 0.7
@@ -121,8 +121,9 @@ class MotionConfig:
     style_step_time_asymmetry: tuple[float, float] = (0.0, 0.02)
     # deg, |left/right difference of the swing knee peak| / 2
     style_knee_peak_asymmetry_deg: tuple[float, float] = (0.0, 1.5)
-    # CV of single step durations (stride-time CV ≈ this / sqrt(2): 2-3 % in healthy adults)
-    style_step_time_noise: tuple[float, float] = (0.028, 0.042)
+    # CV of single step durations (stride-time CV ≈ this / sqrt(2): 2-3 % in healthy adults,
+    # measured 1.5-4 % over a few strides)
+    style_step_time_noise: tuple[float, float] = (0.035, 0.05)
 
     def __post_init__(self) -> None:
         check_range("motion.speed_range", self.speed_range, 0.1)

@@ -80,11 +80,13 @@ LATE_SWING = 0.6                # share of the swing after which the swinging le
 SWING_RAMP = 0.12               # share of the swing spent accelerating (and decelerating) the foot at the cap
 SWING_RISE_MAX = 0.2            # ... its acceleration share where the joint-step cap leaves room
 SWING_DECAY_MAX = 0.4           # ... and its deceleration share (the foot is nearly there by late swing)
+STEP_CAP_MARGIN = 0.97          # a step is slowed when its foot joint would pass this share of max_joint_step
+                                # (the hands and knees, swinging round a tight turn, move nearly as fast)
 SHAPE_MARGIN = 0.8              # a front-loaded swing keeps its foot joint under this share of max_joint_step
                                 # (the knee, swinging round a turn, then moves nearly as fast as the foot)
 KNEE_EXTENDED_AT = 0.9          # share of the swing by which the swing knee has re-extended
 MIDSTANCE = 0.7                 # share of a step (own heel strike to the other's) at mid-stance (35 % of the cycle)
-HEEL_OFF = 0.3                  # the heel rises this share of a step before the other heel strikes (terminal stance)
+HEEL_OFF = 0.4                  # the heel rises this share of a step before the other heel strikes (terminal stance)
 PITCH_CARRY = 0.3               # share of the swing over which the toe-off pitch rate dies out
 PITCH_OVERSHOOT = np.deg2rad(5.0)   # the foot pitches at most this much beyond toe_off_pitch_deg after toe-off
 CLEARANCE_FADE = 0.4            # the heel comes down to the floor over this last share of the swing
@@ -329,7 +331,7 @@ def plan_footsteps(sk: Skeleton, cfg: MotionConfig, curve: PathCurve, heading, s
         i = np.flatnonzero(foot[1:] == f) + 1
         travel[i] = FootJointPath(sk, curve, heading, f).peak_length(x_from[i], x[i], lat_from[i], lat[i])
     swing_share = 1.0 - 2.0 * double_support(cfg, speed)
-    tau = np.maximum(tau, travel * SWING_PEAK_FACTOR / (swing_share * cfg.max_joint_step * FPS))
+    tau = np.maximum(tau, travel * SWING_PEAK_FACTOR / (swing_share * STEP_CAP_MARGIN * cfg.max_joint_step * FPS))
     # the swing is as front-loaded as SHAPE_MARGIN of the cap allows (shape 0 near the cap)
     shape = shape_for_peak(SHAPE_MARGIN * swing_share * tau * cfg.max_joint_step * FPS / np.maximum(travel, 1e-9))
     T = PREP + np.cumsum(tau)                                 # (n+1,), T[0] = PREP
