@@ -25,23 +25,30 @@ function per part below; the stages pass typed results (:class:`WalkPlan`,
    per stride).
 3. **Feet** (:func:`foot_stances`, :func:`foot_trajectory`,
    :func:`swing_ankles`).  In stance a foot is fixed on its footprint; it
-   rolls over the heel after heel strike and over the toes before toe-off
-   (the pivot points stay on the floor, the toes stay flat), so stance feet
-   do not slide.  In swing the foot joint follows the path (beside it, as
-   its footprints do; in a turn it goes round the corner instead of cutting
-   it) with a smooth trapezoidal speed (:func:`swing_profile`: flat top, so
-   its peak speed is only ``SWING_PEAK_FACTOR`` above the mean) from its
-   toe-off to its heel-strike position while the foot pitches back; the
-   ankle follows, lifted by a bump sized so that the knee reaches
-   ``knee_swing_peak_deg`` early in swing, and raised further where the toe
-   or heel would come closer than ``foot_clearance`` to the floor.
+   rolls over the heel after heel strike and over the toes from terminal
+   stance (``HEEL_OFF``) into toe-off, faster and faster (the pivot points
+   stay on the floor, the toes stay flat), so stance feet do not slide.  In
+   swing the foot joint follows the path (beside it, as its footprints do;
+   in a turn it goes round the corner instead of cutting it) with a smooth
+   speed profile (:func:`swing_profile`: front-loaded where the joint-step
+   cap leaves room, so the foot is nearly there in late swing and the leg
+   reaches forward before landing; flat-topped at the cap) from its
+   toe-off to its heel-strike position; the foot pitch runs on through
+   toe-off, follows the shank (toes down) while the knee is bent and lifts
+   the toes for heel strike (:func:`swing_pitch`); the ankle follows,
+   lifted so that the knee reaches ``knee_swing_peak_deg`` early in swing,
+   and raised further where the toe or heel would come closer than
+   ``foot_clearance`` to the floor (less and less as it lands).
 4. **Pelvis** (:func:`pelvis_path`, :func:`pelvis_height`).  Arc length of
-   the pelvis interpolated (monotone cubic) through the midpoints of the
-   feet at heel strikes; lateral sway towards the stance foot, vertical bob
-   (high in single support), obliquity and axial rotation as keyframes of
-   the step events; yaw = heading smoothed in time.  The height is then
-   lowered where a leg could not reach its foot (stance knee kept >= 4
-   deg), with a filter that never raises it (:func:`pelvis_below`).
+   the pelvis interpolated (monotone cubic) through the points
+   ``PELVIS_LEAD`` of the way from the trailing to the leading foot at heel
+   strikes; lateral sway towards the stance foot (more when walking
+   slowly), obliquity and axial rotation as keyframes of the step events;
+   yaw = heading smoothed in time.  The height follows from the legs: the
+   leg of the last heel strike holds it where its knee has the stance
+   profile of :func:`stance_knee_profile`, every other leg on the ground or
+   reaching for it keeps it within reach (the trailing knee bending into
+   toe-off), so the pelvis is high in mid-stance and low in double support.
 5. **Arms** (:func:`arm_swing`) swing against the legs, less in narrow
    passages.
 6. **Legs** are solved by the caller with two-link IK (:mod:`.pose`).
@@ -80,6 +87,7 @@ LATE_SWING = 0.6                # share of the swing after which the swinging le
 SWING_RAMP = 0.12               # share of the swing spent accelerating (and decelerating) the foot at the cap
 SWING_RISE_MAX = 0.2            # ... its acceleration share where the joint-step cap leaves room
 SWING_DECAY_MAX = 0.4           # ... and its deceleration share (the foot is nearly there by late swing)
+PELVIS_LEAD = 0.47              # at a heel strike the pelvis is this share of the step past the trailing foot
 STEP_CAP_MARGIN = 0.97          # a step is slowed when its foot joint would pass this share of max_joint_step
                                 # (the hands and knees, swinging round a tight turn, move nearly as fast)
 SHAPE_MARGIN = 0.8              # a front-loaded swing keeps its foot joint under this share of max_joint_step
@@ -532,7 +540,7 @@ def swing_pitch(u: np.ndarray, psi_to: float, psi_hs: float) -> np.ndarray:
     """(N,) rad, foot pitch (heel up +) over the swing ``u (N,)``: ``psi_to`` at toe-off, toes
     down while the knee is bent, level by late swing, ``-psi_hs`` at heel strike."""
     keys_u = np.array([0.0, 0.35, 0.5, 0.7, 0.85, 1.0])
-    keys_p = np.array([psi_to, 0.35 * psi_to, 0.15 * psi_to, 0.0, -psi_hs, -psi_hs])
+    keys_p = np.array([psi_to, 0.3 * psi_to, 0.12 * psi_to, 0.0, -psi_hs, -psi_hs])
     return PchipInterpolator(keys_u, keys_p)(np.clip(u, 0.0, 1.0))
 
 
@@ -651,7 +659,7 @@ def pelvis_path(sk: Skeleton, cfg: MotionConfig, plan: WalkPlan, style: GaitStyl
     L, T_end, F = curve.length, plan.T_end, len(plan.times)
     x = fs.x
     kt = [0.0, fs.T[0]] + [fs.T[i] for i in range(1, n)] + [fs.T[n], T_end]
-    kv = [0.0, 0.0] + [0.5 * (x[i - 1] + x[i]) for i in range(1, n)] + [L, L]
+    kv = [0.0, 0.0] + [(1.0 - PELVIS_LEAD) * x[i - 1] + PELVIS_LEAD * x[i] for i in range(1, n)] + [L, L]
     s_t, s_f = _keys(times, kt, kv)
     v_t = np.nan_to_num(s_f.derivative()(np.clip(times, kt[0], kt[-1])))     # (F,) m/s
     mid = np.array([fs.T[i - 1] + 0.5 * (ds[i] + fs.tau[i]) for i in range(1, n + 1)])  # (n,) mid-swing
