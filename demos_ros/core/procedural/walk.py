@@ -34,8 +34,8 @@ function per part below; the stages pass typed results (:class:`WalkPlan`,
    cap leaves room, so the foot is nearly there in late swing and the leg
    reaches forward before landing; flat-topped at the cap) from its
    toe-off to its heel-strike position; the foot pitch runs on through
-   toe-off, follows the shank (toes down) while the knee is bent and lifts
-   the toes for heel strike (:func:`swing_pitch`); the ankle follows,
+   toe-off, levels out in mid-swing and lifts the toes for heel strike
+   (:func:`swing_pitch`); the ankle follows,
    lifted so that the knee reaches ``knee_swing_peak_deg`` early in swing,
    and raised further where the toe or heel would come closer than
    ``foot_clearance`` to the floor (less and less as it lands).
@@ -537,10 +537,12 @@ def foot_trajectory(sk: Skeleton, cfg: MotionConfig, stances: FootStances, times
 
 
 def swing_pitch(u: np.ndarray, psi_to: float, psi_hs: float) -> np.ndarray:
-    """(N,) rad, foot pitch (heel up +) over the swing ``u (N,)``: ``psi_to`` at toe-off, toes
-    down while the knee is bent, level by late swing, ``-psi_hs`` at heel strike."""
-    keys_u = np.array([0.0, 0.35, 0.5, 0.7, 0.85, 1.0])
-    keys_p = np.array([psi_to, 0.3 * psi_to, 0.12 * psi_to, 0.0, -psi_hs, -psi_hs])
+    """(N,) rad, foot pitch (heel up +) over the swing ``u (N,)``: ``psi_to`` at toe-off, level
+    by the knee's peak, ``-psi_hs`` from late swing to heel strike.  (Toes pointing down in
+    mid-swing, as a neutral ankle under a bent knee would, make the clearance lift the
+    ankle and swing the knee faster than the joint-step bound allows.)"""
+    keys_u = np.array([0.0, 0.35, 0.7, 0.85, 1.0])
+    keys_p = np.array([psi_to, 0.0, 0.0, -psi_hs, -psi_hs])
     return PchipInterpolator(keys_u, keys_p)(np.clip(u, 0.0, 1.0))
 
 
