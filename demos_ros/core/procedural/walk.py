@@ -541,7 +541,7 @@ def swing_pitch(u: np.ndarray, psi_to: float, psi_hs: float) -> np.ndarray:
     by the knee's peak, ``-psi_hs`` from late swing to heel strike.  (Toes pointing down in
     mid-swing, as a neutral ankle under a bent knee would, make the clearance lift the
     ankle and swing the knee faster than the joint-step bound allows.)"""
-    keys_u = np.array([0.0, 0.35, 0.7, 0.85, 1.0])
+    keys_u = np.array([0.0, 0.4, 0.7, 0.85, 1.0])
     keys_p = np.array([psi_to, 0.0, 0.0, -psi_hs, -psi_hs])
     return PchipInterpolator(keys_u, keys_p)(np.clip(u, 0.0, 1.0))
 
