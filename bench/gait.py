@@ -32,6 +32,7 @@ from demos_ros.core.body.parts import part_vertex_ids  # noqa: E402
 from demos_ros.core.body.sequence import forward_frames  # noqa: E402
 from demos_ros.core.constants import NUM_HAND_PCA  # noqa: E402
 from demos_ros.core.eval.gait import measure_gait  # noqa: E402
+from demos_ros.core.eval.upper_body import upper_body_figures  # noqa: E402
 from demos_ros.core.procedural.config import MotionConfig  # noqa: E402
 from demos_ros.core.procedural.pose import solve_track, to_smplx_body_pose  # noqa: E402
 from demos_ros.core.procedural.skeleton import Skeleton  # noqa: E402
@@ -53,8 +54,12 @@ TARGETS = [
     ("ankle_jerk_p95", None, 900.0, (1.0, 1.4)),
     ("stride_time_cv", 1.5, 4.0, None),
     ("speed_error_pct", -3.0, 3.0, None),
+    # upper body (demos_ros.core.eval.upper_body, the same walks)
+    ("rotation_correlation", None, -1e-9, None),        # pelvis and shoulder line counter-rotate
+    ("elbow_range_deg", 12.0, None, None),
+    ("wrist_swing_m", 0.3, 0.45, (1.2, 1.4)),           # fore-aft wrist swing, norm at 1.3 m/s
 ]
-SHOWN = ["cadence", "stride_length", "stance_pct", "knee_at_90", "ankle_swing_minus_loading", "ankle_range",
+SHOWN = ["shoulder_rotation_deg", "pelvis_rotation_deg", "cadence", "stride_length", "stance_pct", "knee_at_90", "ankle_swing_minus_loading", "ankle_range",
          "hip_flexion_peak", "toe_jerk_p95", "knee_jerk_p95", "knee_peak_lr_diff", "knee_peak_stride_sd", "sway"]
 
 
@@ -80,16 +85,18 @@ def run(model, parts, cfg, speeds, betas, length, seed, styled: bool = True) -> 
     for i, b in enumerate(betas):
         for k, v in enumerate(speeds):
             style = sample_style(cfg, np.random.default_rng([seed, i])) if styled else None   # one walker per shape
-            m = measure_gait(walk_joints(model, parts, cfg, b, v, length, style), 0.0, trim=2).as_dict()
+            joints = walk_joints(model, parts, cfg, b, v, length, style)
+            m = measure_gait(joints, 0.0, trim=2).as_dict()
             m["speed_error_pct"] = 100.0 * (m["speed"] / v - 1.0)
-            rows.append({"beta0": b, "requested": v, **m})
+            upper = {k: val for k, val in upper_body_figures(joints).items() if k not in ("speed", "moving_frames")}
+            rows.append({"beta0": b, "requested": v, **m, **upper})
     return rows
 
 
-def verdict(rows: list[dict]) -> dict:
+def verdict(rows: list[dict], targets=TARGETS) -> dict:
     """measure -> (worst value over the rows it applies to, pass)."""
     out = {}
-    for name, lo, hi, band in TARGETS:
+    for name, lo, hi, band in targets:
         vals = [r[name] for r in rows if band is None or band[0] - 1e-9 <= r["requested"] <= band[1] + 1e-9]
         ok = all((lo is None or x >= lo) and (hi is None or x <= hi) for x in vals)
         worst = min(vals) if hi is None else max(vals) if lo is None else \
@@ -135,7 +142,8 @@ def main(argv=None) -> int:
     if args.before:
         before_rows = json.loads(Path(args.before).read_text())["rows"]
         keep = {(r["beta0"], r["requested"]) for r in rows}
-        before = verdict([r for r in before_rows if (r["beta0"], r["requested"]) in keep])
+        kept = [r for r in before_rows if (r["beta0"], r["requested"]) in keep]
+        before = verdict(kept, [t for t in TARGETS if t[0] in kept[0]] if kept else TARGETS)
     cols = [t[0] for t in TARGETS] + SHOWN
     print("per walk (beta0, requested m/s):")
     print(f"{'measure':28s}" + "".join(f"{r['beta0']:+.0f}/{r['requested']:.1f}".rjust(8) for r in rows))

@@ -19,7 +19,7 @@ motion:
   pelvis_rotation_deg: 4.0     # axial pelvis rotation amplitude
   pelvis_obliquity_deg: 3.0    # pelvic list amplitude
   knee_stand_deg: 6.0          # knee flexion when standing (legs never lock)
-  arm_swing_deg: 20.0          # shoulder flexion amplitude at 1.3 m/s
+  arm_swing_deg: 17.0          # shoulder flexion amplitude at 1.3 m/s
   elbow_flexion_deg: 25.0      # mean elbow flexion while walking
   yaw_smoothing: 0.35          # s, gaussian time constant of the body yaw following the path
   # upper body while walking, turning on the spot, planned-path heading
@@ -56,7 +56,7 @@ motion:
   knee_preswing_deg: 25.0      # the trailing knee bent at least this much at toe-off (no re-extension)
   pelvis_sway_exponent: 0.7    # sway x (1.3 m/s / v) ** this
   style_stride_scale: [0.94, 1.06]        # per motion: step length and duration x this, same speed
-  style_arm_swing_scale: [0.75, 1.25]     # per motion: x shoulder swing
+  style_arm_swing_scale: [0.85, 1.15]     # per motion: x shoulder swing
   style_sway_scale: [0.75, 1.25]          # per motion: x pelvis sway
   style_step_time_asymmetry: [0.0, 0.02]  # per motion: |left/right step-time asymmetry|
   style_knee_peak_asymmetry_deg: [0.0, 1.5]   # per motion: |left/right swing knee peak difference| / 2

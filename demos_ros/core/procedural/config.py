@@ -59,7 +59,7 @@ class MotionConfig:
     # deg, knee flexion of a standing body (the IK never locks the knee)
     knee_stand_deg: float = 6.0
     # deg, shoulder flexion/extension amplitude at 1.3 m/s (15-25 deg)
-    arm_swing_deg: float = 20.0
+    arm_swing_deg: float = 17.0
     # deg, mean elbow flexion while walking (20-40 deg)
     elbow_flexion_deg: float = 25.0
     # s, gaussian time constant with which the body yaw follows the path
@@ -158,7 +158,7 @@ class MotionConfig:
     # step length and duration x this at the same speed (stride within the normal band)
     style_stride_scale: tuple[float, float] = (0.94, 1.06)
     # x the shoulder swing amplitude
-    style_arm_swing_scale: tuple[float, float] = (0.75, 1.25)
+    style_arm_swing_scale: tuple[float, float] = (0.85, 1.15)
     # x the lateral pelvis sway
     style_sway_scale: tuple[float, float] = (0.75, 1.25)
     # |left/right step-time asymmetry| (left steps 1 + a, right 1 - a; small, random side)

@@ -94,6 +94,7 @@ SWING_RAMP = 0.12               # share of the swing spent accelerating (and dec
 SWING_RISE_MAX = 0.2            # ... its acceleration share where the joint-step cap leaves room
 SWING_DECAY_MAX = 0.4           # ... and its deceleration share (the foot is nearly there by late swing)
 PELVIS_LEAD = 0.47              # at a heel strike the pelvis is this share of the step past the trailing foot
+TURN_SLOWDOWN = 0.15            # a step turning by a rad lasts this share longer (hands on the outer arc)
 STEP_CAP_MARGIN = 0.97          # a step is slowed when its foot joint would pass this share of max_joint_step
                                 # (the hands and knees, swinging round a tight turn, move nearly as fast)
 SHAPE_MARGIN = 0.8              # a front-loaded swing keeps its foot joint under this share of max_joint_step
@@ -360,6 +361,9 @@ def plan_footsteps(sk: Skeleton, cfg: MotionConfig, curve: PathCurve, heading, s
         travel[i] = FootJointPath(sk, curve, heading, f).peak_length(x_from[i], x[i], lat_from[i], lat[i])
     swing_share = 1.0 - 2.0 * double_support(cfg, speed)
     tau = np.maximum(tau, travel * SWING_PEAK_FACTOR / (swing_share * STEP_CAP_MARGIN * cfg.max_joint_step * FPS))
+    # the hands swing round a turn on a wider arc than the feet: turning steps are a little slower
+    turn = np.abs(wrap(np.diff(yaw, prepend=yaw[:1])))                              # (n+1,) rad per step
+    tau = tau * (1.0 + TURN_SLOWDOWN * turn)
     # the swing is as front-loaded as SHAPE_MARGIN of the cap allows (shape 0 near the cap)
     shape = shape_for_peak(SHAPE_MARGIN * swing_share * tau * cfg.max_joint_step * FPS / np.maximum(travel, 1e-9))
     T = PREP + np.cumsum(tau)                                 # (n+1,), T[0] = PREP
