@@ -79,6 +79,7 @@ from demos_ros.core.nets.hypothesis import hypothesise  # noqa: E402
 from demos_ros.core.nets.inputs import NetInputs  # noqa: E402
 from demos_ros.core.nets.posenet import MixtureOfExperts, PoseNet  # noqa: E402
 from demos_ros.core.nets.routenet import RouteNet  # noqa: E402
+from demos_ros.core.synthesis.traced_networks import TickModule  # noqa: E402
 
 torch.set_num_threads(1)
 torch.set_flush_denormal(True)   # as the synthesis entry points do: subnormal floats cost ~5 % of a tick
@@ -123,24 +124,6 @@ def build_networks(cfg: NetsConfig) -> tuple[RouteNet, PoseNet, GoalNet]:
     pose = PoseNet.build(cfg, *route.condition_dim).eval()
     goal = GoalNet.build(cfg).eval()
     return route, pose, goal
-
-
-class TickModule(nn.Module):
-    """One tick on plain tensors (what tracing and compiling need): z^p is an input."""
-
-    def __init__(self, route: RouteNet, pose: PoseNet) -> None:
-        super().__init__()
-        self.route, self.pose = route, pose
-
-    def forward(self, r0, betas, start_pose, phase0, goal_t, goal_r, sap, sap_mask, bep, bep_mask, points,
-                points_mask, z):
-        x = NetInputs(r0=r0, betas=betas, start_pose=start_pose, phase0=phase0, goal_t=goal_t, goal_r=goal_r,
-                      sap=sap, sap_mask=sap_mask, bep=bep, bep_mask=bep_mask, points=points,
-                      points_mask=points_mask)
-        c = self.route.encode(x)
-        t, r = self.route.decode(c)
-        out = self.pose.decode(x, c, self.pose.condition(c, t, r), z, t, r)
-        return t, r, out.pose, out.state_prob, out.phase
 
 
 def tensors_of(x: NetInputs) -> tuple[torch.Tensor, ...]:

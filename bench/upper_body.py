@@ -14,7 +14,6 @@ JSON object (also written to ``--json PATH``).  ``bench/gait.py`` calls
 from __future__ import annotations
 
 import argparse
-import json
 import sys
 from pathlib import Path
 
@@ -23,6 +22,7 @@ import torch
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
+from bench._report import emit_json  # noqa: E402
 from demos_ros.core.body.model import BodyModel  # noqa: E402
 from demos_ros.core.body.parts import part_vertex_ids  # noqa: E402
 from demos_ros.core.body.sequence import forward_frames  # noqa: E402
@@ -100,11 +100,7 @@ def main(argv=None) -> int:
           "wrist 0.3-0.45 m at 1.3 m/s")
     targets = within_norms(rows)
     print("targets:", targets)
-    out = {"rows": rows, "targets": targets, "norms": NORMS}
-    print(json.dumps(out, default=float))
-    if args.json:
-        Path(args.json).parent.mkdir(parents=True, exist_ok=True)
-        Path(args.json).write_text(json.dumps(out, indent=1, default=float))
+    emit_json({"rows": rows, "targets": targets, "norms": NORMS}, args.json)
     return 0
 
 

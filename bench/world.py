@@ -25,7 +25,6 @@ which a lie motion is made for bodies of each stature.
 from __future__ import annotations
 
 import argparse
-import json
 import sys
 import time
 from pathlib import Path
@@ -35,6 +34,7 @@ import torch
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
+from bench._report import emit_json  # noqa: E402
 from demos_ros.core.body.sequence import forward_record  # noqa: E402
 from demos_ros.core.eval.travel import travel_figures  # noqa: E402
 from demos_ros.core.eval.transfer import seat_off_frame, sit_to_stand  # noqa: E402
@@ -258,10 +258,7 @@ def main(argv=None) -> int:
     out = {"rows": rows, "summary": summary, "targets": targets, "profile_s": prof,
            "sit_to_stand": transfers, "joins": joins, "lie_coverage": lie,
            "note": "shared 2-core machine, timings noisy; baseline = body-model forward over the same frames"}
-    print(json.dumps(out, default=float))
-    if args.json:
-        Path(args.json).parent.mkdir(parents=True, exist_ok=True)
-        Path(args.json).write_text(json.dumps(out, indent=1, default=float))
+    emit_json(out, args.json)
     return 0
 
 

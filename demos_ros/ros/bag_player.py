@@ -46,7 +46,7 @@ from rosbags.rosbag2 import Reader
 from rosgraph_msgs.msg import Clock
 
 from demos_ros.ros import qos
-from demos_ros.ros.spinning import construct
+from demos_ros.ros.spinning import construct, fatal_on
 
 NODE_NAME = "bag_player"
 _NSEC = 1_000_000_000
@@ -289,17 +289,9 @@ def make_node() -> BagPlayer:
         raise
 
 
-def report_error(exc: Exception) -> int | None:
-    """Exit status 2 with a fatal log line for a bag that cannot be played or a bad parameter."""
-    logger = rclpy.logging.get_logger(NODE_NAME)
-    if isinstance(exc, BagError):
-        logger.fatal(f"cannot play the bag: {exc}")
-        return 2
-    if isinstance(exc, ParameterException):
-        logger.fatal(f"bad parameter: {exc}")
-        return 2
-    return None
-
+#: Exit status 2 with a fatal log line for a bag that cannot be played or a bad parameter.
+report_error = fatal_on(NODE_NAME, [(BagError, "cannot play the bag: {exc}"),
+                                    (ParameterException, "bad parameter: {exc}")])
 
 def main(args=None) -> None:
     """Play the bag and exit 0 when it ends; a signal stops it (status 0), a bad bag exits 2.

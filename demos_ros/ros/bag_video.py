@@ -232,6 +232,16 @@ def read_clouds(path: str | Path, topic: str, indices: set[int]) -> dict[int, np
     return out
 
 
+def _stream_in_scene(contents: BagContents, body_id: Optional[str]) -> tuple[str, BodyStream]:
+    """The id and stream of ``body_id`` (None: the first body), in a bag that holds scene clouds."""
+    body_id = body_id if body_id is not None else next(iter(contents.bodies))
+    if body_id not in contents.bodies:
+        raise BagContentError(f"no body '{body_id}' in the bag (bodies: {sorted(contents.bodies)})")
+    if contents.cloud_topic is None or len(contents.cloud_received_ns) == 0:
+        raise BagContentError("the bag holds no scene cloud (a PointCloud2 topic named .../cloud)")
+    return body_id, contents.bodies[body_id]
+
+
 @dataclass(frozen=True)
 class VideoOptions:
     """What :func:`render_video` draws."""
@@ -248,12 +258,7 @@ def render_video(path: str | Path, contents: BagContents, out: Path, body_model,
     Returns (the MP4 path, or None without ffmpeg; frames drawn).  Raises
     :class:`BagContentError` for an unknown body id or a bag without clouds.
     """
-    body_id = options.body_id if options.body_id is not None else next(iter(contents.bodies))
-    if body_id not in contents.bodies:
-        raise BagContentError(f"no body '{body_id}' in the bag (bodies: {sorted(contents.bodies)})")
-    if contents.cloud_topic is None or len(contents.cloud_received_ns) == 0:
-        raise BagContentError("the bag holds no scene cloud (a PointCloud2 topic named .../cloud)")
-    stream = contents.bodies[body_id]
+    body_id, stream = _stream_in_scene(contents, options.body_id)
     rec = msgs_to_frames(stream.msgs)
     idx = frame_indices(len(stream.msgs), options.every, options.max_frames)
     sel = np.asarray(idx)
@@ -306,12 +311,7 @@ def moving_collisions(path: str | Path, contents: BagContents, body_model, body_
     than a vertex-level test against exact surfaces would be.  Returns
     ``{"frames_checked", "collision_frames", "collided", "first_collision_s", "distance_m"}``.
     """
-    body_id = body_id if body_id is not None else next(iter(contents.bodies))
-    if body_id not in contents.bodies:
-        raise BagContentError(f"no body '{body_id}' in the bag (bodies: {sorted(contents.bodies)})")
-    if contents.cloud_topic is None or len(contents.cloud_received_ns) == 0:
-        raise BagContentError("the bag holds no scene cloud (a PointCloud2 topic named .../cloud)")
-    stream = contents.bodies[body_id]
+    _, stream = _stream_in_scene(contents, body_id)
     rec = msgs_to_frames(stream.msgs)
     sel = np.arange(0, len(stream.msgs), max(1, int(every)))
     cloud_of, clouds, static = _clouds_in_effect(path, contents, np.asarray(stream.received_ns, np.int64)[sel])

@@ -38,7 +38,7 @@ from std_msgs.msg import Header
 from demos_ros.core import rotations
 from demos_ros.ros import qos
 from demos_ros.ros.pointcloud2 import create_cloud
-from demos_ros.ros.spinning import run
+from demos_ros.ros.spinning import fatal_on, run
 
 NODE_NAME = "cloud_file_node"
 SUFFIXES = (".ply", ".pcd", ".npy")
@@ -183,17 +183,9 @@ def make_node() -> CloudFileNode:
     return CloudFileNode(cloud, settings)
 
 
-def report_error(exc: Exception) -> int | None:
-    """Exit status 2 with a fatal log line for a file that cannot be published or a bad parameter."""
-    logger = rclpy.logging.get_logger(NODE_NAME)
-    if isinstance(exc, CloudFileError):
-        logger.fatal(f"cannot publish the cloud file: {exc}")
-        return 2
-    if isinstance(exc, ParameterException):
-        logger.fatal(f"bad parameter: {exc}")
-        return 2
-    return None
-
+#: Exit status 2 with a fatal log line for a file that cannot be published or a bad parameter.
+report_error = fatal_on(NODE_NAME, [(CloudFileError, "cannot publish the cloud file: {exc}"),
+                                    (ParameterException, "bad parameter: {exc}")])
 
 def main(args=None) -> None:
     run(make_node, args, on_error=report_error)

@@ -51,7 +51,7 @@ from demos_ros.core.world.scan import scan_points
 from demos_ros.core.world.scenarios import SCENARIOS, Scenario, ScenarioError, build_scenario
 from demos_ros.ros import qos
 from demos_ros.ros.pointcloud2 import create_cloud
-from demos_ros.ros.spinning import run
+from demos_ros.ros.spinning import fatal_on, run
 
 NODE_NAME = "scenario_node"
 
@@ -238,17 +238,10 @@ def make_node() -> ScenarioNode:
     return ScenarioNode(build_stream(settings, cfg, people), settings)
 
 
-def report_error(exc: Exception) -> int | None:
-    """Exit status 2 with a fatal log line for a bad parameter or a scenario that cannot be built."""
-    logger = rclpy.logging.get_logger(NODE_NAME)
-    if isinstance(exc, ScenarioBuildError):
-        logger.fatal(f"cannot build the scenario: {exc}. Pick another 'scenario' or 'seed' parameter.")
-        return 2
-    if isinstance(exc, ParameterException):
-        logger.fatal(f"bad parameter: {exc}")
-        return 2
-    return None
-
+#: Exit status 2 with a fatal log line for a bad parameter or a scenario that cannot be built.
+report_error = fatal_on(NODE_NAME, [
+    (ScenarioBuildError, "cannot build the scenario: {exc}. Pick another 'scenario' or 'seed' parameter."),
+    (ParameterException, "bad parameter: {exc}")])
 
 def main(args=None) -> None:
     run(make_node, args, on_error=report_error)

@@ -6,7 +6,7 @@ a log line and an exit status instead of a traceback.
 """
 from __future__ import annotations
 
-from typing import Callable, Optional
+from typing import Callable, Optional, Sequence
 
 import rclpy
 from rclpy._rclpy_pybind11 import InvalidHandle, RCLError
@@ -18,6 +18,19 @@ from rclpy.node import Node
 # process exit status for an error it has reported, or None to let it propagate
 # (a traceback and exit status 1).
 ErrorHook = Callable[[Exception], Optional[int]]
+
+
+def fatal_on(node_name: str, rules: Sequence[tuple[type | tuple[type, ...], str]]) -> ErrorHook:
+    """An ``on_error`` hook: the first rule whose exception type(s) match logs its message
+    (``{exc}`` replaced by the error) as one fatal line of ``node_name`` and exits with status 2;
+    any other exception propagates."""
+    def hook(exc: Exception) -> Optional[int]:
+        for types, message in rules:
+            if isinstance(exc, types):
+                rclpy.logging.get_logger(node_name).fatal(message.replace("{exc}", str(exc)))
+                return 2
+        return None
+    return hook
 
 
 def spin(node: Node) -> None:

@@ -76,7 +76,7 @@ from demos_ros.ros.frames import FrameError, FrameMap
 from demos_ros.ros.log_throttle import CauseThrottle
 from demos_ros.ros.pointcloud2 import create_cloud
 from demos_ros.ros.scene_process import ScenePreparer
-from demos_ros.ros.spinning import run
+from demos_ros.ros.spinning import fatal_on, run
 from demos_ros.ros.synthesis_diagnostics import BodyReport, NodeReport, TickStats, diagnostics_msg
 from demos_ros.ros.synthesis_msgs import body_frame_msgs, motion_msg, path_msg, phase_step
 from demos_ros.ros.synthesis_settings import (NODE_NAME, SettingsError, SynthesisSettings, check_change,
@@ -440,21 +440,12 @@ def make_node() -> SynthesisNode:
     return SynthesisNode(synth, body_model, surface, frames, settings)
 
 
-def report_error(exc: Exception) -> int | None:
-    """Exit status 2 with one fatal log line for what the node cannot start with."""
-    logger = rclpy.logging.get_logger(NODE_NAME)
-    if isinstance(exc, CheckpointError):
-        logger.fatal(f"cannot load the networks: {exc}. Set 'weights_dir' to a networks directory "
-                     "(GoalNet, RouteNet, PoseNet, prior) or leave it empty for the shipped weights.")
-        return 2
-    if isinstance(exc, (ConfigError, BodyModelError, SynthesisError)):
-        logger.fatal(f"cannot build the synthesiser: {exc}")
-        return 2
-    if isinstance(exc, (ParameterException, SettingsError, FrameError)):
-        logger.fatal(f"bad parameter: {exc}")
-        return 2
-    return None
-
+#: Exit status 2 with one fatal log line for what the node cannot start with.
+report_error = fatal_on(NODE_NAME, [
+    (CheckpointError, "cannot load the networks: {exc}. Set 'weights_dir' to a networks directory "
+                      "(GoalNet, RouteNet, PoseNet, prior) or leave it empty for the shipped weights."),
+    ((ConfigError, BodyModelError, SynthesisError), "cannot build the synthesiser: {exc}"),
+    ((ParameterException, SettingsError, FrameError), "bad parameter: {exc}")])
 
 def main(args=None) -> None:
     run(make_node, args, on_error=report_error)

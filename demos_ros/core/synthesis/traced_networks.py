@@ -23,14 +23,14 @@ from demos_ros.core.nets.inputs import NetInputs
 from demos_ros.core.nets.posenet import PoseNet, PoseOutput
 from demos_ros.core.nets.routenet import RouteNet
 
-__all__ = ["TracedTick"]
+__all__ = ["TickModule", "TracedTick"]
 
 #: the NetInputs fields the traced tick reads, in its argument order
 INPUTS = ("r0", "betas", "start_pose", "phase0", "goal_t", "goal_r", "sap", "sap_mask", "bep", "bep_mask",
           "points", "points_mask")
 
 
-class _Tick(nn.Module):
+class TickModule(nn.Module):
     """One tick on plain tensors (what tracing needs): z^p is an input."""
 
     def __init__(self, route: RouteNet, pose: PoseNet) -> None:
@@ -53,7 +53,7 @@ class TracedTick:
 
     def __init__(self, route: RouteNet, pose: PoseNet) -> None:
         self.route, self.pose = route, pose
-        self._module = _Tick(route, pose).eval()
+        self._module = TickModule(route, pose).eval()
         self._graphs: dict[tuple, torch.jit.ScriptModule] = {}
         self._dtype = next(pose.parameters()).dtype
 
