@@ -166,3 +166,19 @@ def test_procedural_room_goals_sit_on_its_seats():
         assert d.min() < 0.6 or on_bed
         surface = seats[np.argmin(d), 2] if d.min() < 0.6 else beds[0].height
         assert goal.t[2] == pytest.approx(surface + CFG.sitting_pelvis, abs=0.04)
+
+
+def test_near_floor_goals_are_shown_ahead_on_the_line_to_them():
+    from demos_ros.core.synthesis.goals import approach_goal
+    body = np.array([[0.0, 0.0, 0.93], [0.0, 0.0, 0.93], [1.0, 1.0, 0.93], [2.0, 0.0, 0.93], [0.0, 0.0, 0.9]])
+    goal = np.array([[0.6, 0.0, 0.92], [3.0, 4.0, 0.92], [1.0, 1.3, 0.5], [2.0, 0.0, 0.92], [0.0, -0.3, 0.92]])
+    floor = np.array([True, True, False, True, True])
+    out = approach_goal(body, goal, floor, 1.5)
+    np.testing.assert_allclose(out[0], [1.5, 0.0, 0.92])            # 0.6 m ahead -> 1.5 m ahead, z kept
+    np.testing.assert_array_equal(out[1], goal[1])                   # 5 m away: the goal itself
+    np.testing.assert_array_equal(out[2], goal[2])                   # a seat goal is never moved
+    np.testing.assert_array_equal(out[3], goal[3])                   # on the goal: no direction, kept
+    np.testing.assert_allclose(out[4], [0.0, -1.5, 0.92])            # any direction
+    np.testing.assert_array_equal(approach_goal(body, goal, floor, 0.0), goal)   # 0: off
+    with pytest.raises(ValueError, match="approach_distance"):
+        GoalConfig(approach_distance=-0.1)

@@ -174,3 +174,47 @@ def test_a_goal_refused_behind_a_closed_door_is_accepted_once_the_door_opens(par
     s.set_goal([(1.5, 0.0)])
     s.update_scene(wall_cloud(door=True))
     assert s.step().goal_status[0] == GoalStatus.REFUSED
+
+
+def _spy_goals(s):
+    """Record the goal positions the networks are given at each new hypothesis."""
+    seen, hypothesise = [], s._hypothesise
+
+    def spy(cur, goal_t, goal_r, timings):
+        seen.append(np.array(goal_t))
+        return hypothesise(cur, goal_t, goal_r, timings)
+    s._hypothesise = spy
+    return seen
+
+
+def test_the_networks_see_a_near_floor_goal_ahead_while_the_check_uses_the_goal(parts):
+    nets, body, cloud = parts
+    cfg = dataclasses.replace(UNGROUNDED, goal=dataclasses.replace(UNGROUNDED.goal, approach_distance=1.5))
+    s = Synthesiser(nets, body, cfg, seed=0)
+    s.reset(np.asarray([START]), cloud)
+    assert s.set_goal([(-1.5, -0.8)]) == [""]                       # 0.8 m to the right of the start
+    seen = _spy_goals(s)
+    f = s.step()
+    np.testing.assert_allclose(f.goal_t[0, :2], (-1.5, -0.8))       # the goal itself is reported and checked
+    np.testing.assert_allclose(seen[0][0, :2], (-1.5, -1.5), atol=1e-6)   # shown 1.5 m from the body, on the line
+    off = dataclasses.replace(cfg, goal=dataclasses.replace(cfg.goal, approach_distance=0.0))
+    s = Synthesiser(nets, body, off, seed=0)
+    s.reset(np.asarray([START]), cloud)
+    s.set_goal([(-1.5, -0.8)])
+    seen = _spy_goals(s)
+    s.step()
+    np.testing.assert_allclose(seen[0][0, :2], (-1.5, -0.8))       # 0: the goal itself
+
+
+def test_a_reached_goal_gives_a_new_hypothesis_towards_the_goal_itself(parts):
+    nets, body, cloud = parts
+    cfg = dataclasses.replace(UNGROUNDED, loop=dataclasses.replace(UNGROUNDED.loop, hypothesis_every=50))
+    s = Synthesiser(nets, body, cfg, seed=0)
+    s.reset(np.asarray([START]), cloud)
+    s.set_goal([(-1.5, -0.2)])                                      # within the tolerance of the start
+    seen = _spy_goals(s)
+    f0 = s.step()
+    assert f0.goal_status[0] == GoalStatus.REACHED and any("goal reached" in e for e in f0.events)
+    s.step()
+    assert len(seen) == 2                                           # not the held buffer of 50 ticks
+    np.testing.assert_allclose(seen[1][0, :2], (-1.5, -0.2))        # no longer moved ahead

@@ -65,7 +65,8 @@ from demos_ros.core.rotations import matrix_from_yaw, matrix_to_rot6d
 from demos_ros.core.synthesis.elevation_graph import (CellClass, ElevationGraph, Route, Unreachable,
                                                       approachable, nearest_cell, plan, start_cell)
 
-__all__ = ["Goal", "GoalCheck", "GoalConfig", "GoalError", "check_goal", "goal_filter", "sample_goal"]
+__all__ = ["Goal", "GoalCheck", "GoalConfig", "GoalError", "approach_goal", "check_goal", "goal_filter",
+           "sample_goal"]
 
 
 class GoalError(ValueError):
@@ -82,12 +83,18 @@ class GoalConfig:
     sitting_pelvis: float = 0.14     # m, seated pelvis above the seat top (procedural median, 0.13-0.16)
     lying_pelvis: float = 0.12       # m, lying pelvis above the mattress top (procedural median, 0.10-0.13)
     sit_on_beds: bool = True         # SITTING goals may also be BED cells no higher than a seat (a bed edge)
+    # m, beyond the paper: a floor goal closer than this is shown to the networks this far ahead on the
+    # line from the body to it (approach_goal; 0: the goal itself).  The shipped RouteNet ends its 2 s
+    # route 0.6-0.7 m short of a goal at any distance and stands still inside about 0.9 m of it
+    approach_distance: float = 1.5
 
     def __post_init__(self) -> None:
         for name in ("sigma_t", "standing_pelvis", "height_scale", "sitting_pelvis", "lying_pelvis"):
             v = getattr(self, name)
             if not (math.isfinite(v) and v > 0):
                 raise ValueError(f"GoalConfig.{name} must be a positive number, got {v}")
+        if not (math.isfinite(self.approach_distance) and self.approach_distance >= 0):
+            raise ValueError(f"GoalConfig.approach_distance must be >= 0 m (0: off), got {self.approach_distance}")
 
 
 @dataclass(frozen=True)
@@ -252,3 +259,21 @@ def check_goal(graph: ElevationGraph, start_t, goal, state_hint=None, cfg: GoalC
         return GoalCheck(False, str(exc))
     end = route.points[-1]
     return GoalCheck(True, "", _make_goal(graph, route, end, state, cfg))
+
+
+def approach_goal(body_t: np.ndarray, goal_t: np.ndarray, floor: np.ndarray, distance: float) -> np.ndarray:
+    """(B, 3) goals as the networks are to see them: the goal ``goal_t`` (B, 3) of each body at
+    pelvis ``body_t`` (B, 3), except that a ``floor`` (B,) bool goal (standing: IDLE /
+    LOCOMOTION) closer than ``distance`` m horizontally moves to ``distance`` m from the body on
+    the line through it (z kept).  The training goal of a walk is the pelvis where the walk ends
+    and the networks slow down well before it (GoalConfig.approach_distance); the goal check
+    still uses the goal itself, so the body stops once within the tolerance.  ``distance`` 0 or
+    a body on its goal leaves the goal as it is."""
+    body_t, goal_t = np.asarray(body_t, np.float64), np.asarray(goal_t, np.float64)
+    d = goal_t[:, :2] - body_t[:, :2]                                          # (B, 2)
+    dist = np.linalg.norm(d, axis=1)                                           # (B,) horizontal
+    move = np.asarray(floor, bool) & (dist < distance) & (dist > 1e-6)         # (B,)
+    ahead = body_t[:, :2] + d * (distance / np.where(move, dist, 1.0))[:, None]   # (B, 2)
+    out = goal_t.copy()
+    out[:, :2] = np.where(move[:, None], ahead, goal_t[:, :2])
+    return out

@@ -15,7 +15,10 @@ One tick T with ``method = "demos"``:
 
 1. the current bodies are the execution frames of S̈_{T−1} (the reset bodies at T = 0);
 2. :func:`~demos_ros.core.synthesis.tick_inputs.tick_inputs` gives the networks the
-   perceived scene around each body (SAP, BEP, nearest points) and the goal;
+   perceived scene around each body (SAP, BEP, nearest points) and the goal -- a floor goal
+   nearer than ``goal.approach_distance`` shown that far ahead on the line to it
+   (:func:`~demos_ros.core.synthesis.goals.approach_goal`; the shipped networks otherwise
+   stop 0.6-0.7 m short of it);
 3. RouteNet and PoseNet hypothesise Ŝ_T (K = 60 future frames, z^p ~ N(0, I) from the
    synthesiser's seeded generator), mapped back to the world;
 4. blending (Eq. blending, ν = 4): S̈_T = blend(S̈_{T−1}, Ŝ_T), S̈_0 = Ŝ_0;
@@ -28,9 +31,11 @@ One tick T with ``method = "demos"``:
 7. the execution frame S̈_T[0] is output; a body within ``loop.goal_tolerance`` of its goal
    (horizontal distance) reports ``goal reached`` once and then stops there (``on_goal:
    stop``: its goal stays, the networks keep it idle) or gets a new GoalNet goal (``next``).
+   The check compares the output pelvis with the accepted goal (the user's point, or the
+   walkable cell centre it was snapped to) in x, y of the world frame, every tick.
 
 With ``loop.hypothesis_every = n > 1`` (beyond the paper, which hypothesises every tick) steps
-2-4 run every n-th tick (and at once on a new goal); the ticks in between execute the next
+2-4 run every n-th tick (and at once on a new or reached goal); the ticks in between execute the next
 frame of S̈ (``S̈_T = S̈_{T−1}`` shifted by one), and steps 5-7 still run every tick.
 
 The paper's baselines run in the same API (``method``): ``concat`` -- one hypothesis executed
@@ -62,7 +67,7 @@ from demos_ros.core.synthesis.blending import blend
 from demos_ros.core.synthesis.body_joints import BodyJoints
 from demos_ros.core.synthesis.config import SynthesisConfig
 from demos_ros.core.synthesis.elevation_graph import ElevationGraph, Unreachable, plan
-from demos_ros.core.synthesis.goals import Goal, check_goal, sample_goal
+from demos_ros.core.synthesis.goals import Goal, approach_goal, check_goal, sample_goal
 from demos_ros.core.synthesis.latent import LatentMotion
 from demos_ros.core.synthesis.grounding import anchor_on_floor, floor_offset, upright_rotation
 from demos_ros.core.synthesis.no_skating import anchor_weights, apply_offset, no_skating_offset
@@ -237,6 +242,7 @@ class Synthesiser:
         self._state0 = np.full(B, int(AnchorState.IDLE))
         self._goal_t = np.full((B, 3), np.nan)
         self._goal_r = np.tile(_yaw_r6(np.zeros(1))[0], (B, 1))
+        self._goal_floor = np.zeros(B, bool)                              # goal state IDLE / LOCOMOTION
         self._goal_status = [GoalStatus.NONE] * B
         self._routes: list[Optional[np.ndarray]] = [None] * B
         self._pending: list[Optional[tuple]] = [None] * B                 # refused user goals, retried on re-plans
@@ -327,6 +333,7 @@ class Synthesiser:
     def _accept(self, b: int, goal: Goal, yaw: float) -> None:
         self._goal_t[b] = goal.t
         self._goal_r[b] = _yaw_r6(np.array([yaw]))[0]
+        self._goal_floor[b] = goal.state in (AnchorState.IDLE, AnchorState.LOCOMOTION)
         self._routes[b] = np.asarray(goal.route.points, np.float64)
         self._goal_status[b] = GoalStatus.ACTIVE
         self._new_goal = True                                                           # hypothesise at once
@@ -407,6 +414,8 @@ class Synthesiser:
             self._sample_goals(cur, need)
             timings["networks"] += time.perf_counter() - t
         goal_t = np.where(np.isnan(self._goal_t), cur.t, self._goal_t)                 # no goal: stay
+        active = np.array([s == GoalStatus.ACTIVE for s in self._goal_status])
+        goal_t = approach_goal(cur.t, goal_t, active & self._goal_floor, self.cfg.goal.approach_distance)
         goal_r = np.where(np.isnan(self._goal_t[:, :1]), cur.r6, self._goal_r)
         if self.method == "demos" and replan:
             t = time.perf_counter()
@@ -508,3 +517,4 @@ class Synthesiser:
                 else:
                     self._goal_status[b] = GoalStatus.REACHED
                 self._routes[b] = None
+                self._new_goal = True            # a new hypothesis at once, towards the goal itself
