@@ -9,7 +9,7 @@ networks synthesise one body with ``demos`` (the paper's loop), ``concat`` (intu
 concatenation) and ``iterative`` (pure iterative) in one run, with a new scene cloud every third
 tick (30 Hz ticks, one thread).  Per run, from the executed frames and their SMPL-X bodies:
 
-* goal reached (within ``synthesis.loop.goal_tolerance``) and the time to it;
+* goal reached (within ``synthesis.loop.goal_tolerance``), the time to it and the final horizontal distance to the goal;
 * collisions with moving obstacles: frames where a body vertex (every 8th) comes within 2 cm
   of an obstacle's surface points, and whether a run had any;
 * non-collision (share of vertices with scene SDF > 0) and contact (a vertex within 2 cm of
@@ -79,7 +79,8 @@ def run_metrics(result, source, body_model, world: WorldConfig, fps: float) -> d
     rec, frames = result.record, result.frames
     verts, joints = bodies(body_model, rec)
     T = len(rec.t)
-    m = {"goal_reached": result.summary["goal_reached"], "time_to_goal_s": result.summary["time_to_goal_s"]}
+    m = {"goal_reached": result.summary["goal_reached"], "time_to_goal_s": result.summary["time_to_goal_s"],
+         "final_distance_m": result.summary["final_distance_to_goal_m"]}          # to the last goal, horizontal
     # moving obstacles
     hits = np.zeros(T, bool)
     for k in range(T):
@@ -198,10 +199,11 @@ def main() -> int:
                          "skating_p95_cm": mean("skating_p95_cm"), "max_joint_step_cm": max((r["max_joint_step_cm"] for r in rs), default=float("nan")),
                          "jerk_p95": mean("jerk_p95"), "diverged": mean("diverged"), "response_s": mean("response_s"),
                          "static_goal_reached": mean("goal_reached", static), "static_non_collision": mean("non_collision", static),
+                         "static_final_distance_m": mean("final_distance_m", static),
                          "tick_p50_ms": float(np.median([r["tick_ms"]["p50"] for r in rs])),
                          "tick_p99_ms": float(np.median([r["tick_ms"]["p99"] for r in rs]))}
     cols = ["goal_reached", "time_to_goal_s", "collided", "non_collision", "contact", "skating_p95_cm",
-            "max_joint_step_cm", "jerk_p95", "diverged", "response_s", "static_goal_reached", "tick_p50_ms", "tick_p99_ms"]
+            "max_joint_step_cm", "jerk_p95", "diverged", "response_s", "static_goal_reached", "static_final_distance_m", "tick_p50_ms", "tick_p99_ms"]
     print("\n| method | " + " | ".join(cols) + " |\n|---|" + "---|" * len(cols))
     for method, row in table.items():
         print(f"| {method} | " + " | ".join(f"{row[c]:.3g}" for c in cols) + " |")

@@ -61,6 +61,7 @@ synthesis:
     sitting_pelvis: 0.14       # m above the seat top (procedural median)
     lying_pelvis: 0.12         # m above the mattress top (procedural median)
     sit_on_beds: true          # sitting goals may also be bed edges no higher than a seat
-    approach_distance: 1.5     # m, beyond the paper: a floor goal nearer than this is shown to the networks this
-                               # far ahead on the line to it (the goal check uses the goal itself); the shipped
-                               # RouteNet ends its routes 0.6-0.7 m short and stands still within ~0.9 m (0: off)
+    approach_distance: 3.0     # m, beyond the paper: a floor goal nearer than this is shown to the networks this
+                               # far ahead on the line to it (the goal check uses the goal itself; 0: off). The
+                               # shipped RouteNet ends its routes 0.6-0.7 m short and barely moves within ~0.9 m:
+                               # static rooms 0-7, 15 s: 0 -> 3/8 goals reached, 3.0 -> 8/8 (goals.py docstring)

@@ -38,6 +38,23 @@ according to a possible path from t_0 to t̂_G".  Here, on an
   side of the axis when the cell is at the middle.  ``r6`` is Rz(yaw) in
   6-D: for LYING that is the heading only, the posture is PoseNet's.
 
+Approach (:func:`approach_goal`, beyond the paper).  A training sample's goal is the pelvis
+at the first frame of the rest that ends its walk (``MotionRecord.goals``; the pelvis moves
+under 1.2 cm in the second after it), with that body's own standing height and arrival
+heading: procedural walks 0.6-0.9 m from their goal move at 0.79 m/s and stand on it 2 s
+later.  The shipped RouteNet does not: its 2 s route ends 0.6-0.7 m short of the goal from
+any distance (0.63 m from 2.1 m away, still walking), and within about 0.9 m it barely
+moves (0.18 m in 2 s from 0.88 m, 0.06 m from 0.68 m), so bodies stood idle 0.6-0.85 m
+short.  The goal's z and yaw do not explain it (±0.1 m of z or the approach yaw move the
+route's end by under 3 cm).  So a floor goal nearer than ``approach_distance`` is shown to
+the networks that far ahead on the line from the body through it; the goal check and the
+reported goal keep the goal itself, and once it is reached the networks see the goal itself
+again (a body stopping there).  Measured in procedural rooms (``room_source`` seeds 0-7,
+15 s, shipped weights): approach_distance 0 reaches 3/8 goals, 3.0 reaches 8/8, closer
+(1.0-2.0 m) leaves room 1 standing 0.47-0.70 m short at 12 s.  The point shown is not
+checked against the map: near a wall or a bend it may lie beyond the wall, while the route
+correction still turns the route along the A* path to the goal itself.
+
 User goals (:func:`check_goal`) are validated instead of sampled: NaN/inf,
 outside the window, unknown ground, inside an obstacle or closer than the
 body radius to one, no seat/bed near a SITTING/LYING goal, unreachable ->
@@ -84,9 +101,9 @@ class GoalConfig:
     lying_pelvis: float = 0.12       # m, lying pelvis above the mattress top (procedural median, 0.10-0.13)
     sit_on_beds: bool = True         # SITTING goals may also be BED cells no higher than a seat (a bed edge)
     # m, beyond the paper: a floor goal closer than this is shown to the networks this far ahead on the
-    # line from the body to it (approach_goal; 0: the goal itself).  The shipped RouteNet ends its 2 s
-    # route 0.6-0.7 m short of a goal at any distance and stands still inside about 0.9 m of it
-    approach_distance: float = 1.5
+    # line from the body to it (approach_goal; 0: the goal itself).  Procedural rooms 0-7, 15 s: 3.0
+    # reaches 8/8 goals, 0 reaches 3/8 (module docstring)
+    approach_distance: float = 3.0
 
     def __post_init__(self) -> None:
         for name in ("sigma_t", "standing_pelvis", "height_scale", "sitting_pelvis", "lying_pelvis"):
