@@ -183,6 +183,7 @@ def main() -> int:
                 m = run_metrics(res, source, body_model, world, cfg.loop.rate_hz)
                 runs.append({"scene": scene, "seed": seed, "method": method, **m})
                 print(f"{scene:20s} seed {seed} {method:9s} goal {'yes' if m['goal_reached'] else 'no ':3s} "
+                      f"final {np.nan if m['final_distance_m'] is None else m['final_distance_m']:.2f} m "
                       f"coll {m['collision_frames']:3d} skate95 {m['skating_p95_cm']:.1f} cm step {m['max_joint_step_cm']:.1f} cm "
                       f"tick {m['tick_ms']['p50']:.1f}/{m['tick_ms']['p99']:.1f} ms", flush=True)
                 if a.videos is not None and seed == 0:

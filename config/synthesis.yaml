@@ -64,4 +64,4 @@ synthesis:
     approach_distance: 3.0     # m, beyond the paper: a floor goal nearer than this is shown to the networks this
                                # far ahead on the line to it (the goal check uses the goal itself; 0: off). The
                                # shipped RouteNet ends its routes 0.6-0.7 m short and barely moves within ~0.9 m:
-                               # static rooms 0-7, 15 s: 0 -> 3/8 goals reached, 3.0 -> 8/8 (goals.py docstring)
+                               # static rooms 0-7, 15 s: 0 -> 2/8 goals reached, 3.0 -> 8/8 (goals.py docstring)

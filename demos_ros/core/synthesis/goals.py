@@ -50,7 +50,7 @@ route's end by under 3 cm).  So a floor goal nearer than ``approach_distance`` i
 the networks that far ahead on the line from the body through it; the goal check and the
 reported goal keep the goal itself, and once it is reached the networks see the goal itself
 again (a body stopping there).  Measured in procedural rooms (``room_source`` seeds 0-7,
-15 s, shipped weights): approach_distance 0 reaches 3/8 goals, 3.0 reaches 8/8, closer
+15 s, shipped weights): approach_distance 0 reaches 2/8 goals, 3.0 reaches 8/8, closer
 (1.0-2.0 m) leaves room 1 standing 0.47-0.70 m short at 12 s.  The point shown is not
 checked against the map: near a wall or a bend it may lie beyond the wall, while the route
 correction still turns the route along the A* path to the goal itself.
@@ -102,7 +102,7 @@ class GoalConfig:
     sit_on_beds: bool = True         # SITTING goals may also be BED cells no higher than a seat (a bed edge)
     # m, beyond the paper: a floor goal closer than this is shown to the networks this far ahead on the
     # line from the body to it (approach_goal; 0: the goal itself).  Procedural rooms 0-7, 15 s: 3.0
-    # reaches 8/8 goals, 0 reaches 3/8 (module docstring)
+    # reaches 8/8 goals, 0 reaches 2/8 (module docstring)
     approach_distance: float = 3.0
 
     def __post_init__(self) -> None:
