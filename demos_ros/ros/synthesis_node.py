@@ -42,6 +42,7 @@ a bad config or parameter is one fatal log line naming it and exit status 2.
 """
 from __future__ import annotations
 
+import gc
 import time
 from collections import deque
 from typing import Hashable, Optional
@@ -84,6 +85,18 @@ from demos_ros.ros.synthesis_settings import (NODE_NAME, SettingsError, Synthesi
 
 #: Seconds between two log lines of the same cause.
 LOG_THROTTLE_S = 5.0
+
+
+def _freeze_heap() -> None:
+    """Collect, then move every surviving object out of the collector's reach (``gc.freeze``).
+
+    The node's heap after start-up (torch, rclpy, the networks, the body model) is about a
+    million tracked objects that never die; a full (generation 2) collection walks all of them
+    and stopped the timer thread for 0.2-0.35 s every few seconds.  Frozen, they are skipped:
+    later collections walk only what was allocated since.
+    """
+    gc.collect()
+    gc.freeze()
 
 
 class _Every:
@@ -158,6 +171,8 @@ class SynthesisNode(Node):
             f"({settings.method}, networks '{synth.nets.name}') at {self._rate_hz:g} Hz in '{frames.world_frame}' "
             f"from clouds on '{self._cloud_sub.topic_name}'"
             + (f"; static transforms for {frames.source_frames}" if frames.source_frames else ""))
+        _freeze_heap()
+
 
     # ------------------------------------------------------------------ plumbing
     def _input(self, msg_type, topic: str, callback):
@@ -283,6 +298,7 @@ class SynthesisNode(Node):
             self._cloud = fresh
             if first:
                 self._restart(start_poses(self._start, len(self._ids), self._spacing), keep_goals=False)
+                _freeze_heap()                            # the first reset built the bodies' long-lived state
                 self.get_logger().info(f"first cloud ({fresh.received_points} points, frame "
                                        f"'{fresh.frame_id or self._frames.world_frame}'): bodies placed at "
                                        f"{start_poses(self._start, len(self._ids), self._spacing)}")
