@@ -17,7 +17,7 @@
     torch_threads: 1            # torch CPU threads; read-only
     motion_rate_hz: 2.0         # 'motion' (latent buffer S̈_T, 60 frames) rate, 0 = off, 0..30
     path_rate_hz: 10.0          # 'path' (planned route) rate, 0 = off, 0..30
-    mesh_rate_hz: 2.0           # mesh TRIANGLE_LIST marker rate, 0 = off, 0..30
+    mesh_rate_hz: 2.0           # mesh TRIANGLE_LIST marker rate per body (the bodies in turn), 0 = off, 0..30
     mesh_triangles: 1000        # about this many triangles in the mesh marker, 50..21000; read-only
     body_points_rate_hz: 5.0    # 'body_points' (body surface cloud) rate, 0 = off, 0..30
     body_points_count: 800      # surface points per body, 10..10475; read-only

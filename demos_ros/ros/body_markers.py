@@ -11,7 +11,9 @@
   SMPL-X parent), the goal (``goal``, SPHERE at the goal pelvis position,
   green active, blue reached, red refused; deleted while there is none), the
   state text (``state``, TEXT_VIEW_FACING 0.35 m above the head) and, on the
-  ticks that carry it, the mesh (``mesh``, TRIANGLE_LIST).
+  ticks that carry it, the mesh (``mesh``, TRIANGLE_LIST) of the bodies named
+  in ``mesh_bodies`` (a mesh is ~3.7 k Point messages per body, ~10 ms each
+  to build and as much to serialise: a node sends one body's per tick).
 """
 from __future__ import annotations
 
@@ -104,9 +106,12 @@ def _marker(header: Header, ns: str, i: int, kind: int, rgb: Sequence[float], al
 
 
 def body_markers(header: Header, frame: SynthesisFrame, body_ids: Sequence[str],
-                 mesh: Optional[np.ndarray] = None, mesh_faces: Optional[np.ndarray] = None) -> MarkerArray:
-    """The MarkerArray of one tick (see the module docstring); ``mesh`` (B, C, 3) with its faces, or None."""
+                 mesh: Optional[np.ndarray] = None, mesh_faces: Optional[np.ndarray] = None,
+                 mesh_bodies: Optional[Sequence[int]] = None) -> MarkerArray:
+    """The MarkerArray of one tick (see the module docstring); ``mesh`` (B, C, 3) with its faces, or None;
+    the mesh markers of ``mesh_bodies`` only (default: every body)."""
     out = MarkerArray()
+    meshed = set(range(len(body_ids)) if mesh_bodies is None else mesh_bodies)
     for b, body_id in enumerate(body_ids):
         skel = _marker(header, "skeleton", b, Marker.LINE_LIST, (1.0, 0.6, 0.1))
         skel.scale.x = 0.02                                                    # line width, m
@@ -127,7 +132,7 @@ def body_markers(header: Header, frame: SynthesisFrame, body_ids: Sequence[str],
         text.scale.z = 0.15                                                    # text height, m
         text.text = f"{body_id}: {AnchorState(int(frame.state[b])).name.lower()}, goal {status.name.lower()}"
         out.markers.append(text)
-        if mesh is not None and mesh_faces is not None:
+        if mesh is not None and mesh_faces is not None and b in meshed:
             tri = _marker(header, "mesh", b, Marker.TRIANGLE_LIST, (0.75, 0.7, 0.65))
             tri.scale.x = tri.scale.y = tri.scale.z = 1.0
             tri.points = _points(mesh[b][mesh_faces.reshape(-1)])              # (3 F', 3)

@@ -16,7 +16,8 @@ Publishes, in ``world_frame`` (reliable QoS), on a timer of ``rate_hz`` on the n
   ``path``         nav_msgs/Path             the first body's planned route (pelvis of S̈_T), at ``path_rate_hz``;
                                              with several bodies also ``<id>/path`` per body
   ``markers``      visualization_msgs/MarkerArray  skeleton LINE_LIST every tick, goal, state text;
-                                             the decimated mesh TRIANGLE_LIST at ``mesh_rate_hz``
+                                             the decimated mesh TRIANGLE_LIST at ``mesh_rate_hz`` each
+                                             (the bodies in turn, one per tick)
   ``body_points``  sensor_msgs/PointCloud2   the body surfaces, at ``body_points_rate_hz``
   ``diagnostics``  diagnostic_msgs/DiagnosticArray  rate achieved, tick time, cloud age, state, goal status
                                              (keys: :mod:`demos_ros.ros.synthesis_diagnostics`)
@@ -139,6 +140,7 @@ class SynthesisNode(Node):
         self._cloud_to_tick: deque[float] = deque(maxlen=100)  # s from a cloud's stamp to the tick that uses it
         self._every = {k: _Every() for k in ("motion", "path", "mesh", "points", "diagnostics")}
         self._motion_body = -1                            # the body whose motion went out last
+        self._mesh_body = -1                              # the body whose mesh went out last
         st = self._settings
         self._preparer = ScenePreparer(synth.cfg, st.ingest_nice) if st.ingest_process else None
         self._ingest = CloudIngest(self._preparer or synth.prepare_scene, frames, st.max_cloud_points,
@@ -392,8 +394,10 @@ class SynthesisNode(Node):
         for m in body_frame_msgs(frame, self._body_model, omega, stamp, self._frames.world_frame, self._ids):
             self._body_pub.publish(m)
         extra = self._next_extra(now)            # at most one of the slower outputs per tick: their costs spread
-        mesh = self._surface.mesh(frame) if extra == "mesh" else None
-        self._marker_pub.publish(body_markers(header, frame, self._ids, mesh, self._surface.mesh_faces))
+        mesh, mesh_bodies = None, ()
+        if extra == "mesh":                      # one body's mesh per tick, in turn (~3.7 k Points each)
+            mesh, mesh_bodies = self._surface.mesh(frame), (self._next_body("mesh"),)
+        self._marker_pub.publish(body_markers(header, frame, self._ids, mesh, self._surface.mesh_faces, mesh_bodies))
         if extra == "points":
             pts = self._surface.points(frame)                                           # (B, S, 3)
             self._points_pub.publish(create_cloud(header, pts.reshape(-1, 3)))          # (B * S, 3)
@@ -402,14 +406,21 @@ class SynthesisNode(Node):
             for b, pub in enumerate(self._body_path_pubs):
                 pub.publish(path_msg(header, frame.plan_t[b]))
         elif extra == "motion" and self._synth.latent is not None:
-            b = self._motion_body = (self._motion_body + 1) % len(self._ids)      # one body per tick, in turn
+            b = self._next_body("motion")                                         # one body per tick, in turn
             self._motion_pub.publish(motion_msg(self._synth.latent, b, frame.betas[b], frame.goal_t[b],
                                                 self._synth.joints_of, self._body_model, stamp,
                                                 self._frames.world_frame, self._ids[b], frame.tick))
 
+    def _next_body(self, output: str) -> int:
+        """The body whose ``output`` ("motion" or "mesh") goes out now: the bodies in turn."""
+        attr = f"_{output}_body"
+        setattr(self, attr, (getattr(self, attr) + 1) % len(self._ids))
+        return getattr(self, attr)
+
     def _next_extra(self, now: float) -> Optional[str]:
         """The most overdue of motion, path, mesh and body points (marked done), or None."""
-        rates = dict(self._rates, motion=self._rates["motion"] * len(self._ids))   # motion: one body at a time
+        B = len(self._ids)
+        rates = dict(self._rates, motion=self._rates["motion"] * B, mesh=self._rates["mesh"] * B)  # one body at a time
         late = {k: self._every[k].lateness(now, rates[k]) for k in ("motion", "path", "mesh", "points")}
         name = max(late, key=late.get)
         if late[name] == -np.inf:

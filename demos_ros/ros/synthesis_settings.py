@@ -48,7 +48,7 @@ class SynthesisSettings:
     torch_threads: int = 1                            # torch CPU threads (1: perception shares the core)
     motion_rate_hz: float = 2.0                       # Motion (S̈_T, 60 frames) per body, Hz; 0 = off
     path_rate_hz: float = 10.0                        # Path of the planned route, Hz; 0 = off
-    mesh_rate_hz: float = 2.0                         # mesh TRIANGLE_LIST marker, Hz; 0 = off
+    mesh_rate_hz: float = 2.0                         # mesh TRIANGLE_LIST marker per body (in turn), Hz; 0 = off
     mesh_triangles: int = 1000                        # about this many triangles in the mesh marker
     body_points_rate_hz: float = 5.0                  # body surface PointCloud2, Hz; 0 = off
     body_points_count: int = 800                      # surface points per body
@@ -88,7 +88,7 @@ DESCRIPTIONS: Mapping[str, tuple] = {
     "motion_rate_hz": ("rate (Hz) of 'motion' (the latent buffer S̈_T, 60 frames); 0 = off", False,
                        _f(0.0, 30.0), None),
     "path_rate_hz": ("rate (Hz) of 'path' (the planned route); 0 = off", False, _f(0.0, 30.0), None),
-    "mesh_rate_hz": ("rate (Hz) of the mesh TRIANGLE_LIST in 'markers'; 0 = off", False, _f(0.0, 30.0), None),
+    "mesh_rate_hz": ("rate (Hz) of each body's mesh TRIANGLE_LIST in 'markers' (the bodies in turn); 0 = off", False, _f(0.0, 30.0), None),
     "mesh_triangles": ("about this many triangles in the decimated mesh marker", True, None, _i(50, 21000)),
     "body_points_rate_hz": ("rate (Hz) of 'body_points' (the body surface cloud); 0 = off", False,
                             _f(0.0, 30.0), None),
