@@ -91,10 +91,10 @@ LOG_THROTTLE_S = 5.0
 def _freeze_heap() -> None:
     """Collect, then move every surviving object out of the collector's reach (``gc.freeze``).
 
-    The node's heap after start-up (torch, rclpy, the networks, the body model) is about a
-    million tracked objects that never die; a full (generation 2) collection walks all of them
-    and stopped the timer thread for 0.2-0.35 s every few seconds.  Frozen, they are skipped:
-    later collections walk only what was allocated since.
+    The node's heap after start-up (torch, rclpy, the networks, the body model) is ~230 k
+    tracked objects that never die; a full (generation 2) collection walks all of them and
+    stopped the timer thread for 0.2-0.35 s every ~7 s (300 k-point clouds at 10 Hz).  Frozen,
+    they are skipped: later full collections walk only what was allocated since (< 1 ms).
     """
     gc.collect()
     gc.freeze()
