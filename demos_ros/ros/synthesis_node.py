@@ -16,7 +16,8 @@ Publishes, in ``world_frame`` (reliable QoS), on a timer of ``rate_hz`` on the n
   ``path``         nav_msgs/Path             the first body's planned route (pelvis of S̈_T), at ``path_rate_hz``;
                                              with several bodies also ``<id>/path`` per body
   ``markers``      visualization_msgs/MarkerArray  skeleton LINE_LIST every tick, goal, state text;
-                                             the decimated mesh TRIANGLE_LIST at ``mesh_rate_hz``
+                                             the decimated mesh TRIANGLE_LIST at ``mesh_rate_hz`` each
+                                             (the bodies in turn, one per tick)
   ``body_points``  sensor_msgs/PointCloud2   the body surfaces, at ``body_points_rate_hz``
   ``diagnostics``  diagnostic_msgs/DiagnosticArray  rate achieved, tick time, cloud age, state, goal status
                                              (keys: :mod:`demos_ros.ros.synthesis_diagnostics`)
@@ -42,6 +43,7 @@ a bad config or parameter is one fatal log line naming it and exit status 2.
 """
 from __future__ import annotations
 
+import gc
 import time
 from collections import deque
 from typing import Hashable, Optional
@@ -86,6 +88,18 @@ from demos_ros.ros.synthesis_settings import (NODE_NAME, SettingsError, Synthesi
 LOG_THROTTLE_S = 5.0
 
 
+def _freeze_heap() -> None:
+    """Collect, then move every surviving object out of the collector's reach (``gc.freeze``).
+
+    The node's heap after start-up (torch, rclpy, the networks, the body model) is ~230 k
+    tracked objects that never die; a full (generation 2) collection walks all of them and
+    stopped the timer thread for 0.2-0.35 s every ~7 s (300 k-point clouds at 10 Hz).  Frozen,
+    they are skipped: later full collections walk only what was allocated since (< 1 ms).
+    """
+    gc.collect()
+    gc.freeze()
+
+
 class _Every:
     """An output due once per ``1 / rate`` seconds of the node's clock (rate 0: never)."""
 
@@ -126,6 +140,7 @@ class SynthesisNode(Node):
         self._cloud_to_tick: deque[float] = deque(maxlen=100)  # s from a cloud's stamp to the tick that uses it
         self._every = {k: _Every() for k in ("motion", "path", "mesh", "points", "diagnostics")}
         self._motion_body = -1                            # the body whose motion went out last
+        self._mesh_body = -1                              # the body whose mesh went out last
         st = self._settings
         self._preparer = ScenePreparer(synth.cfg, st.ingest_nice) if st.ingest_process else None
         self._ingest = CloudIngest(self._preparer or synth.prepare_scene, frames, st.max_cloud_points,
@@ -158,6 +173,8 @@ class SynthesisNode(Node):
             f"({settings.method}, networks '{synth.nets.name}') at {self._rate_hz:g} Hz in '{frames.world_frame}' "
             f"from clouds on '{self._cloud_sub.topic_name}'"
             + (f"; static transforms for {frames.source_frames}" if frames.source_frames else ""))
+        _freeze_heap()
+
 
     # ------------------------------------------------------------------ plumbing
     def _input(self, msg_type, topic: str, callback):
@@ -283,6 +300,7 @@ class SynthesisNode(Node):
             self._cloud = fresh
             if first:
                 self._restart(start_poses(self._start, len(self._ids), self._spacing), keep_goals=False)
+                _freeze_heap()                            # the first reset built the bodies' long-lived state
                 self.get_logger().info(f"first cloud ({fresh.received_points} points, frame "
                                        f"'{fresh.frame_id or self._frames.world_frame}'): bodies placed at "
                                        f"{start_poses(self._start, len(self._ids), self._spacing)}")
@@ -376,8 +394,10 @@ class SynthesisNode(Node):
         for m in body_frame_msgs(frame, self._body_model, omega, stamp, self._frames.world_frame, self._ids):
             self._body_pub.publish(m)
         extra = self._next_extra(now)            # at most one of the slower outputs per tick: their costs spread
-        mesh = self._surface.mesh(frame) if extra == "mesh" else None
-        self._marker_pub.publish(body_markers(header, frame, self._ids, mesh, self._surface.mesh_faces))
+        mesh, mesh_bodies = None, ()
+        if extra == "mesh":                      # one body's mesh per tick, in turn (~3.7 k Points each)
+            mesh, mesh_bodies = self._surface.mesh(frame), (self._next_body("mesh"),)
+        self._marker_pub.publish(body_markers(header, frame, self._ids, mesh, self._surface.mesh_faces, mesh_bodies))
         if extra == "points":
             pts = self._surface.points(frame)                                           # (B, S, 3)
             self._points_pub.publish(create_cloud(header, pts.reshape(-1, 3)))          # (B * S, 3)
@@ -386,14 +406,21 @@ class SynthesisNode(Node):
             for b, pub in enumerate(self._body_path_pubs):
                 pub.publish(path_msg(header, frame.plan_t[b]))
         elif extra == "motion" and self._synth.latent is not None:
-            b = self._motion_body = (self._motion_body + 1) % len(self._ids)      # one body per tick, in turn
+            b = self._next_body("motion")                                         # one body per tick, in turn
             self._motion_pub.publish(motion_msg(self._synth.latent, b, frame.betas[b], frame.goal_t[b],
                                                 self._synth.joints_of, self._body_model, stamp,
                                                 self._frames.world_frame, self._ids[b], frame.tick))
 
+    def _next_body(self, output: str) -> int:
+        """The body whose ``output`` ("motion" or "mesh") goes out now: the bodies in turn."""
+        attr = f"_{output}_body"
+        setattr(self, attr, (getattr(self, attr) + 1) % len(self._ids))
+        return getattr(self, attr)
+
     def _next_extra(self, now: float) -> Optional[str]:
         """The most overdue of motion, path, mesh and body points (marked done), or None."""
-        rates = dict(self._rates, motion=self._rates["motion"] * len(self._ids))   # motion: one body at a time
+        B = len(self._ids)
+        rates = dict(self._rates, motion=self._rates["motion"] * B, mesh=self._rates["mesh"] * B)  # one body at a time
         late = {k: self._every[k].lateness(now, rates[k]) for k in ("motion", "path", "mesh", "points")}
         name = max(late, key=late.get)
         if late[name] == -np.inf:
