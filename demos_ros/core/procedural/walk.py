@@ -53,6 +53,10 @@ function per part below; the stages pass typed results (:class:`WalkPlan`,
    profile of :func:`stance_knee_profile`, every other leg on the ground or
    reaching for it keeps it within reach (the trailing knee bending into
    toe-off), so the pelvis is high in mid-stance and low in double support.
+   Then the heel rises with the knee (:func:`preswing_heel_rise`): over each
+   toe rocker the foot pitches about its planted toes so that the trailing
+   knee, past its mid-stance minimum, flexes on into toe-off instead of
+   straightening again as the pelvis rises out of double support.
 5. **Upper body** (:func:`arm_swing`): the arms swing against the legs
    (less in narrow passages), elbows flexing forward; the shoulder line
    counter-rotates against the pelvis, the head keeps to the heading.
@@ -104,6 +108,12 @@ MIDSTANCE = 0.7                 # share of a step (own heel strike to the other'
 HEEL_OFF = 0.4                  # the heel rises this share of a step before the other heel strikes (terminal stance)
 PITCH_CARRY = 0.3               # share of the swing over which the toe-off pitch rate dies out
 PITCH_OVERSHOOT = np.deg2rad(5.0)   # the foot pitches at most this much beyond toe_off_pitch_deg after toe-off
+PRESWING_PITCH_MAX = np.deg2rad(110.0)  # steepest foot pitch searched in the toe rocker (keeps the knee flexing)
+PRESWING_EXTRA = np.deg2rad(4.0)        # ... and at most this much steeper than the planned roll
+PRESWING_GRID = 221                     # pitch candidates searched for it
+PRESWING_HIP_SMOOTH = 1.0              # frames, gaussian of the pelvis height the heel rise follows (not its kinks)
+PRESWING_RATE_FRAMES = 3.0             # frames, the pitch rate at toe-off carries on, fading over about this
+PRESWING_CARRY = 0.4                    # share of the swing over which the extra pitch at toe-off dies out
 CLEARANCE_FADE = 0.4            # the heel comes down to the floor over this last share of the swing
 DENSE = 0.02                    # m, spacing of the smoothed path of :class:`PathCurve`
 
@@ -784,6 +794,87 @@ def pelvis_height(sk: Skeleton, cfg: MotionConfig, plan: WalkPlan, pelvis: Pelvi
     return np.minimum(np.minimum(gaussian_filter1d(z, 1.5, mode="nearest"), reach), pelvis.z_nom)
 
 
+def preswing_heel_rise(sk: Skeleton, plan: WalkPlan, pelvis: PelvisPath, t: np.ndarray,
+                       feet: tuple[FootMotion, FootMotion]) -> tuple[FootMotion, FootMotion]:
+    """Stage 4b: the heel rises with the knee, so that the trailing knee flexes on from heel
+    off into toe-off and never re-extends.
+
+    Over the toe rocker of each stance the foot's pitch about its toe pivot (which stays
+    on the floor) is chosen so that the knee of the pelvis at ``t (F, 3)`` follows the
+    planned roll's knee angle down to its minimum, then rises smoothly (smoothstep) from
+    there to its angle at toe-off, never above the most the leg can still bend later in
+    the rocker (the hip moves away from the toes; the foot pitches at most
+    ``PRESWING_EXTRA`` beyond the planned roll).  The planned roll alone would straighten
+    the knee again as the pelvis rises out of double support.  The pelvis height followed
+    is smoothed over ``PRESWING_HIP_SMOOTH`` frames.  The pitch change ``dp`` at toe-off
+    goes on at its rate for ~``PRESWING_RATE_FRAMES`` frames and dies out over the first
+    ``PRESWING_CARRY`` of the swing (the foot turning about the same point).
+    """
+    out = []
+    pitches = np.linspace(0.0, PRESWING_PITCH_MAX, PRESWING_GRID)                 # (G,) foot pitch candidates
+    q = sk.toe                                                                   # (3,) toe pivot, foot frame
+    Rq = rot_y(pitches)                                                          # (G, 3, 3)
+    ts = t.copy()
+    ts[:, 2] = gaussian_filter1d(t[:, 2], PRESWING_HIP_SMOOTH, mode="nearest")   # (F, 3) without the pelvis's kinks
+    for f, fm in enumerate(feet):
+        u1, u2 = sk.rest[KNEES[f]] - sk.rest[HIPS[f]], sk.rest[ANKLES[f]] - sk.rest[KNEES[f]]
+        p_now = np.arctan2(-fm.foot_R[:, 2, 0], fm.foot_R[:, 2, 2])              # (F,) planned foot pitch
+        roll = fm.contact & (p_now > 1e-3)                                       # (F,) toe-rocker frames
+        idx = np.flatnonzero(roll)
+        if not len(idx):
+            out.append(fm)
+            continue
+        hip = ts[idx] + np.einsum("sij,j->si", pelvis.R[idx], sk.rest[HIPS[f]])  # (S, 3)
+        k_now = knee_angle_for_distance(u1, u2, np.linalg.norm(hip - fm.ankle[idx], axis=-1))   # (S,)
+        pivot = fm.ankle[idx] + np.einsum("sij,j->si", fm.foot_R[idx], q)         # (S, 3) world toe pivot
+        Rz = fm.foot_R[idx] @ rot_y(-p_now[idx])                                 # (S, 3, 3) yaw only
+        cand = pivot[:, None] - np.einsum("sij,gjk,k->sgi", Rz, Rq, q)            # (S, G, 3) ankles
+        # the hip-ankle distance falls with the pitch until the ankle points at the hip
+        dist = np.linalg.norm(hip[:, None] - cand, axis=-1)                      # (S, G)
+        dist = np.where(pitches[None] <= p_now[idx, None] + PRESWING_EXTRA, dist, np.inf)   # at most this much steeper
+        dist = np.minimum.accumulate(dist, axis=1)
+        k_reach = knee_angle_for_distance(u1, u2, dist[:, -1])                   # (S,) most the knee can bend
+        seg = np.cumsum(np.concatenate([[True], np.diff(idx) > 1])) * 10.0   # (S,) rad offset per rocker
+        k_min = np.minimum.accumulate(k_now - seg) + seg                         # (S,) running min since heel off
+        last_of = np.concatenate([np.flatnonzero(np.diff(seg)), [len(seg) - 1]])  # last frame of each rocker
+        after = k_min <= k_min[last_of][np.cumsum(np.concatenate([[0], np.diff(seg) > 0]))] + 1e-9   # past its min
+        k_run = np.maximum.accumulate(np.where(after, k_now, -1.0) + seg) - seg  # running max since then
+        k_late = np.minimum.accumulate((k_reach + seg)[::-1])[::-1] - seg        # least reach from here to toe-off
+        k_want = np.where(after, np.minimum(k_run, k_late), k_now)               # (S,) non-decreasing past the min
+        bounds = np.concatenate([[0], last_of + 1])
+        for a, b in zip(bounds[:-1], bounds[1:]):                                # each rocker (a step):
+            m = a + int(np.argmax(after[a:b]))                                   # its knee minimum
+            if b - m >= 2:                                                       # a smooth rise to the knee at toe-off
+                r = smoothstep(np.arange(b - m) / (b - m - 1.0))
+                k_want[m:b] = np.minimum(k_now[m] + (k_late[b - 1] - k_now[m]) * r, k_late[m:b])
+        d_want = distance_for_knee_angle(u1, u2, k_want)                         # (S,)
+        close = dist <= d_want[:, None] + 1e-9                                   # (S, G)
+        S = np.arange(len(idx))
+        j = np.clip(np.argmax(close, axis=1), 1, PRESWING_GRID - 1)               # first pitch close enough
+        d0, d1 = dist[S, j - 1], dist[S, j]
+        w = np.clip((d0 - d_want) / np.maximum(d0 - d1, 1e-9), 0.0, 1.0)
+        p_new = np.where(close[:, 0], pitches[0], pitches[j - 1] + w * (pitches[j] - pitches[j - 1]))
+        dp = np.zeros(len(t))
+        dp[idx] = p_new - p_now[idx]
+        # carry the toe-off value into the swing, dying out
+        sw = fm.swing_k >= 0
+        last = roll & ~np.concatenate([roll[1:], [False]])                       # (F,) last rocker frames
+        since = np.maximum.accumulate(np.where(last, np.arange(len(t)), -1))     # (F,) the last of them so far
+        L = np.maximum(since, 1)
+        v_L = np.where(since >= 1, dp[L] - dp[L - 1], 0.0)                       # (F,) rad/frame at toe-off
+        n_L = np.arange(len(t)) - L                                              # (F,) frames since
+        carried = np.where(since >= 0, dp[L] + v_L * PRESWING_RATE_FRAMES * (1.0 - np.exp(-n_L / PRESWING_RATE_FRAMES)),
+                           0.0) * (1.0 - smoothstep(np.nan_to_num(fm.swing_u, nan=1.0) / PRESWING_CARRY))
+        dp = np.where(sw, carried, dp)
+        dp = np.where(roll, dp, gaussian_filter1d(dp, 1.0, mode="nearest") * sw)   # (F,) smoothed in the swing
+        dp = np.maximum(dp, -np.where(roll, p_now, np.inf))                      # the heel stays above the floor
+        R_dp = rot_y(dp)                                                         # (F, 3, 3)
+        ankle = fm.ankle + np.einsum("tij,tj->ti", fm.foot_R, q[None] - np.einsum("tij,j->ti", R_dp, q))
+        out.append(FootMotion(ankle, fm.foot_R @ R_dp, fm.toe - np.where(fm.contact | sw, dp, 0.0),
+                              fm.swing_u, fm.swing_k, fm.contact))
+    return out[0], out[1]
+
+
 def swing_ankles(sk: Skeleton, cfg: MotionConfig, plan: WalkPlan, pelvis: PelvisPath, t: np.ndarray,
                  feet: tuple[FootMotion, FootMotion], floor_fn=None, style: GaitStyle | None = None) -> np.ndarray:
     """Stage 5: (F, 2, 3) ankles with the swinging feet lifted.
@@ -929,7 +1020,7 @@ def walk_track(sk: Skeleton, cfg: MotionConfig, start: Stand, path_xy: np.ndarra
     is damped.  ``style``: the walker's :class:`~demos_ros.core.procedural.style.GaitStyle`
     (default: the neutral walker).  The stages: :func:`plan_walk`, :func:`foot_stances` and
     :func:`foot_trajectory`, :func:`pelvis_path`, :func:`pelvis_height`,
-    :func:`swing_ankles`, :func:`walk_labels`, :func:`arm_swing`; before and
+    :func:`preswing_heel_rise`, :func:`swing_ankles`, :func:`walk_labels`, :func:`arm_swing`; before and
     after them the turns on the spot where the start yaw or ``end_yaw`` is
     more than ``cfg.turn_on_spot_deg`` off the path's tangent (the track
     holds them too).
@@ -953,6 +1044,7 @@ def walk_track(sk: Skeleton, cfg: MotionConfig, start: Stand, path_xy: np.ndarra
                                  FootJointPath(sk, curve, plan.heading, f)) for f in (0, 1))
     pelvis = pelvis_path(sk, cfg, plan, style)
     t = np.concatenate([pelvis.xy, pelvis_height(sk, cfg, plan, pelvis, feet)[:, None]], axis=1)   # (F, 3)
+    feet = preswing_heel_rise(sk, plan, pelvis, t, feet)
     ankle = swing_ankles(sk, cfg, plan, pelvis, t, feet, floor_fn, style)               # (F, 2, 3)
     labels = walk_labels(plan, feet)
     local = arm_swing(cfg, pelvis, labels.cycles, t, clearance_fn,
