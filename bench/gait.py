@@ -98,6 +98,8 @@ def verdict(rows: list[dict], targets=TARGETS) -> dict:
     out = {}
     for name, lo, hi, band in targets:
         vals = [r[name] for r in rows if band is None or band[0] - 1e-9 <= r["requested"] <= band[1] + 1e-9]
+        if not vals:                                  # no walk at the speeds this target applies to
+            continue
         ok = all((lo is None or x >= lo) and (hi is None or x <= hi) for x in vals)
         worst = min(vals) if hi is None else max(vals) if lo is None else \
             max(vals, key=lambda x: max(lo - x, x - hi))

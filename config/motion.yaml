@@ -11,7 +11,7 @@ motion:
   double_support: 0.10         # share of the gait cycle at each end of stance
   accel_steps: 2               # steps to reach (and to leave) the steady speed
   knee_swing_peak_deg: 52.0    # peak knee flexion in early swing
-  swing_peak_at: 0.22          # where in the swing the knee peaks (0..1)
+  swing_peak_at: 0.24          # where in the swing the knee peaks (0..1)
   toe_off_pitch_deg: 68.0      # heel-up angle of the foot at toe-off (60-90)
   heel_strike_pitch_deg: 25.0  # toe-up angle of the foot at heel strike (20-35)
   foot_clearance: 0.015        # m, minimal toe/heel clearance in swing
