@@ -770,7 +770,8 @@ def pelvis_height(sk: Skeleton, cfg: MotionConfig, plan: WalkPlan, pelvis: Pelvi
     or reaching for it in late swing, keeps the pelvis within reach of it
     (knee bent at least ``MIN_KNEE_STANCE``, and in pre-swing, from the other
     heel strike to toe-off, increasingly up to ``knee_preswing_deg``).  Never above standing height
-    (``pelvis.z_nom``); smoothed, then clipped to the reach again.
+    (``pelvis.z_nom``); smoothed, then brought within reach again by :func:`pelvis_below` (a
+    smooth dip, not a clip: a clip leaves a kink that the head shows as jerk).
     """
     profile = np.full(len(pelvis.z_nom), np.inf)               # (F,)
     reach = np.full(len(pelvis.z_nom), np.inf)
@@ -791,7 +792,8 @@ def pelvis_height(sk: Skeleton, cfg: MotionConfig, plan: WalkPlan, pelvis: Pelvi
         lead = feet[f].contact & np.isfinite(w) & (w <= MIDSTANCE)
         profile = np.minimum(profile, np.where(lead, height(stance_knee_profile(cfg, np.nan_to_num(w))), np.inf))
     z = np.minimum(np.minimum(profile, reach), pelvis.z_nom)
-    return np.minimum(np.minimum(gaussian_filter1d(z, 1.5, mode="nearest"), reach), pelvis.z_nom)
+    smooth = np.minimum(gaussian_filter1d(z, 1.5, mode="nearest"), pelvis.z_nom)
+    return pelvis_below(smooth, reach, width=3, sigma=1.5)         # the reach clip without a kink
 
 
 def preswing_heel_rise(sk: Skeleton, plan: WalkPlan, pelvis: PelvisPath, t: np.ndarray,
