@@ -36,6 +36,7 @@ from pathlib import Path
 import rclpy
 from rcl_interfaces.msg import FloatingPointRange, ParameterDescriptor
 from rclpy._rclpy_pybind11 import RCLError
+from rclpy.duration import Duration
 from rclpy.exceptions import ParameterException
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
@@ -49,6 +50,8 @@ from demos_ros.ros import qos
 from demos_ros.ros.spinning import construct, fatal_on
 
 NODE_NAME = "bag_player"
+#: Seconds the player waits, after the last message, for reliable subscribers to acknowledge it.
+ACK_TIMEOUT_S = 2.0
 _NSEC = 1_000_000_000
 # s: after a publisher has matched its subscriptions, the subscriptions' side of the match may
 # still be under way; messages sent then arrive only with a later reliable repair, out of time
@@ -220,6 +223,8 @@ class BagPlayer(Node):
                 break
             self.get_logger().info(f"bag '{self._settings.bag}' ended: looping from {self._settings.start_offset:g} s")
         if self.context.ok():
+            for pub in self._pubs.values():       # the last messages reach reliable subscribers before exit
+                pub.wait_for_all_acked(Duration(seconds=ACK_TIMEOUT_S))
             self.get_logger().info(f"bag '{self._settings.bag}' ended: {sent} messages published")
         return sent
 
