@@ -35,3 +35,18 @@ class CauseThrottle:
             return None
         self._last[cause] = now
         return self._held.pop(cause, 0)
+
+    def log(self, logger, level: str, cause: Hashable, text: str) -> None:
+        """Log ``text`` on ``logger`` (an rclpy logger) at ``level`` ("error", "warning" or "info")
+        unless a line of the same ``cause`` went out less than ``period_s`` ago; an admitted line
+        says how many of its cause were held back."""
+        held = self.admit(cause)
+        if held is None:
+            return
+        line = text + (f" ({held} more since the last such report)" if held else "")
+        if level == "error":  # rclpy wants one severity per call site: one call per level
+            logger.error(line)
+        elif level == "warning":
+            logger.warning(line)
+        else:
+            logger.info(line)

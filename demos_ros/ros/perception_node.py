@@ -89,17 +89,7 @@ class PerceptionNode(Node):
 
     def _log(self, level: str, cause: Hashable, text: str) -> None:
         """Log ``text`` unless a line of the same ``cause`` went out less than LOG_THROTTLE_S ago."""
-        held = self._throttle.admit(cause)
-        if held is None:
-            return
-        line = text + (f" ({held} more since the last such report)" if held else "")
-        logger = self.get_logger()  # rclpy wants one severity per call site: one call per level
-        if level == "error":
-            logger.error(line)
-        elif level == "warning":
-            logger.warning(line)
-        else:
-            logger.info(line)
+        self._throttle.log(self.get_logger(), level, cause, text)
 
     def _declare_parameters(self) -> None:
         def number(description: str, lo: float, hi: float) -> ParameterDescriptor:
