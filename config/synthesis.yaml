@@ -41,7 +41,9 @@ synthesis:
     cell: 0.2                  # m, elevation-graph cell (= perception S / M, the paper's BEV bin)
     half_size: 12.0            # m, largest window half side around the body (clipped to the scan's extent)
     max_height: 1.9            # m above the floor; higher points (ceilings, lamps, lintels) are walked under
-    step: 0.12                 # m, floor tolerance and largest height step of an edge
+    step: 0.12                 # m, floor tolerance and largest height step inside a flat region
+    kerb: 0.2                  # m, largest step between two flat floor regions (a kerb: people step up ~0.2 m)
+    kerb_min_area: 1.0         # m², smallest flat region off the body's level that is floor (a road, a pavement)
     seat_height: [0.3, 0.6]    # m above the floor, seat surfaces (paper: idle -> sit at 0.3-0.6 m)
     bed_height: [0.3, 0.7]     # m above the floor, lying surfaces (not given; tables at 0.72+ stay obstacles)
     bed_size: [1.6, 0.8]       # m, smallest (length, width) of a bed region (not given)

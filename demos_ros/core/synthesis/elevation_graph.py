@@ -23,7 +23,11 @@ height z_floor under the body, which the caller knows from the pelvis.
   covers (density-free: neighbours see the same sampling).  An unknown cell
   (no point) with at least ``fill_min_known`` of its 8 neighbours known and
   within ``step`` of each other is a sampling hole and gets their mean height.
-* **Classes** from r = h - z_floor: FLOOR |r| <= step; surface candidates
+* **Classes** from r = h - z_floor: FLOOR |r| <= step, and |r| <= kerb (0.2 m)
+  over a flat region (8-connected, |Δh| <= step between neighbours) of at
+  least kerb_min_area: the road 0.15 m below the pavement the body stands
+  on, or the pavement seen from the road, is floor one kerb away, a
+  0.15 m crate is not; surface candidates
   seat_height[0] <= r <= bed_height[1], grouped into regions (8-connected,
   |Δh| <= step between neighbours).  A region is a BED when a body can lie
   on it: its principal extents sqrt(12 λ + c²) (λ the eigenvalues of the
@@ -47,7 +51,9 @@ height z_floor under the body, which the caller knows from the pelvis.
   The window's border blocks nothing (the floor may go on beyond it).  In
   0.2 m cells a 0.3 m body needs a gap of 3 free cells: doors of 0.8 m and
   more pass, narrower gaps between furniture may not.
-* **Edges**: 8-connected between walkable cells with |Δh| <= step;
+* **Edges**: 8-connected between walkable cells with |Δh| <= kerb (walkable
+  cells are FLOOR, so an edge steps at most a kerb between flat regions;
+  a 0.3 m edge joins floor to a seat, never two floor cells);
   diagonal moves need both orthogonal neighbours walkable (no corner
   cutting).  Connected components once per graph (scipy.sparse.csgraph).
 
@@ -59,7 +65,7 @@ body_radius to a blocked cell and off walkable cells, else moved to the
 nearest walkable cell within ``goal_snap_radius``.  A* (heapq, octile
 heuristic) runs over the edges, the cell path is shortcut greedily along
 free lines (a straight segment sampled every c/4 must stay on walkable
-cells with |Δh| <= step between successive samples) and resampled at c.
+cells with |Δh| <= kerb between successive samples) and resampled at c.
 For a SEAT or BED goal the search ends on the nearest (by path) walkable
 cell within ``reach`` (``bed_reach`` for a bed) of the goal cell from which
 the straight last step onto it crosses only FLOOR, SEAT or BED cells; the
@@ -133,7 +139,11 @@ class ElevationGraphConfig:
     cell: float = 0.2                # c, m, cell side (PerceptionConfig S / M = 8.2 / 41, the paper's BEV bin)
     half_size: float = 12.0          # m, largest window half side around the body (the synthesiser clips it to the scan)
     max_height: float = 1.9          # m above z_floor: higher points (ceilings, lamps, lintels) are walked under
-    step: float = 0.12               # m, FLOOR is |h - z_floor| <= step; largest |Δh| of an edge (not given)
+    step: float = 0.12               # m, FLOOR is |h - z_floor| <= step; largest |Δh| inside a flat region (not given)
+    kerb: float = 0.2                # m, largest |Δh| of an edge between two flat floor regions (a kerb, a stair
+    # step: people step up ~0.2 m; MOTION_FACTS) and largest |h - z_floor| of a floor region off the body's level
+    kerb_min_area: float = 1.0       # m², smallest flat region off the body's level that is FLOOR (a pavement, a
+    # road, a landing); smaller raised or sunken surfaces (a box, a crate, a 0.15 m ledge) stay OBSTACLE
     seat_height: tuple[float, float] = (0.3, 0.6)   # m above z_floor, SEAT surfaces (paper: 0.3-0.6 m idle -> sit)
     bed_height: tuple[float, float] = (0.3, 0.7)    # m above z_floor, BED surfaces (not given; 0.7, not 0.8,
     # keeps 0.72-0.78 m table tops, as large as a bed, OBSTACLE)
@@ -155,7 +165,7 @@ class ElevationGraphConfig:
 
     def __post_init__(self) -> None:
         positive = dict(cell=self.cell, half_size=self.half_size, max_height=self.max_height, step=self.step,
-                        reach=self.reach, bed_reach=self.bed_reach)
+                        kerb=self.kerb, kerb_min_area=self.kerb_min_area, reach=self.reach, bed_reach=self.bed_reach)
         for name, v in positive.items():
             if not (math.isfinite(v) and v > 0):
                 raise ValueError(f"ElevationGraphConfig.{name} must be a positive number, got {v}")
@@ -168,9 +178,9 @@ class ElevationGraphConfig:
             if not (0 < lo and 0 < hi and (name == "bed_size" or lo < hi)):
                 raise ValueError(f"ElevationGraphConfig.{name} must be two positive numbers"
                                  f"{'' if name == 'bed_size' else ' (low < high)'}, got {(lo, hi)}")
-        if self.seat_height[0] <= self.step:
-            raise ValueError(f"ElevationGraphConfig.seat_height {self.seat_height} must start above step "
-                             f"{self.step}, or seats would read as floor")
+        if not self.step <= self.kerb < self.seat_height[0]:
+            raise ValueError(f"ElevationGraphConfig: need step {self.step} <= kerb {self.kerb} < seat_height[0] "
+                             f"{self.seat_height[0]}, or seats would read as floor or kerbs block flat ground")
         if not (math.isfinite(self.top_band) and self.top_band >= 0 and 0 <= self.min_coverage <= 1):
             raise ValueError(f"ElevationGraphConfig: top_band must be >= 0 and min_coverage in [0, 1], got "
                              f"{self.top_band}, {self.min_coverage}")
@@ -378,6 +388,7 @@ class ElevationGraph:
         klass = np.full((H, W), CellClass.UNKNOWN, dtype=np.int8)
         klass[known] = CellClass.OBSTACLE
         klass[known & (np.abs(r) <= cfg.step)] = CellClass.FLOOR
+        klass[_level_floor(known & (np.abs(r) <= cfg.kerb), height, cfg)] = CellClass.FLOOR   # pavement, road
         cand = known & (r >= cfg.seat_height[0]) & (r <= cfg.bed_height[1])
         region = _label(_edges(cand, height, cfg.step, no_corner_cut=False), cand)
         centroid, axis, extent, is_bed = _region_shapes(region, cfg)
@@ -396,7 +407,7 @@ class ElevationGraph:
             blocked = blocked | (floor & near_unknown & (coverage < cfg.min_coverage))
         clearance = distance_transform_edt(~blocked) * c if blocked.any() else np.full((H, W), np.inf)
         walkable = floor & (clearance - 0.5 * c >= cfg.body_radius - 1e-9)
-        edges = _edges(walkable, height, cfg.step, no_corner_cut=True)
+        edges = _edges(walkable, height, cfg.kerb, no_corner_cut=True)       # walkable cells: all FLOOR
         component = _label(edges, walkable)
         arrays = (height, count, coverage, klass, blocked, clearance, walkable, edges, component, region,
                   centroid, axis, extent)
@@ -459,6 +470,17 @@ class ElevationGraph:
         """Per flat cell the bit mask of its edges (Python ints, for the A* loop) and the flat move offsets."""
         bits = (self.edges.astype(np.int64) << np.arange(8)[:, None, None]).sum(0)       # (H, W)
         return bits.ravel().tolist(), (_MOVES[:, 0] * self.shape[1] + _MOVES[:, 1]).tolist()
+
+
+def _level_floor(near: np.ndarray, height: np.ndarray, cfg: ElevationGraphConfig) -> np.ndarray:
+    """(H, W) bool: the ``near`` cells (known, within kerb of z_floor) in flat regions (8-connected,
+    |Δh| <= step between neighbours) of at least kerb_min_area: a pavement seen from the road, the
+    road seen from the pavement, a landing.  Smaller regions (a box, a crate) are no floor."""
+    if not near.any():
+        return near
+    lab = _label(_edges(near, height, cfg.step, no_corner_cut=False), near)     # (H, W), -1 off near
+    area = np.bincount(lab[near]) * cfg.cell ** 2                              # (R,) m²
+    return near & (area[np.maximum(lab, 0)] >= cfg.kerb_min_area - 1e-9)
 
 
 def _region_shapes(region: np.ndarray, cfg: ElevationGraphConfig):
@@ -591,7 +613,7 @@ def _astar(graph: ElevationGraph, start: int, goals: set, target: tuple[float, f
 
 def _segments_free(graph: ElevationGraph, a: np.ndarray, b: np.ndarray) -> np.ndarray:
     """(K,) whether straight segments from ``a`` (2,) to each of ``b`` (K, 2) stay on walkable cells
-    with |Δh| <= step between successive samples (c/4 apart along the longest)."""
+    with |Δh| <= kerb between successive samples (c/4 apart along the longest)."""
     length = np.linalg.norm(b - a, axis=1).max(initial=0.0)
     n = max(2, int(np.ceil(length / (0.25 * graph.cfg.cell))) + 1)
     t = np.linspace(0.0, 1.0, n)[None, :, None]                      # (1, n, 1)
@@ -601,7 +623,7 @@ def _segments_free(graph: ElevationGraph, a: np.ndarray, b: np.ndarray) -> np.nd
     ij = np.where(inside[:, None], ij, 0)
     walk = (graph.walkable[ij[:, 0], ij[:, 1]] & inside).reshape(len(b), n)
     h = graph.height[ij[:, 0], ij[:, 1]].reshape(len(b), n)
-    steps = np.abs(np.diff(h, axis=1)) <= graph.cfg.step             # (K, n-1), NaN -> False
+    steps = np.abs(np.diff(h, axis=1)) <= graph.cfg.kerb             # (K, n-1), NaN -> False
     return walk.all(1) & steps.all(1)
 
 
@@ -712,7 +734,7 @@ def plan(graph: ElevationGraph, start_xy, goal_xy, yaw0: float = 0.0, reach: Opt
             raise Unreachable("disconnected", f"no path from {_fmt(s_xy)} to {_fmt(end_xy)}: the goal's walkable "
                                               f"region ({n_g} cells) is not connected to the start's ({n_s} "
                                               "cells); a wall, an obstacle, a gap narrower than the body or a "
-                                              f"step higher than {cfg.step} m separates them")
+                                              f"step higher than kerb={cfg.kerb} m separates them")
         goals = {int(t_ij[0] * W + t_ij[1])}
         slack = 0.0
     target_ij = (float(g_ij[0]), float(g_ij[1]))
