@@ -47,7 +47,8 @@ synthesis:
     seat_height: [0.3, 0.6]    # m above the floor, seat surfaces (paper: idle -> sit at 0.3-0.6 m)
     bed_height: [0.3, 0.7]     # m above the floor, lying surfaces (not given; tables at 0.72+ stay obstacles)
     bed_size: [1.6, 0.8]       # m, smallest (length, width) of a bed region (not given)
-    body_radius: 0.3           # m, free radius around a walkable cell centre (not given)
+    body_radius: 0.25          # m, free radius around a walkable cell centre (half shoulder width 0.23 x stature / 2
+                               # = 0.2 m for 1.75 m, MOTION_FACTS; = world.grid.body_radius the scenario paths use)
     unknown_blocks: true       # unscanned cells inside the window block like obstacles
     top_band: 0.03             # m, points this close below a cell's top form its surface
     min_coverage: 0.5          # share of a cell its top surface must cover to be a sit/lie goal

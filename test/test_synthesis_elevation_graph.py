@@ -34,11 +34,17 @@ def _cls(g, x, y):
     return CellClass(int(g.class_at(np.array([[x, y]]))[0]))
 
 
-def _blocked_distance(g, xy):
-    """(N,) distance from points (N, 2) to the nearest blocked cell square."""
-    lo = g.origin + np.argwhere(g.blocked) * CFG.cell                        # (K, 2)
-    gap = np.maximum(np.maximum(lo[None] - xy[:, None], xy[:, None] - (lo[None] + CFG.cell)), 0.0)  # (N, K, 2)
-    return np.linalg.norm(gap, axis=2).min(axis=1)
+def _blocked_distance(g, xy, points):
+    """(N,) distance from points (N, 2) to the nearest obstacle point of the cloud ``points`` (above
+    the floor band, below max_height) or the square of a cell blocked without one (unknown ground,
+    the scan's end)."""
+    z = points[:, 2] - g.z_floor
+    obst = points[(np.abs(z) > g.cfg.step) & (z <= g.cfg.max_height), :2].astype(np.float64)   # (M, 2)
+    d_pts = np.array([np.linalg.norm(obst - p, axis=1).min() for p in xy])
+    whole = np.argwhere(g.blocked & np.isin(g.cls, (CellClass.UNKNOWN, CellClass.FLOOR)))
+    lo = g.origin + whole * g.cfg.cell                                          # (K, 2)
+    gap = np.maximum(np.maximum(lo[None] - xy[:, None], xy[:, None] - (lo[None] + g.cfg.cell)), 0.0)  # (N, K, 2)
+    return np.minimum(d_pts, np.linalg.norm(gap, axis=2).min(axis=1))
 
 
 def test_cell_classes_follow_the_surface_height(room):
@@ -81,12 +87,12 @@ def test_a_bed_needs_a_lying_sized_region_also_when_turned():
 def test_walkable_cells_keep_the_body_radius_from_obstacles(room):
     centres = room.centre(np.argwhere(room.walkable))
     assert len(centres) > 200
-    assert _blocked_distance(room, centres).min() >= CFG.body_radius - 1e-9
+    assert _blocked_distance(room, centres, furnished_cloud()).min() >= CFG.body_radius - 1e-9
     xy = np.array([[1.15, 0.0], [1.6, 0.0]])                                 # 0.15 m and 0.6 m from the box
     assert not room.walkable[tuple(room.cell_of(xy[:1])[0])] and room.walkable[tuple(room.cell_of(xy[1:])[0])]
     wide = ElevationGraph.build(furnished_cloud(), (0.0, 0.0), 0.0, dataclasses.replace(CFG, body_radius=0.5))
     assert not (wide.walkable & ~room.walkable).any() and wide.walkable.sum() < room.walkable.sum()
-    assert _blocked_distance(wide, wide.centre(np.argwhere(wide.walkable))).min() >= 0.5 - 1e-9
+    assert _blocked_distance(wide, wide.centre(np.argwhere(wide.walkable)), furnished_cloud()).min() >= 0.5 - 1e-9
 
 
 def test_a_sampling_hole_is_filled_but_unscanned_ground_blocks():
@@ -131,7 +137,7 @@ def test_a_goal_behind_a_wall_without_a_door_is_unreachable():
 
 @pytest.mark.parametrize("goal, kind, words", [
     ((0.7, 0.0), "obstacle", "inside an obstacle"),
-    ((1.3, 0.0), "clearance", "closer than the body radius"),
+    ((1.05, 0.62), "clearance", "closer than the body radius"),      # 0.13 m from the BOX corner
     ((4.5, 0.0), "unknown", "unknown ground"),
     ((30.0, 0.0), "outside", "outside the elevation graph window"),
     ((np.nan, 0.0), "invalid", "not a finite"),

@@ -74,3 +74,35 @@ def test_kerb_must_lie_between_step_and_seat_height():
         ElevationGraphConfig(kerb=0.1)
     with pytest.raises(ValueError, match="kerb"):
         ElevationGraphConfig(kerb=0.3)
+
+
+def two_tables(gap: float) -> np.ndarray:
+    """Two 0.75 m table tops (with legs) side by side along x, ``gap`` m apart around x = 0.1 (the
+    middle of a cell), on a 6 x 6 m floor: the way from y < -1 to y > 1 leads between them or round."""
+    parts = [floor_cloud(x=(-3.0, 3.0), y=(-3.0, 3.0), step=0.04)]
+    wall = [box_surface_cloud((-3.0, -0.1, 0.0), (-1.6, 0.1, 2.2), step=0.04),      # walls close the sides
+            box_surface_cloud((1.7, -0.1, 0.0), (3.0, 0.1, 2.2), step=0.04)]
+    for x0, x1 in ((-1.6, 0.1 - gap / 2), (0.1 + gap / 2, 1.7)):
+        parts.append(box_surface_cloud((x0, -0.6, 0.72), (x1, 0.6, 0.75), step=0.04))
+    return noisy(np.concatenate(parts + wall))
+
+
+def test_a_gap_between_tables_wider_than_the_body_is_walked_through():
+    g = ElevationGraph.build(two_tables(0.58), (0.0, -2.0), 0.0)
+    assert CFG.body_radius == pytest.approx(0.25)
+    route = plan(g, (0.1, -2.0), (0.1, 2.0))
+    assert route.length == pytest.approx(4.0, abs=0.1)
+    assert np.abs(route.points[:, 0] - 0.1).max() < 0.11                         # straight through the gap
+    assert check_goal(g, (0.1, -2.0), (0.1, 2.0)).ok
+
+
+def test_a_gap_narrower_than_the_body_still_separates_the_floor():
+    g = ElevationGraph.build(two_tables(0.4), (0.0, -2.0), 0.0)
+    with pytest.raises(Unreachable) as e:
+        plan(g, (0.1, -2.0), (0.1, 2.0))
+    assert e.value.kind == "disconnected"
+    centres = g.centre(np.argwhere(g.walkable))
+    tops = two_tables(0.4)
+    tops = tops[tops[:, 2] > 0.5, :2]
+    d = np.sqrt(((centres[:, None] - tops[None]) ** 2).sum(-1)).min(1)         # (K,) to the table points
+    assert d.min() >= CFG.body_radius - 1e-6

@@ -118,7 +118,7 @@ def door_graph():
     ((30.0, 0.0), None, "outside the elevation graph window"),
     ((4.5, 0.0), None, "unknown ground"),
     ((0.7, 0.0), None, "inside an obstacle"),
-    ((1.3, 0.0), None, "closer than the body radius"),
+    ((1.05, 0.62), None, "closer than the body radius"),           # 0.13 m from the BOX corner
     ((-1.75, 1.25), AnchorState.IDLE, "asks for floor"),
     ((2.5, 2.5), AnchorState.SITTING, "no seat surface"),
 ])

@@ -40,17 +40,21 @@ height z_floor under the body, which the caller knows from the pelvis.
   (procedural sofas: 1.2-1.8 x 0.65-0.75 m) from a bed, nor a raised
   platform at 0.26-0.36 m from a low bed: those read as BED (SITTING goals
   accept BED cells as low as a seat, see goals.py).
-* **Walkable**: FLOOR cells at least body_radius + c/2 from the centre of
-  every blocked cell (every class but FLOOR; UNKNOWN too with
-  ``unknown_blocks``), i.e. a body of radius body_radius on the cell centre
-  overlaps no blocked cell (scipy.ndimage Euclidean distance transform).
-  Unknown ground inside the window blocks: it is a drop, an occlusion
-  shadow or the outside of the scan.  Where the scan ends inside a floor
-  cell (coverage < min_coverage next to unknown ground) that cell blocks as
-  well, or a body would stand up to a cell beyond the last floor point.
-  The window's border blocks nothing (the floor may go on beyond it).  In
-  0.2 m cells a 0.3 m body needs a gap of 3 free cells: doors of 0.8 m and
-  more pass, narrower gaps between furniture may not.
+* **Walkable**: FLOOR cells whose centre is at least body_radius from what
+  blocks in every blocked cell (every class but FLOOR; UNKNOWN too with
+  ``unknown_blocks``): the extent (box) of the cell's obstacle points
+  (|z - z_floor| > step), the whole cell where it has none (unknown ground,
+  a filled hole).  A table edge 0.05 m into a cell blocks those 0.05 m, not
+  the 0.2 m cell, so a 0.58 m gap between two tables (the world planner's
+  0.5 m body passes) stays open to a 0.25 m body whose cell centre lies
+  mid-gap.  Unknown ground inside the window blocks: it is a drop, an
+  occlusion shadow or the outside of the scan.  Where the scan ends inside
+  a floor cell (coverage < min_coverage next to unknown ground) that cell
+  blocks as well, or a body would stand up to a cell beyond the last floor
+  point.  The window's border blocks nothing (the floor may go on beyond
+  it).  A gap of width w between obstacles is walkable for sure from
+  w >= 2 body_radius + c (0.7 m: doors of 0.8 m and more pass), from
+  2 body_radius where a cell centre lies mid-gap.
 * **Edges**: 8-connected between walkable cells with |Δh| <= kerb (walkable
   cells are FLOOR, so an edge steps at most a kerb between flat regions;
   a 0.3 m edge joins floor to a seat, never two floor cells);
@@ -90,7 +94,6 @@ from functools import cached_property, lru_cache
 from typing import Optional
 
 import numpy as np
-from scipy.ndimage import distance_transform_edt
 from scipy.sparse import coo_matrix
 from scipy.sparse.csgraph import connected_components
 
@@ -148,7 +151,8 @@ class ElevationGraphConfig:
     bed_height: tuple[float, float] = (0.3, 0.7)    # m above z_floor, BED surfaces (not given; 0.7, not 0.8,
     # keeps 0.72-0.78 m table tops, as large as a bed, OBSTACLE)
     bed_size: tuple[float, float] = (1.6, 0.8)      # m, (length, width) a region needs to be a BED (not given)
-    body_radius: float = 0.3         # m, free radius a walkable cell centre needs around it (not given)
+    body_radius: float = 0.25        # m, free radius a walkable cell centre needs around it (half shoulder width
+    # 0.23 x stature / 2 = 0.2 m at 1.75 m, MOTION_FACTS; = WorldConfig.grid.body_radius of the scenario paths)
     unknown_blocks: bool = True      # unknown cells inside the window keep body_radius away like obstacles
     top_band: float = 0.03           # m, points this close below a cell's top are on its top surface (noise 5 mm)
     min_coverage: float = 0.5        # share of a cell a surface must cover to hold a standing, sitting or lying
@@ -303,8 +307,11 @@ class ElevationGraph:
     ``height`` (H, W) top surface (m, NaN unknown), ``count`` (H, W) points per cell,
     ``coverage`` (H, W) share of the cell its top surface covers (module docstring),
     ``cls`` (H, W) :class:`CellClass`, ``blocked`` (H, W) the cells a walking body keeps
-    body_radius away from, ``clearance`` (H, W) m from the cell centre to the
-    nearest blocked cell centre (0 on blocked cells, inf without any), ``walkable`` (H, W),
+    body_radius away from, ``blocked_box`` (4, H, W) (x_lo, y_lo, x_hi, y_hi) in cell units
+    (0..1 from the cell's low corner) of what blocks in a blocked cell (the extent of its
+    obstacle points, the whole cell without any; lo inf / hi -inf on free cells),
+    ``clearance`` (H, W) m from the cell centre to the nearest blocked box among the cells whose
+    square comes closer than body_radius (inf where none does), ``walkable`` (H, W),
     ``edges`` (8, H, W) along ``_MOVES``, ``component`` (H, W) walkable-region id (-1 off
     walkable cells), ``region`` (H, W) surface-region id of SEAT/BED candidates (-1 else) with
     per-region ``region_centroid`` (R, 2), unit major ``region_axis`` (R, 2) and ``region_extent``
@@ -319,6 +326,7 @@ class ElevationGraph:
     coverage: np.ndarray
     cls: np.ndarray
     blocked: np.ndarray
+    blocked_box: np.ndarray
     clearance: np.ndarray
     walkable: np.ndarray
     edges: np.ndarray
@@ -359,7 +367,8 @@ class ElevationGraph:
         # --- per-point binning: top surface below max_height
         if not np.isfinite(pts).all():
             pts = pts[np.isfinite(pts).all(axis=1)]                           # (N, 3)
-        flat, zk = _bin_points(pts, origin, c, H, W, pts[:, 2] <= z_floor + cfg.max_height)   # (N',), (N',)
+        keep = pts[:, 2] <= z_floor + cfg.max_height                          # (N,), narrowed to the grid
+        flat, zk = _bin_points(pts, origin, c, H, W, keep)                    # (N',), (N',)
         top = np.full(H * W, -np.inf, dtype=zk.dtype)
         np.maximum.at(top, flat, zk)                                          # same dtypes: numpy's fast path
         top = top.astype(np.float64)                                          # exact: the points' own values
@@ -405,11 +414,12 @@ class ElevationGraph:
             for di, dj in _MOVES:
                 near_unknown |= _shift(~known, int(di), int(dj), False)
             blocked = blocked | (floor & near_unknown & (coverage < cfg.min_coverage))
-        clearance = distance_transform_edt(~blocked) * c if blocked.any() else np.full((H, W), np.inf)
-        walkable = floor & (clearance - 0.5 * c >= cfg.body_radius - 1e-9)
+        box = _blocked_boxes(pts, keep, flat, zk, blocked, origin, z_floor, cfg)    # (4, H, W)
+        clearance = _box_clearance(box, cfg.body_radius, c)                   # (H, W) m
+        walkable = floor & ~blocked & (clearance >= cfg.body_radius - 1e-9)
         edges = _edges(walkable, height, cfg.kerb, no_corner_cut=True)       # walkable cells: all FLOOR
         component = _label(edges, walkable)
-        arrays = (height, count, coverage, klass, blocked, clearance, walkable, edges, component, region,
+        arrays = (height, count, coverage, klass, blocked, box, clearance, walkable, edges, component, region,
                   centroid, axis, extent)
         return cls(cfg, _frozen(origin), (H, W), z_floor, *(_frozen(a) for a in arrays))
 
@@ -450,8 +460,8 @@ class ElevationGraph:
         return np.stack([self.origin, self.origin + np.asarray(self.shape) * self.cfg.cell])
 
     def point_clearance(self, xy) -> float:
-        """Distance (m) from a world point (2,) to the nearest blocked cell's square (0 inside one,
-        inf when none lies within body_radius + c)."""
+        """Distance (m) from a world point (2,) to the nearest blocked box (``blocked_box``: what blocks
+        in a blocked cell; 0 inside one, inf when none lies within body_radius + c)."""
         p = np.asarray(xy, dtype=np.float64).reshape(2)
         c = self.cfg.cell
         ij0 = self.cell_of(p)[0]
@@ -461,8 +471,10 @@ class ElevationGraph:
         cells = np.argwhere(self.blocked[lo[0]:hi[0], lo[1]:hi[1]]) + lo        # (K, 2)
         if not len(cells):
             return math.inf
-        box_lo = self.origin + cells * c                                          # (K, 2)
-        gap = np.maximum(np.maximum(box_lo - p, p - (box_lo + c)), 0.0)           # (K, 2)
+        b = self.blocked_box[:, cells[:, 0], cells[:, 1]]                         # (4, K) cell units
+        box_lo = self.origin + (cells + b[:2].T) * c                              # (K, 2)
+        box_hi = self.origin + (cells + b[2:].T) * c
+        gap = np.maximum(np.maximum(box_lo - p, p - box_hi), 0.0)                 # (K, 2)
         return float(np.linalg.norm(gap, axis=1).min())
 
     @cached_property
@@ -470,6 +482,54 @@ class ElevationGraph:
         """Per flat cell the bit mask of its edges (Python ints, for the A* loop) and the flat move offsets."""
         bits = (self.edges.astype(np.int64) << np.arange(8)[:, None, None]).sum(0)       # (H, W)
         return bits.ravel().tolist(), (_MOVES[:, 0] * self.shape[1] + _MOVES[:, 1]).tolist()
+
+
+def _blocked_boxes(pts: np.ndarray, keep: np.ndarray, flat: np.ndarray, zk: np.ndarray, blocked: np.ndarray,
+                   origin: np.ndarray, z_floor: float, cfg: ElevationGraphConfig) -> np.ndarray:
+    """(4, H, W) (x_lo, y_lo, x_hi, y_hi) in cell units of the obstacle points (|z - z_floor| > step)
+    of each blocked cell, from the points ``pts`` (N, 3) binned (``keep`` (N,)) in cells ``flat`` (N',)
+    with z ``zk`` (N',);
+    the whole cell (0, 0, 1, 1) where a blocked cell has none (unknown ground, a filled hole, where the
+    scan ends); (inf, inf, -inf, -inf) on free cells.  A 0.75 m table top covering 0.1 m of a cell
+    blocks that 0.1 m: the floor beside it in the same cell keeps its clearance."""
+    H, W = blocked.shape
+    c = cfg.cell
+    obst = (zk > z_floor + cfg.step) | (zk < z_floor - cfg.step)               # (N',) off the floor band
+    obst &= blocked.ravel()[flat]
+    f = flat[obst]                                                             # (M,)
+    rows = np.flatnonzero(keep)[obst]                                          # (M,) rows of pts
+    u = pts[rows, :2].astype(np.float64)                                       # (M, 2)
+    u -= origin
+    u /= c
+    u -= np.floor(u)                                                           # in [0, 1) of the cell (as binned)
+    box = np.empty((4, H * W))
+    box[:2], box[2:] = np.inf, -np.inf
+    for a in range(2):
+        ua = np.ascontiguousarray(u[:, a])                                     # (M,)
+        np.minimum.at(box[a], f, ua)                                           # same dtypes: numpy's fast path
+        np.maximum.at(box[2 + a], f, ua)
+    box = box.reshape(4, H, W)
+    whole = blocked & ~np.isfinite(box[0])                                     # blocked without obstacle points
+    box[:2, whole], box[2:, whole] = 0.0, 1.0
+    return box
+
+
+def _box_clearance(box: np.ndarray, radius: float, c: float) -> np.ndarray:
+    """(H, W) m from each cell centre to the nearest blocked box (``box`` (4, H, W), cell units) of
+    the cells whose square comes closer than ``radius`` to it (the only ones walkability needs);
+    inf where there is none.  One shifted-array test per such cell offset (9 for 0.25 m at 0.2 m)."""
+    out = np.full(box.shape[1:], np.inf)
+    R = int(math.ceil(radius / c + 0.5))
+    for di in range(-R, R + 1):
+        for dj in range(-R, R + 1):
+            if c * math.hypot(max(abs(di) - 0.5, 0.0), max(abs(dj) - 0.5, 0.0)) >= radius:
+                continue                                                        # its square is too far
+            b = [_shift(box[k], di, dj, np.inf if k < 2 else -np.inf) for k in range(4)]   # boxes of p + d
+            px, py = 0.5 - di, 0.5 - dj                                         # p's centre in that cell's units
+            gx = np.maximum(np.maximum(b[0] - px, px - b[2]), 0.0)             # inf off blocked cells
+            gy = np.maximum(np.maximum(b[1] - py, py - b[3]), 0.0)
+            np.minimum(out, c * np.hypot(gx, gy), out=out)
+    return out
 
 
 def _level_floor(near: np.ndarray, height: np.ndarray, cfg: ElevationGraphConfig) -> np.ndarray:
