@@ -106,3 +106,17 @@ def test_a_gap_narrower_than_the_body_still_separates_the_floor():
     tops = tops[tops[:, 2] > 0.5, :2]
     d = np.sqrt(((centres[:, None] - tops[None]) ** 2).sum(-1)).min(1)         # (K,) to the table points
     assert d.min() >= CFG.body_radius - 1e-6
+
+
+def test_plan_towards_leads_to_the_nearest_reachable_point_while_the_way_is_cut():
+    from demos_ros.core.synthesis.elevation_graph import plan_towards
+    from synthesis_scenes import wall_cloud
+    closed = ElevationGraph.build(wall_cloud(door=False), (0.0, 0.0), 0.0)
+    with pytest.raises(Unreachable):
+        plan(closed, (-2.0, 0.0), (1.5, 0.0))
+    route = plan_towards(closed, (-2.0, 0.0), (1.5, 0.0))
+    end = route.points[-1]
+    assert -0.6 < end[0] < -0.2 and abs(end[1]) < 0.25                            # before the wall, facing the goal
+    assert closed.walkable[tuple(closed.cell_of(route.points).T)].all()
+    opened = ElevationGraph.build(wall_cloud(door=True), (0.0, 0.0), 0.0)
+    np.testing.assert_allclose(plan_towards(opened, (-2.0, 0.0), (1.5, 0.0)).points[-1], (1.5, 0.0), atol=0.11)

@@ -218,3 +218,20 @@ def test_a_reached_goal_gives_a_new_hypothesis_towards_the_goal_itself(parts):
     s.step()
     assert len(seen) == 2                                           # not the held buffer of 50 ticks
     np.testing.assert_allclose(seen[1][0, :2], (-1.5, -0.2))        # no longer moved ahead
+
+
+def test_a_cut_way_to_an_accepted_goal_routes_to_the_nearest_reachable_point_and_keeps_the_goal(parts):
+    from synthesis_scenes import wall_cloud
+    nets, body, _ = parts
+    s = Synthesiser(nets, body, UNGROUNDED, seed=0)
+    s.reset(np.asarray([(-1.5, 0.0, 0.0)]), wall_cloud(door=True))
+    assert not s.set_goal([(1.5, 0.0)])[0]
+    s.step()
+    s.update_scene(wall_cloud(door=False))                              # someone closes the door
+    f = s.step()
+    assert f.goal_status[0] == GoalStatus.ACTIVE and np.allclose(f.goal_t[0, :2], (1.5, 0.0), atol=0.2)
+    assert any("way to the goal is cut" in e for e in f.events)
+    assert s._routes[0] is not None and s._routes[0][-1, 0] < -0.2          # it ends before the wall
+    s.update_scene(wall_cloud(door=True))
+    s.step()
+    np.testing.assert_allclose(s._routes[0][-1], (1.5, 0.0), atol=0.11)     # the door is open again

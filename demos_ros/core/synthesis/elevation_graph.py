@@ -105,7 +105,7 @@ from demos_ros.core.polyline import arc_lengths, resample
 
 __all__ = ["CellClass", "ElevationGraph", "ElevationGraphConfig", "ElevationGraphError", "Route", "Unreachable",
            "approach_cells", "approachable", "nearest_cell",
-           "plan", "start_cell"]
+           "plan", "plan_towards", "start_cell"]
 
 _SQRT2 = math.sqrt(2.0)
 #: the 8 neighbour moves (di, dj); the first four are orthogonal
@@ -822,3 +822,17 @@ def plan(graph: ElevationGraph, start_xy, goal_xy, yaw0: float = 0.0, reach: Opt
     yaw = float(np.arctan2(seg[moving[-1], 1], seg[moving[-1], 0])) if len(moving) else float(yaw0)
     surface = graph.height_at(dense)
     return Route(dense, float(arc_lengths(dense)[-1]), yaw, surface, cells, onto)
+
+
+def plan_towards(graph: ElevationGraph, start_xy, goal_xy, yaw0: float = 0.0) -> Route:
+    """Route from ``start_xy`` to the walkable cell of the start's region nearest (in xy) to
+    ``goal_xy``: where to wait while the way to a goal is cut (a person standing in a doorway, a
+    car on the crossing).  The graph is rebuilt from every cloud, so once the obstacle has moved
+    :func:`plan` reaches the goal again.  Raises :class:`Unreachable` (``start``, ``invalid``)."""
+    s_xy, s_ij = start_cell(graph, start_xy)
+    g = np.asarray(goal_xy, dtype=np.float64).ravel()[:2]
+    if g.size != 2 or not np.isfinite(g).all():
+        raise Unreachable("invalid", f"the goal {goal_xy} is not a finite (x, y)")
+    cells = np.argwhere(graph.component == graph.component[s_ij[0], s_ij[1]])     # (K, 2), holds s_ij
+    end = cells[int(np.argmin(np.linalg.norm(graph.centre(cells) - g, axis=1)))]
+    return plan(graph, s_xy, graph.centre(end)[0], yaw0)

@@ -24,7 +24,10 @@ One tick T with ``method = "demos"``:
 4. blending (Eq. blending, ν = 4): S̈_T = blend(S̈_{T−1}, Ŝ_T), S̈_0 = Ŝ_0;
 5. route correction towards the A* route on the elevation graph of the perceived cloud
    (velocity spectra, low-pass, M_rot at m = 15), re-planned every ``loop.replan_every`` ticks,
-   on a new graph and on a new goal;
+   on a new graph and on a new goal; while a moving obstacle cuts the way (the goal's walkable
+   region is not the body's on the current graph) the route leads to the body's region's cell
+   nearest the goal (:func:`~demos_ros.core.synthesis.elevation_graph.plan_towards`) and the
+   goal stays: the next graph without the obstacle routes to it again;
 6. no-skating: the anchored part of the execution frame (state and phase) is moved
    κ = 0.6 of the way back to where it was in the previous execution frame; then, beyond the
    paper, stance feet are grounded on the perceived floor (:mod:`.grounding`);
@@ -66,7 +69,7 @@ from demos_ros.core.nets.inputs import to_world
 from demos_ros.core.synthesis.blending import blend
 from demos_ros.core.synthesis.body_joints import BodyJoints
 from demos_ros.core.synthesis.config import SynthesisConfig
-from demos_ros.core.synthesis.elevation_graph import ElevationGraph, Unreachable, plan
+from demos_ros.core.synthesis.elevation_graph import ElevationGraph, Unreachable, plan, plan_towards
 from demos_ros.core.synthesis.goals import Goal, approach_goal, check_goal, sample_goal
 from demos_ros.core.synthesis.latent import LatentMotion
 from demos_ros.core.synthesis.grounding import anchor_on_floor, floor_offset, upright_rotation
@@ -378,6 +381,15 @@ class Synthesiser:
                 self._routes[b] = np.asarray(plan(self._graph, cur.t[b, :2], self._goal_t[b, :2]).points, np.float64)
             except Unreachable as exc:
                 self._routes[b] = None
+                if exc.kind == "disconnected":             # a person or a car cuts the way: wait as near as we can
+                    try:
+                        self._routes[b] = np.asarray(plan_towards(self._graph, cur.t[b, :2],
+                                                                  self._goal_t[b, :2]).points, np.float64)
+                        self._events.append(f"body {b}: the way to the goal is cut now ({exc}); walking to the "
+                                            "nearest reachable point")
+                        continue
+                    except Unreachable:
+                        pass
                 self._events.append(f"body {b}: no route to the goal now ({exc}); following the networks")
 
     def _hypothesise(self, cur: BodyState, goal_t: np.ndarray, goal_r: np.ndarray, timings: dict) -> LatentMotion:
