@@ -78,14 +78,8 @@ class PerceptionNode(Node):
             f"M={self._cfg.M}, voxel={self._cfg.voxel_size} m)")
 
     def _input(self, msg_type, topic: str, callback):
-        """A best-effort subscription (matches any publisher) that names incompatible publishers."""
-        def report(policy: str, count: int) -> None:
-            self._log("warning", ("qos", topic, policy),
-                      f"a publisher on '{self.resolve_topic_name(topic)}' offers a QoS incompatible with "
-                      f"this best-effort subscription (policy {policy}, {count} seen); its messages "
-                      "are not received: publish with default or sensor-data QoS")
-        return self.create_subscription(msg_type, topic, callback, qos.sensor_data(),
-                                        event_callbacks=qos.incompatible_publisher_events(report))
+        """A best-effort input (matches any publisher) that names incompatible publishers."""
+        return qos.best_effort_input(self, msg_type, topic, callback, self._log)
 
     def _log(self, level: str, cause: Hashable, text: str) -> None:
         """Log ``text`` unless a line of the same ``cause`` went out less than LOG_THROTTLE_S ago."""
