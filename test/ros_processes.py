@@ -11,8 +11,12 @@ import os
 import signal
 import subprocess
 import tempfile
+from contextlib import contextmanager
 from dataclasses import dataclass
 from pathlib import Path
+
+import rclpy
+from rclpy.executors import SingleThreadedExecutor
 
 
 @dataclass
@@ -53,3 +57,21 @@ def start(args: list[str], log_path: Path | None = None, **popen) -> NodeProcess
         proc = subprocess.Popen(args, env=popen.pop("env", dict(os.environ)), stdout=log,
                                 stderr=subprocess.STDOUT, start_new_session=True, **popen)
     return NodeProcess(proc, Path(log_path))
+
+
+@contextmanager
+def context_node(name: str, namespace: str):
+    """A test-side rclpy node on a context of its own, with a single-threaded executor bound to
+    that context as ``node.executor_for_test``; everything is shut down on exit."""
+    context = rclpy.Context()
+    rclpy.init(context=context)
+    node = rclpy.create_node(name, namespace=namespace, context=context)
+    executor = SingleThreadedExecutor(context=context)
+    executor.add_node(node)
+    node.executor_for_test = executor
+    try:
+        yield node
+    finally:
+        executor.shutdown(timeout_sec=5.0)
+        node.destroy_node()
+        rclpy.shutdown(context=context)

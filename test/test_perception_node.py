@@ -27,7 +27,6 @@ import rclpy
 from geometry_msgs.msg import PoseStamped
 from nav_msgs.msg import OccupancyGrid
 from rcl_interfaces.msg import ParameterType
-from rclpy.executors import SingleThreadedExecutor
 from rclpy.parameter import Parameter
 from rclpy.parameter_client import AsyncParameterClient
 from rclpy.qos import QoSProfile, ReliabilityPolicy
@@ -129,16 +128,8 @@ def spin_until(node, condition, timeout: float, what: str, log_path: Path, tick=
 @pytest.fixture
 def client():
     """A node on a context of its own, with an executor bound to that context."""
-    context = rclpy.Context()
-    rclpy.init(context=context)
-    node = rclpy.create_node("perception_test_client", namespace=NS, context=context)
-    executor = SingleThreadedExecutor(context=context)
-    executor.add_node(node)
-    node.executor_for_test = executor
-    yield node
-    executor.shutdown(timeout_sec=5.0)
-    node.destroy_node()
-    rclpy.shutdown(context=context)
+    with ros_processes.context_node("perception_test_client", NS) as node:
+        yield node
 
 
 def spin_once(node, timeout_sec: float) -> None:

@@ -11,26 +11,17 @@ from __future__ import annotations
 import time
 
 import pytest
-import rclpy
 from geometry_msgs.msg import PoseStamped
-from rclpy.executors import SingleThreadedExecutor
 from rclpy.qos import DurabilityPolicy, QoSPolicyKind, QoSProfile, ReliabilityPolicy
 
 from demos_ros.ros import qos
+from ros_processes import context_node
 
 
 @pytest.fixture
 def node():
-    context = rclpy.Context()
-    rclpy.init(context=context)
-    n = rclpy.create_node("qos_inputs_test", namespace="/qos_test", context=context)
-    executor = SingleThreadedExecutor(context=context)
-    executor.add_node(n)
-    n.executor_for_test = executor
-    yield n
-    executor.shutdown(timeout_sec=5.0)
-    n.destroy_node()
-    rclpy.shutdown(context=context)
+    with context_node("qos_inputs_test", "/qos_test") as n:
+        yield n
 
 
 def test_incompatible_publisher_is_named_with_topic_policy_and_remedy(node):
