@@ -12,6 +12,6 @@ dataset:
   motion_seconds: 10.0      # length of one synthetic test motion (--motions synthetic)
   motion_program: auto      # generator program: auto (walk/sit/lie as the scene allows), walk, sit, lie
   precompute_perception: false   # true: store SAP/BEP maps per sample
-  balance_lying: 0.20       # generate --balance-states: lying share of the frames to aim for (beds are in a few rooms only)
+  balance_lying: 0.20       # generate --balance-states: lying share of the frames to aim for (bed rooms are few)
   balance_sitting: 0.15     # generate --balance-states: sitting share of the frames to reach
   prior_checkpoint: ""      # VPoser checkpoint: also store theta_p latents ("" = axis-angle pose only)
