@@ -47,10 +47,12 @@ def node():
 
 
 def _tick_until_scene(node, timeout=10.0):
+    """Tick until the scene is in use and its first frame has gone out (the tick after it is computed)."""
     deadline = time.monotonic() + timeout
     while node._cloud is None and time.monotonic() < deadline:
         node._on_tick()
         time.sleep(0.02)
+    node._on_tick()
 
 
 def test_no_body_before_a_cloud_then_a_failing_step_publishes_the_last_frame(node, monkeypatch):
@@ -68,12 +70,41 @@ def test_no_body_before_a_cloud_then_a_failing_step_publishes_the_last_frame(nod
     node._on_tick()
     node._on_tick()
     assert len(node.sent) == before + 2                             # the stream goes on ...
-    assert all(m.frame_index == last.frame_index for m in node.sent[-2:])   # ... with the last frame
-    np.testing.assert_allclose(node.sent[-1].root_pose.position.x, last.root_pose.position.x)
+    held = node.sent[-2]                  # the first failing tick publishes the frame computed before it
+    assert held.frame_index == last.frame_index + 1
+    assert node.sent[-1].frame_index == held.frame_index            # ... then the last frame again
+    np.testing.assert_allclose(node.sent[-1].root_pose.position.x, held.root_pose.position.x)
     assert node._counts["step_failures"] == 2
     monkeypatch.undo()
+    node._on_tick()                                                 # still the held frame (computed failing)
     node._on_tick()
-    assert node.sent[-1].frame_index == last.frame_index + 1       # and synthesis resumes
+    assert node.sent[-1].frame_index == held.frame_index + 1       # and synthesis resumes
+
+
+def test_a_frame_goes_out_at_the_start_of_the_next_tick_stamped_with_it(node, monkeypatch):
+    """The stream's stamps and send times follow the timer, not the cost of a step: a tick sends
+    the frame computed by the tick before, stamped with its own start, before it steps."""
+    _tick_until_scene(node)
+    events = []
+    real_publish, real_step = node._body_pub.publish, node._synth.step
+
+    def publish(msg):
+        events.append(("publish", msg.header.stamp.sec + msg.header.stamp.nanosec * 1e-9, msg.frame_index))
+        real_publish(msg)
+
+    def step():
+        events.append(("step", node.get_clock().now().nanoseconds * 1e-9, None))
+        return real_step()
+    monkeypatch.setattr(node._body_pub, "publish", publish)
+    monkeypatch.setattr(node._synth, "step", step)
+    t0 = node.get_clock().now().nanoseconds * 1e-9
+    node._on_tick()
+    node._on_tick()
+    kinds = [e[0] for e in events]
+    assert kinds == ["publish", "step", "publish", "step"]
+    assert t0 <= events[0][1] <= events[1][1]                       # stamped at the tick's start
+    assert events[1][1] <= events[2][1] <= events[3][1]
+    assert events[2][2] == events[0][2] + 1                          # the frame the first tick computed
 
 
 def test_a_burst_of_goals_is_checked_once_on_the_next_tick(node, monkeypatch):

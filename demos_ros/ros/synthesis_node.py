@@ -22,7 +22,10 @@ Publishes, in ``world_frame`` (reliable QoS), on a timer of ``rate_hz`` on the n
   ``diagnostics``  diagnostic_msgs/DiagnosticArray  rate achieved, tick time, cloud age, state, goal status
                                              (keys: :mod:`demos_ros.ros.synthesis_diagnostics`)
 At most one of motion, path, mesh and body points goes out per tick (the most overdue), so their
-costs spread over the ticks instead of adding up on one.
+costs spread over the ticks instead of adding up on one.  A tick first publishes the frame the
+previous tick computed, stamped with its own start, and then computes the next one: the stream
+goes out at the timer's rate whatever a step costs (up to one period), one tick (1 / ``rate_hz``)
+behind the synthesis.
 Service ``reset`` (std_srvs/Trigger): every body back to ``start``, goals cleared.
 
 Clouds in another frame than ``world_frame`` are moved by a static transform parameter
@@ -128,7 +131,9 @@ class SynthesisNode(Node):
         self._ids = list(settings.bodies)
         self._throttle = CauseThrottle(LOG_THROTTLE_S)
         self._refresh_cached_parameters()
-        self._frame: Optional[SynthesisFrame] = None      # the last published execution frame
+        self._frame: Optional[SynthesisFrame] = None      # the newest execution frame (the synthesiser's state)
+        self._ready: Optional[SynthesisFrame] = None      # computed last tick, published at the start of this one
+        self._published: Optional[SynthesisFrame] = None  # the last published frame
         self._phase_prev = np.zeros(len(self._ids))
         self._cloud: Optional[IngestedCloud] = None       # the scene in use
         self._pending_goals: dict[int, tuple[float, float, float]] = {}
@@ -350,7 +355,11 @@ class SynthesisNode(Node):
             self._log("info", ("event", b, rest.split(" (")[0][:40]), f"{self._ids[b]}: {rest}")
 
     def _on_tick(self) -> None:
-        start, wall = self._now(), time.perf_counter()
+        clock_now, wall = self.get_clock().now(), time.perf_counter()
+        start = clock_now.nanoseconds * 1e-9
+        if self._ready is not None:               # last tick's frame first: on time, whatever the step costs
+            self._publish(self._ready, start, clock_now.to_msg())
+        self._ready = None
         try:
             self._prepare_tick()
         except Exception as exc:  # noqa: BLE001 - a reset or goal that fails must not stop the stream
@@ -358,8 +367,7 @@ class SynthesisNode(Node):
                       f"could not apply the new scene, reset or goals ({type(exc).__name__}: {exc})")
         frame = self._step() if self._cloud is not None else None
         if frame is not None:
-            self._publish(frame, start)
-            self._frame = frame
+            self._ready = self._frame = frame
         else:
             self._log("info", ("waiting",), f"waiting for a PointCloud2 on '{self._cloud_sub.topic_name}' "
                       f"in '{self._frames.world_frame}'{' or ' + str(self._frames.source_frames) if self._frames.source_frames else ''}")
@@ -369,10 +377,11 @@ class SynthesisNode(Node):
             self._every["diagnostics"].done(start, self._rates["diagnostics"])
             self._publish_diagnostics(start)
 
-    def _publish(self, frame: SynthesisFrame, now: float) -> None:
-        stamp = self.get_clock().now().to_msg()
+    def _publish(self, frame: SynthesisFrame, now: float, stamp) -> None:
+        """Every output of ``frame`` that is due at ``now`` (s, node clock), stamped ``stamp``."""
         header = Header(frame_id=self._frames.world_frame, stamp=stamp)
-        fresh = frame is not self._frame
+        fresh = frame is not self._published
+        self._published = frame
         omega = phase_step(frame.phase, self._phase_prev, frame.state) if fresh else np.zeros(len(self._ids))
         self._phase_prev = np.asarray(frame.phase, np.float64)
         for m in body_frame_msgs(frame, self._body_model, omega, stamp, self._frames.world_frame, self._ids):
