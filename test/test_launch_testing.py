@@ -4,7 +4,8 @@ Runs where `launch_testing` (with `launch` and `launch_ros`) is installed, e.g.
 ``launch_test test/test_launch_testing.py`` or pytest with launch_testing's
 plugin, against an installed demos_ros (the launch file is found in the ament
 index). `launch_testing` is not on any package registry, so in a pip-only
-environment the whole module is skipped with that reason.
+environment the whole module is skipped with that reason. launch_testing's
+pytest plugin (3.7) needs pytest < 8.4.
 
 The launch file is included as a user runs it (``rviz:=false``); a scene cloud
 is published so the node has something to perceive. The rate comes from the
