@@ -44,7 +44,11 @@ def make_node():
         time.sleep(2.0)
         node.create_publisher(String, "out", 1)
         return node
-    node = Node("spinning_probe")
+    class Probe(Node):
+        def destroy_node(self):
+            print("destroyed", flush=True)      # the node's own clean-up (a child process, a file) runs
+            super().destroy_node()
+    node = Probe("spinning_probe")
     node.create_timer(0.01, lambda: None)
     print("ready", flush=True)
     return node
@@ -112,6 +116,7 @@ def test_signal_while_spinning_exits_0(sig):
     finally:
         code = proc.stop(sig, timeout=30)
     assert code == 0 and "Traceback" not in proc.log(), proc.log()
+    assert "destroyed" in proc.log() and "main returned" in proc.log(), proc.log()
 
 
 def test_shutdown_during_construction_is_reported_as_shutdown():

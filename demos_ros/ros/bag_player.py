@@ -47,7 +47,7 @@ from rosbags.rosbag2 import Reader
 from rosgraph_msgs.msg import Clock
 
 from demos_ros.ros import qos
-from demos_ros.ros.spinning import construct, fatal_on
+from demos_ros.ros.spinning import construct, destroy, fatal_on
 
 NODE_NAME = "bag_player"
 #: Seconds the player waits, after the last message, for reliable subscribers to acknowledge it.
@@ -324,7 +324,7 @@ def main(args=None) -> None:
                     raise
             finally:
                 executor.shutdown()
-                player.destroy_node()
+                destroy(player)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
 

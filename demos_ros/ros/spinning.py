@@ -50,6 +50,16 @@ def spin(node: Node) -> None:
             raise
 
 
+def destroy(node: Node) -> None:
+    """``node.destroy_node()``, also after a signal has shut the context down (rclpy then may
+    refuse to destroy handles of the dead context: that error is the shutdown, not a defect)."""
+    try:
+        node.destroy_node()
+    except (RCLError, RuntimeError):
+        if node.context.ok():
+            raise
+
+
 def construct(make_node: Callable[[], Node]) -> Node:
     """``make_node()``, turning a signal that arrives while the node is being built into shutdown.
 
@@ -72,7 +82,8 @@ def construct(make_node: Callable[[], Node]) -> Node:
 def run(make_node: Callable[[], Node], args=None, *, on_error: ErrorHook | None = None) -> None:
     """The body of every node's ``main()``: init, build, spin, exit cleanly on a signal.
 
-    A signal during construction or spinning exits with status 0.  Any other
+    A signal during construction or spinning exits with status 0, and a node that was built is
+    destroyed on the way out (:func:`destroy`: its own clean-up, e.g. a child process, runs).  Any other
     exception from ``make_node()`` goes to ``on_error`` first: when it returns
     an exit status the process exits with it (``SystemExit``); when it returns
     None, or there is no hook, the exception propagates.
@@ -88,6 +99,9 @@ def run(make_node: Callable[[], Node], args=None, *, on_error: ErrorHook | None 
                 if status is None:
                     raise
                 raise SystemExit(status) from exc
-            spin(node)
+            try:
+                spin(node)
+            finally:
+                destroy(node)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
