@@ -1,6 +1,7 @@
 """Benchmark of one tick of the online DEMOS loop (issue "Step 7": p50 <= 8 ms, p99 <= 15 ms, one thread).
 
-    .venv/bin/python bench/tick.py [--json PATH] [--batches 1 4] [--ticks 150] [--points 300000] [--quick]
+    .venv/bin/python bench/tick.py [--json PATH] [--batches 1 4] [--ticks 150] [--points 300000]
+                                   [--scene-ticks 1 3] [--quick]
 
 One torch thread (``torch.set_num_threads(1)``, ``OMP_NUM_THREADS=1``), the shipped
 networks, a procedural room (``room_source``, seed 0) scanned densely enough to be
@@ -14,8 +15,8 @@ first traces the networks) and ``--ticks`` timed ticks; per tick:
 
 * **ingestion**: ``Synthesiser.update_scene`` (the cloud indexed at both voxel
   sizes and the elevation graph), on the ticks with a new cloud;
-* **perception**, **networks**, **blending**, **astar**: the synthesiser's own
-  per-tick timings (``SynthesisFrame.timings``);
+* **scene**, **perception**, **networks**, **blending**, **astar**: the synthesiser's own
+  per-tick timings (``SynthesisFrame.timings``; scene: the slice of a cloud in preparation);
 * **joints**: the execution frame's joints (the prior's decoder + skinning);
 * **other**: the rest of the tick (goal checks, no-skating, grounding...);
 
@@ -29,7 +30,13 @@ composition: each scene cloud voxelised from the whole cloud at its own voxel
 size, and the graph; on the first five clouds its maps, crops and graph are
 checked equal to the synthesiser's).
 A cProfile top 20 (by own time) of ``update_scene`` on ten of the clouds, after the timed
-ticks, is kept in the output.
+ticks, is kept in the output, and the time of each stage of ``prepare_scene_stages`` on them.
+
+Each batch size runs once per ``--scene-ticks`` value (``loop.scene_ticks``): 1 is the
+one-shot ingestion in ``update_scene`` (the baseline row), 3 the staged one (a third of the
+stages at the start of each of the next three ``step`` calls, the cloud in use at the third;
+the ticks from a cloud to the tick that uses it are reported, and the scene in use then is
+checked equal to the reference's as above).
 
 Numbers come from a shared 2-core machine (+-30 % between runs); the load
 average is recorded with them.
@@ -65,7 +72,7 @@ from demos_ros.core.procedural.pedestrian import Pedestrians  # noqa: E402
 from demos_ros.core.synthesis.config import SynthesisConfig  # noqa: E402
 from demos_ros.core.synthesis.elevation_graph import ElevationGraph  # noqa: E402
 from demos_ros.core.synthesis.offline import far_apart  # noqa: E402
-from demos_ros.core.synthesis.synthesiser import Synthesiser  # noqa: E402
+from demos_ros.core.synthesis.synthesiser import Synthesiser, prepare_scene_stages  # noqa: E402
 from demos_ros.core.synthesis.tick_inputs import tick_inputs  # noqa: E402
 from demos_ros.core.world import dynamic as dyn  # noqa: E402
 from demos_ros.core.world.config import WorldConfig  # noqa: E402
@@ -74,7 +81,7 @@ from demos_ros.core.world.scan import sample_scan  # noqa: E402
 
 WARMUP = 3                            # ticks before the timed ones (the first traces the networks, ~1 s)
 CLOUD_EVERY = 3                       # a new cloud every third tick (10 Hz clouds, 30 Hz ticks)
-PARTS = ("ingestion", "perception", "networks", "blending", "astar", "joints", "other")
+PARTS = ("ingestion", "scene", "perception", "networks", "blending", "astar", "joints", "other")
 SCAN_DENSITY = 400.0                  # points per m^2 of the world's scan (config/world.yaml)
 
 
@@ -151,8 +158,33 @@ def same_ingestion(synth: Synthesiser, ref) -> bool:
 
 
 # -- one batch size -------------------------------------------------------------------
+def stage_times(clouds, synth: Synthesiser) -> dict:
+    """p50 / p99 (ms, thread CPU and wall) of each stage of ``prepare_scene_stages`` (stage 0: the checks)."""
+    wall, cpu = [], []
+    for cloud in clouds:
+        stages = prepare_scene_stages(cloud, synth._current().t[0], synth.cfg)
+        w, c, k = [], [], 0
+        while True:
+            t, c0 = time.perf_counter(), time.thread_time()
+            try:
+                next(stages)
+                more = True
+            except StopIteration:
+                more = False
+            w.append(time.perf_counter() - t)
+            c.append(time.thread_time() - c0)
+            k += 1
+            if not more:
+                break
+        wall.append(w)
+        cpu.append(c)
+    return {f"stage_{k}": {"wall_ms": stats_ms([w[k] for w in wall]), "cpu_ms": stats_ms([c[k] for c in cpu])}
+            for k in range(len(wall[0]))}
+
+
 def bench_batch(B: int, ticks: int, stream, starts, goals, nets, body_model, cfg: SynthesisConfig,
-                profile: bool) -> dict:
+                profile: bool, scene_ticks: int = 1) -> dict:
+    cfg = dataclasses.replace(cfg, loop=dataclasses.replace(cfg.loop, scene_ticks=scene_ticks))
     synth = Synthesiser(nets, body_model, cfg, method="demos", seed=0)
     synth.reset(starts[:B], stream.cloud_at(0.0))
     synth.set_goal([tuple(g) for g in goals[:B]])
@@ -163,6 +195,7 @@ def bench_batch(B: int, ticks: int, stream, starts, goals, nets, body_model, cfg
     tick_s, nets_alone, ref_s, ingest_ticks = [], [], [], []
     same, cpu_s, clouds, ingest_cpu, nets_cpu = [], [], [], [], []
     first_ms = []
+    pending, arrived, to_use, slice_cpu, slice_wall = None, 0, [], {}, {}
     for k in range(-WARMUP, ticks):
         if k < 0:                                               # warm-up: the first tick traces the networks
             t0 = time.perf_counter()
@@ -183,16 +216,26 @@ def bench_batch(B: int, ticks: int, stream, starts, goals, nets, body_model, cfg
         f = synth.step()
         total = time.perf_counter() - t0
         cpu_s.append(time.thread_time() - c0)
+        if cloud is not None and scene_ticks > 1:
+            pending, arrived = cloud, k
+        if pending is not None and f.timings["scene"] > 0:        # a slice of the cloud in preparation
+            slice_cpu.setdefault(k - arrived, []).append(cpu_s[-1])
+            slice_wall.setdefault(k - arrived, []).append(total)
         tick_s.append(total)
         parts["ingestion"].append(ingest)
-        for name in ("perception", "networks", "blending", "astar"):
+        for name in ("scene", "perception", "networks", "blending", "astar"):
             parts[name].append(f.timings[name])
         parts["joints"].append(timed.spent)
         parts["other"].append(total - ingest - sum(f.timings.values()) - timed.spent)
         if cloud is not None:
             ingest_ticks.append(ingest)
+        if cloud is not None and scene_ticks == 1 or pending is not None and not synth.preparing:
+            in_use = cloud if scene_ticks == 1 else pending    # the cloud the scene in use was made from
+            if scene_ticks > 1:
+                to_use.append(k - arrived + 1)                   # the tick of arrival counts as the first
+                pending = None
             t = time.perf_counter()
-            ref = reference_ingestion(cloud, synth)
+            ref = reference_ingestion(in_use, synth)
             ref_s.append(time.perf_counter() - t)
             if len(same) < 5:
                 same.append(same_ingestion(synth, ref))
@@ -212,7 +255,12 @@ def bench_batch(B: int, ticks: int, stream, starts, goals, nets, body_model, cfg
                [t for t, i in zip(tick_s, parts["ingestion"]) if i == 0.0]),
            "networks_alone_ms": stats_ms(nets_alone), "networks_alone_cpu_ms": stats_ms(nets_cpu),
            "ingestion_ticks_cpu_ms": stats_ms(ingest_cpu), "reference_ingestion_ms": stats_ms(ref_s),
-           "ingestion_equals_reference": all(same), "checked_clouds": len(same), "warmup_ticks_ms": first_ms}
+           "ingestion_equals_reference": all(same), "checked_clouds": len(same), "warmup_ticks_ms": first_ms,
+           "scene_ticks": scene_ticks}
+    if scene_ticks > 1:
+        out["cloud_to_use_ticks"] = {"min": min(to_use), "max": max(to_use), "n": len(to_use)} if to_use else None
+        out["slice_ticks_cpu_ms"] = {str(a + 1): stats_ms(v) for a, v in sorted(slice_cpu.items())}
+        out["slice_ticks_ms"] = {str(a + 1): stats_ms(v) for a, v in sorted(slice_wall.items())}
     out["ratio_tick_p50_to_networks_p50"] = out["tick_ms"]["p50"] / out["networks_alone_ms"]["p50"]
     out["ratio_tick_p99_to_networks_p50"] = out["tick_ms"]["p99"] / out["networks_alone_ms"]["p50"]
     out["ratio_tick_cpu_p50_to_networks_cpu_p50"] = out["tick_cpu_ms"]["p50"] / out["networks_alone_cpu_ms"]["p50"]
@@ -228,6 +276,7 @@ def bench_batch(B: int, ticks: int, stream, starts, goals, nets, body_model, cfg
         text = io.StringIO()
         pstats.Stats(prof, stream=text).sort_stats("tottime").print_stats(20)
         out["ingestion_profile_top20"] = [ln.rstrip() for ln in text.getvalue().splitlines() if ln.strip()]
+        out["prepare_stages"] = stage_times(clouds, synth)
     return out
 
 
@@ -238,6 +287,8 @@ def main() -> int:
     ap.add_argument("--ticks", type=int, default=150)
     ap.add_argument("--points", type=int, default=300_000)
     ap.add_argument("--seed", type=int, default=0)
+    ap.add_argument("--scene-ticks", type=int, nargs="+", default=[1, 3],
+                    help="loop.scene_ticks per row: 1 one-shot ingestion (baseline), 3 staged over 3 ticks")
     ap.add_argument("--quick", action="store_true", help="30 ticks, B = 1")
     a = ap.parse_args()
     torch.set_num_threads(1)
@@ -249,18 +300,25 @@ def main() -> int:
     stream, starts, goals = room_stream(a.seed, a.points, world, body_model, cfg)
     n_cloud = len(stream.cloud_at(1.0))
     res = {"points": a.points, "cloud_points_at_1s": n_cloud, "ticks": ticks, "cloud_every": CLOUD_EVERY,
-           "torch_threads": torch.get_num_threads(), "batches": {},
+           "torch_threads": torch.get_num_threads(), "batches": {}, "staged": {},
            "net_fast_path": getattr(cfg.loop, "net_fast_path", None)}       # None: a tree without the option
+    res["load_average_start"] = os.getloadavg()
+    rows = []
     for B in batches:
-        res["batches"][str(B)] = bench_batch(B, ticks, stream, starts, goals, nets, body_model, cfg, profile=B == 1)
+        for n in a.scene_ticks:
+            r = bench_batch(B, ticks, stream, starts, goals, nets, body_model, cfg, profile=B == 1 and n == 1,
+                            scene_ticks=n)
+            res["batches" if n == 1 else "staged"][str(B) if n == 1 else f"{B}/{n}"] = r
+            rows.append((f"{B} / {n}", r))
     res["wall_s"] = time.perf_counter() - t0
     res["load_average"] = os.getloadavg()
-    print(f"\n{n_cloud} points per cloud, a new one every {CLOUD_EVERY} ticks, {ticks} ticks, 1 thread; ms")
-    print("| B | tick p50 | tick p99 | tick CPU p50/p99 | " + " | ".join(f"{p} p50/p99" for p in PARTS)
+    print(f"\n{n_cloud} points per cloud, a new one every {CLOUD_EVERY} ticks, {ticks} ticks, 1 thread; ms; "
+          f"load average {res['load_average_start'][0]:.2f} -> {res['load_average'][0]:.2f}")
+    print("| B / scene_ticks | tick p50 | tick p99 | tick CPU p50/p99 | " + " | ".join(f"{p} p50/p99" for p in PARTS)
           + " | ingestion ticks p50/p99 | ingestion CPU p50 | reference ingestion p50 | networks alone p50 (CPU) "
           "| tick/networks p50 (CPU) |")
     print("|---" * (len(PARTS) + 9) + "|")
-    for B, r in res["batches"].items():
+    for B, r in rows:
         cells = [f"{r['parts_ms'][p]['p50']:.2f}/{r['parts_ms'][p]['p99']:.2f}" for p in PARTS]
         print(f"| {B} | {r['tick_ms']['p50']:.2f} | {r['tick_ms']['p99']:.2f} | "
               f"{r['tick_cpu_ms']['p50']:.2f}/{r['tick_cpu_ms']['p99']:.2f} | " + " | ".join(cells)
@@ -268,10 +326,17 @@ def main() -> int:
               f" | {r['ingestion_ticks_cpu_ms']['p50']:.2f} | {r['reference_ingestion_ms']['p50']:.2f}"
               f" | {r['networks_alone_ms']['p50']:.2f} ({r['networks_alone_cpu_ms']['p50']:.2f})"
               f" | {r['ratio_tick_p50_to_networks_p50']:.2f} ({r['ratio_tick_cpu_p50_to_networks_cpu_p50']:.2f}) |")
-    for B, r in res["batches"].items():
+    for B, r in rows:
+        if "slice_ticks_cpu_ms" in r:
+            sl = ", ".join(f"tick {a}: {v['p50']:.2f}/{v['p99']:.2f}" for a, v in r["slice_ticks_cpu_ms"].items())
+            print(f"B / scene_ticks {B}: cloud in use at tick {r['cloud_to_use_ticks']} of its arrival; "
+                  f"tick CPU p50/p99 by tick of the preparation: {sl}")
+    for B, r in rows:
         if "ingestion_profile_top20" in r:
-            print(f"\ncProfile of the ingestion ticks, B = {B} (top 20 by own time):")
+            print(f"\ncProfile of the ingestion ticks, B / scene_ticks = {B} (top 20 by own time):")
             print("\n".join(r["ingestion_profile_top20"]))
+            print("prepare_scene_stages, CPU p50 / p99 per stage (ms): " + ", ".join(
+                f"{k} {v['cpu_ms']['p50']:.2f}/{v['cpu_ms']['p99']:.2f}" for k, v in r["prepare_stages"].items()))
     emit_json(res, a.json)
     return 0
 

@@ -17,6 +17,8 @@ synthesis:
     hypothesis_every: 20       # demos: ticks per new hypothesis (paper 1); in between the buffer runs frame by frame.
                                # Every tick, the shipped networks' lagging first frames (slow, small strides) dominate
                                # the executed frame and the gait dies out (0.27 m/s, 0/4 static goals); 20: 0.70 m/s, 2/4
+    scene_ticks: 3             # ticks over which update_scene prepares a new cloud on the tick thread (1: at once);
+                               # 3 = a 10 Hz cloud at 30 Hz ticks, in use at the third tick (bench/tick.py)
   blend:
     nu: 4.0                    # ν of the time-variant blending weight α^ν (paper 4)
   route:

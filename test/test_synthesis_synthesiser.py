@@ -52,7 +52,7 @@ def test_every_tick_gives_a_full_finite_body_for_every_body(parts):
         assert np.isfinite(getattr(f, name)).all(), name
     assert s.latent.t.shape == (2, 60, 3) and s.hypothesis.t.shape == (2, 60, 3)
     assert [fr.tick for fr in frames] == list(range(12))
-    assert set(f.timings) == {"perception", "networks", "blending", "astar"}
+    assert set(f.timings) == {"scene", "perception", "networks", "blending", "astar"}
 
 
 def test_the_same_seed_gives_the_same_motion_and_another_seed_another(parts):

@@ -48,6 +48,8 @@ class LoopConfig:
     hypothesis_every: int = 1        # demos: ticks per new hypothesis Ŝ_T (paper 1: every tick); between them the
     # buffer S̈ is executed frame by frame (route correction and no-skating still every tick); a new goal
     # hypothesises at once
+    scene_ticks: int = 1             # ticks over which update_scene's cloud is prepared on the tick thread (beyond the
+    # paper; 1: at once in update_scene); the n-th tick after the cloud uses it, the previous scene until then
 
     def __post_init__(self) -> None:
         if not (math.isfinite(self.rate_hz) and self.rate_hz > 0):
@@ -61,6 +63,9 @@ class LoopConfig:
         if int(self.hypothesis_every) != self.hypothesis_every or self.hypothesis_every < 1:
             raise ValueError(f"synthesis.loop.hypothesis_every must be an integer >= 1 tick (paper 1), "
                              f"got {self.hypothesis_every}")
+        if int(self.scene_ticks) != self.scene_ticks or self.scene_ticks < 1:
+            raise ValueError(f"synthesis.loop.scene_ticks must be an integer >= 1 tick (1: at once), "
+                             f"got {self.scene_ticks}")
         if not (math.isfinite(self.max_step) and self.max_step > 0):
             raise ValueError(f"synthesis.loop.max_step must be > 0 m, got {self.max_step}")
         if self.crop_voxel < 0:

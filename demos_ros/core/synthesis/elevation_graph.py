@@ -102,9 +102,10 @@ from scipy.sparse import coo_matrix
 from scipy.sparse.csgraph import connected_components
 
 from demos_ros.core.polyline import arc_lengths, resample
+from demos_ros.core.synthesis.stages import drain
 
-__all__ = ["CellClass", "ElevationGraph", "ElevationGraphConfig", "ElevationGraphError", "Route", "Unreachable",
-           "approach_cells", "approachable", "nearest_cell",
+__all__ = ["BUILD_STAGES", "CellClass", "ElevationGraph", "ElevationGraphConfig", "ElevationGraphError", "Route",
+           "Unreachable", "approach_cells", "approachable", "nearest_cell",
            "plan", "plan_towards", "start_cell"]
 
 _SQRT2 = math.sqrt(2.0)
@@ -210,6 +211,10 @@ class Route:
     surface: np.ndarray
     cells: np.ndarray
     onto: bool = False
+
+
+#: yields of :meth:`ElevationGraph.build_stages` before it returns the graph
+BUILD_STAGES = 3
 
 
 def _frozen(a: np.ndarray) -> np.ndarray:
@@ -354,6 +359,16 @@ class ElevationGraph:
         ``z_floor`` (e.g. the pelvis height minus GoalConfig.standing_pelvis while standing);
         ``bounds`` ((x_min, y_min), (x_max, y_max)) replaces the window.  Non-finite points are
         dropped.  7-13 ms for 83-143 k points (module docstring)."""
+        return drain(cls.build_stages(points, center, z_floor, cfg, bounds))
+
+    @classmethod
+    def build_stages(cls, points: np.ndarray, center, z_floor: float,
+                     cfg: ElevationGraphConfig = ElevationGraphConfig(), bounds=None):
+        """:meth:`build` as a generator of :data:`BUILD_STAGES` stages: it yields (None) after the
+        checks, after the per-point binning and surfaces, and after the blocked boxes, and returns
+        the graph (``StopIteration.value``; :func:`~demos_ros.core.synthesis.stages.drain` runs it
+        through).  :meth:`build` runs this code, so a caller that advances it a stage per tick gets
+        the same graph."""
         pts = np.asarray(points)
         if pts.ndim != 2 or pts.shape[1] != 3:
             raise ElevationGraphError(f"points must be an (N, 3) array, got shape {pts.shape}")
@@ -367,6 +382,7 @@ class ElevationGraph:
         z_floor = float(z_floor)
         c = cfg.cell
         origin, (H, W) = _window(ctr[:2], cfg, bounds)
+        yield                                                                 # stage 1: the checks
 
         # --- per-point binning: top surface below max_height
         if not np.isfinite(pts).all():
@@ -418,7 +434,9 @@ class ElevationGraph:
             for di, dj in _MOVES:
                 near_unknown |= _shift(~known, int(di), int(dj), False)
             blocked = blocked | (floor & near_unknown & (coverage < cfg.min_coverage))
+        yield                                                                 # stage 2: binning, classes
         box = _blocked_boxes(pts, keep, flat, zk, blocked, origin, z_floor, cfg)    # (4, H, W)
+        yield                                                                 # stage 3: the blocked boxes
         clearance = _box_clearance(box, cfg.body_radius, c)                   # (H, W) m
         walkable = floor & ~blocked & (clearance >= cfg.body_radius - 1e-9)
         edges = _edges(walkable, height, cfg.kerb, no_corner_cut=True)       # walkable cells: all FLOOR

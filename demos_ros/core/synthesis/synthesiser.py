@@ -4,12 +4,16 @@
     synth.reset(starts, cloud)                 # starts: (B, 3) x, y, yaw on the floor (or BodyState)
     synth.set_goal([(4.0, 2.0, 0.0)])          # a user goal per body, checked; None: GoalNet samples one
     for _ in range(600):                       # 20 s at 30 FPS
-        if new_cloud: synth.update_scene(cloud, stamp)   # = use_scene(prepare_scene(cloud), stamp)
+        if new_cloud: synth.update_scene(cloud, stamp)   # prepared over loop.scene_ticks ticks of step()
         out = synth.step()                     # the execution frame of every body (SynthesisFrame)
 
 A live node prepares each new cloud in a worker thread (:meth:`Synthesiser.prepare_scene`
 touches no state of the synthesiser) and swaps it in on its timer thread before a tick
-(:meth:`Synthesiser.use_scene`), so a large cloud does not delay the tick.
+(:meth:`Synthesiser.use_scene`), so a large cloud does not delay the tick.  On one thread,
+:meth:`Synthesiser.update_scene` spreads the same preparation over ``loop.scene_ticks`` ticks
+(:func:`prepare_scene_stages`, a fixed share of its stages at the start of each :meth:`step`)
+and swaps the complete scene in; the previous one is used until then, and a newer cloud
+supersedes one still in preparation.
 
 One tick T with ``method = "demos"``:
 
@@ -69,18 +73,19 @@ from demos_ros.core.nets.inputs import to_world
 from demos_ros.core.synthesis.blending import blend
 from demos_ros.core.synthesis.body_joints import BodyJoints
 from demos_ros.core.synthesis.config import SynthesisConfig
-from demos_ros.core.synthesis.elevation_graph import ElevationGraph, Unreachable, plan, plan_towards
+from demos_ros.core.synthesis.elevation_graph import BUILD_STAGES, ElevationGraph, Unreachable, plan, plan_towards
 from demos_ros.core.synthesis.goals import Goal, approach_goal, check_goal, sample_goal
 from demos_ros.core.synthesis.latent import LatentMotion
 from demos_ros.core.synthesis.grounding import anchor_on_floor, floor_offset, upright_rotation
 from demos_ros.core.synthesis.no_skating import anchor_weights, apply_offset, no_skating_offset
 from demos_ros.core.synthesis.route_correction import correct_route
+from demos_ros.core.synthesis.stages import StageRunner, drain
 from demos_ros.core.synthesis.start_pose import standing_start
-from demos_ros.core.synthesis.tick_inputs import BodyState, TickScene, tick_inputs
+from demos_ros.core.synthesis.tick_inputs import SCENE_STAGES, BodyState, TickScene, tick_inputs
 from demos_ros.core.synthesis.traced_networks import TracedTick
 
-__all__ = ["GoalStatus", "METHODS", "PreparedScene", "SynthesisError", "SynthesisFrame", "Synthesiser",
-           "prepare_scene"]
+__all__ = ["GoalStatus", "METHODS", "PREPARE_STAGES", "PreparedScene", "SynthesisError", "SynthesisFrame",
+           "Synthesiser", "prepare_scene", "prepare_scene_stages"]
 
 log = logging.getLogger(__name__)
 
@@ -119,7 +124,8 @@ class SynthesisFrame:
     goal_status: list[GoalStatus]   # per body
     plan_t: np.ndarray = None       # (B, K, 3) the planned route: pelvis positions of the latent buffer S̈_T
     events: list[str] = field(default_factory=list)          # "body 0: goal reached", refusals...
-    timings: dict[str, float] = field(default_factory=dict)  # s spent in perception, networks, blending, astar
+    timings: dict[str, float] = field(default_factory=dict)  # s spent in scene (preparing a cloud), perception,
+    # networks, blending, astar
 
 
 @dataclass(frozen=True)
@@ -136,8 +142,21 @@ def _yaw_r6(yaw: np.ndarray) -> np.ndarray:
     return np.asarray(rotations.matrix_to_rot6d(rotations.matrix_from_yaw(np.asarray(yaw, np.float64))))
 
 
+#: stages of :func:`prepare_scene_stages` after its checks: the crop voxel pass, the perception
+#: cloud, the crop cloud's index and the floor, then the elevation graph's binning, blocked boxes and rest
+PREPARE_STAGES = SCENE_STAGES + BUILD_STAGES + 1
+
+
 def prepare_scene(cloud: np.ndarray, centre: np.ndarray, cfg: SynthesisConfig) -> PreparedScene:
     """A cloud (N, 3) indexed for perception (TickScene) and its elevation graph around ``centre`` (3,)."""
+    return drain(prepare_scene_stages(cloud, centre, cfg))
+
+
+def prepare_scene_stages(cloud: np.ndarray, centre: np.ndarray, cfg: SynthesisConfig):
+    """:func:`prepare_scene` as a generator: it yields (None) once after checking the cloud and the
+    centre (a bad one raises :class:`SynthesisError` there), then runs the work in
+    :data:`PREPARE_STAGES` stages (a yield between two) and returns the PreparedScene.  :func:`prepare_scene` runs this
+    code at once; :meth:`Synthesiser.update_scene` a slice of it per tick (``loop.scene_ticks``)."""
     pts = np.asarray(cloud, np.float32)
     if pts.ndim != 2 or pts.shape[1] != 3 or len(pts) == 0:
         raise SynthesisError(f"update_scene: the cloud must be a non-empty (N, 3) array, got shape {pts.shape}")
@@ -148,14 +167,15 @@ def prepare_scene(cloud: np.ndarray, centre: np.ndarray, cfg: SynthesisConfig) -
     centre = np.asarray(centre, np.float64).reshape(3)
     if not np.isfinite(centre).all():
         raise SynthesisError(f"prepare_scene: the graph centre must be finite, got {centre.tolist()}")
-    scene = TickScene.from_points(pts, cfg.perception, crop_voxel=cfg.loop.crop_voxel)
+    yield                                                        # the checks
+    scene = yield from TickScene.from_points_stages(pts, cfg.perception, crop_voxel=cfg.loop.crop_voxel)
     sub = pts[:: max(1, len(pts) // 20000)]                      # ≤ 20 k points for the percentiles (ms, not 10s of ms)
     z_floor = float(floor_under(sub, centre[None, :2])[0])
     half = cfg.graph.half_size                                   # the scanned extent, at most half_size around body 0
     lo = np.maximum(np.percentile(sub[:, :2], 0.1, axis=0) - 0.5, centre[:2] - half)
     hi = np.minimum(np.percentile(sub[:, :2], 99.9, axis=0) + 0.5, centre[:2] + half)
     bounds = (lo, np.maximum(hi, lo + cfg.graph.cell))
-    graph = ElevationGraph.build(pts, centre, z_floor, cfg.graph, bounds=bounds)
+    graph = yield from ElevationGraph.build_stages(pts, centre, z_floor, cfg.graph, bounds=bounds)
     return PreparedScene(scene, graph, len(pts))
 
 
@@ -186,6 +206,7 @@ class Synthesiser:
         self._latent: Optional[LatentMotion] = None
         self._hypothesis: Optional[LatentMotion] = None
         self._bodies: Optional[BodyState] = None
+        self._preparing: Optional[StageRunner] = None      # the newest cloud, prepared a slice per tick
 
     # ------------------------------------------------------------------ inspection
     @property
@@ -202,6 +223,11 @@ class Synthesiser:
     def graph(self) -> Optional[ElevationGraph]:
         """The elevation graph of the last cloud (around body 0)."""
         return self._graph
+
+    @property
+    def preparing(self) -> bool:
+        """Whether a cloud from :meth:`update_scene` is being prepared (the previous scene is in use until it is done)."""
+        return self._preparing is not None
 
     @property
     def batch(self) -> int:
@@ -250,7 +276,8 @@ class Synthesiser:
         self._routes: list[Optional[np.ndarray]] = [None] * B
         self._pending: list[Optional[tuple]] = [None] * B                 # refused user goals, retried on re-plans
         self._events: list[str] = []
-        self.update_scene(cloud, stamp)
+        self._drop_preparation()
+        self.use_scene(self.prepare_scene(cloud), stamp)                  # at once: the first tick needs it
 
     def prepare_scene(self, cloud: np.ndarray, centre: Optional[np.ndarray] = None) -> PreparedScene:
         """Index a new cloud (N, 3) for perception and build its elevation graph around ``centre``
@@ -264,19 +291,62 @@ class Synthesiser:
         return prepare_scene(cloud, centre, self.cfg)
 
     def use_scene(self, prepared: PreparedScene, stamp: Optional[float] = None) -> None:
-        """Swap in a scene from :meth:`prepare_scene` (cheap); the routes are re-planned at the next tick."""
+        """Swap in a scene from :meth:`prepare_scene` (cheap); the routes are re-planned at the next
+        tick.  It is the newest scene: a cloud :meth:`update_scene` is still preparing is dropped."""
         if self._bodies is None:
             raise SynthesisError("use_scene before reset: call reset(starts, cloud) first")
+        self._drop_preparation()
+        self._install(prepared)
+
+    def _install(self, prepared: PreparedScene) -> None:
         self._scene, self._graph = prepared.scene, prepared.graph
         self._plan_age = self.cfg.loop.replan_every             # re-plan at the next tick
 
+    def _drop_preparation(self) -> None:
+        if self._preparing is not None:
+            self._preparing.close()
+            self._preparing = None
+
     def update_scene(self, cloud: np.ndarray, stamp: Optional[float] = None) -> None:
         """A new cloud (N, 3) of the scene (static or with moving people): indexed for perception and
-        its elevation graph rebuilt around body 0; the routes are re-planned at the next tick
-        (:meth:`prepare_scene` then :meth:`use_scene`)."""
+        its elevation graph rebuilt around body 0 (where it is now); the routes are re-planned once
+        it is in use.
+
+        With ``loop.scene_ticks = n > 1`` the work is spread over the next n ticks on this thread
+        (:func:`prepare_scene_stages`, a fixed share of its stages per :meth:`step`, before the
+        tick's perception): the previous scene stays in use until the new one is complete, and
+        the n-th tick after this call uses the new one.  A newer cloud before that supersedes it
+        (latest wins; clouds more often than every n ticks are never all used -- keep n at most
+        the ticks between clouds).  The cloud is checked here (a bad one raises
+        :class:`SynthesisError` now); the result equals :func:`prepare_scene`'s.  With n = 1 it is
+        :meth:`prepare_scene` then :meth:`use_scene`, at once."""
         if self._bodies is None:
             raise SynthesisError("update_scene before reset: call reset(starts, cloud) first")
-        self.use_scene(self.prepare_scene(cloud), stamp)
+        n = self.cfg.loop.scene_ticks
+        if n <= 1:
+            self.use_scene(self.prepare_scene(cloud), stamp)
+            return
+        stages = prepare_scene_stages(cloud, self._current().t[0], self.cfg)
+        next(stages)                                            # the checks: a bad cloud raises here
+        self._drop_preparation()                                # latest wins
+        self._preparing = StageRunner(stages, PREPARE_STAGES, n)
+
+    def _advance_preparation(self, timings: dict) -> None:
+        """This tick's slice of the cloud in preparation; swapped in when complete."""
+        if self._preparing is None:
+            return
+        t = time.perf_counter()
+        try:
+            done, prepared = self._preparing.advance()
+        except (SynthesisError, ValueError) as exc:            # e.g. a coordinate out of range, a window too large
+            self._preparing = None
+            self._events.append(f"the new cloud was dropped, the previous scene stays: {exc}")
+            log.warning("the new cloud was dropped: %s", exc)
+        else:
+            if done:
+                self._preparing = None
+                self._install(prepared)
+        timings["scene"] += time.perf_counter() - t
 
     def set_goal(self, goals, state_hint: Optional[Sequence] = None,
                  bodies: Optional[Sequence[int]] = None) -> list[str]:
@@ -411,8 +481,9 @@ class Synthesiser:
         """One tick: the execution frame of every body (see the module docstring)."""
         if self._scene is None or self._bodies is None:
             raise SynthesisError("step before reset: call reset(starts, cloud) first")
-        timings = {"perception": 0.0, "networks": 0.0, "blending": 0.0, "astar": 0.0}
+        timings = {"scene": 0.0, "perception": 0.0, "networks": 0.0, "blending": 0.0, "astar": 0.0}
         lp = self.cfg.loop
+        self._advance_preparation(timings)
         cur = self._current()
         prev_exec = None if self._latent is None else self._latent.execution_frame()
         replan = self._plan_age >= lp.replan_every                                      # new graph, or periodic

@@ -29,8 +29,12 @@ from demos_ros.core.dataset.torch_dataset import nearest_points
 from demos_ros.core.nets.inputs import BodyFrame, NetInputs, network_inputs
 from demos_ros.core.perception import PerceptionConfig, SceneCloud, perceive_batch
 from demos_ros.core.perception.cloud import as_soa, check_coordinate_range, nests, voxel_downsample_indices
+from demos_ros.core.synthesis.stages import drain
 
-__all__ = ["BodyState", "TickScene", "tick_inputs"]
+__all__ = ["SCENE_STAGES", "BodyState", "TickScene", "tick_inputs"]
+
+#: yields of :meth:`TickScene.from_points_stages` before it returns the scene
+SCENE_STAGES = 2
 
 
 @dataclass(frozen=True)
@@ -78,6 +82,14 @@ class TickScene:
         voxels nest, so the kept points are the same (``perception.cloud.nests``) -- as the
         training maps were made from the stored 0.05 m cloud -- for one pass over N instead of two.
         """
+        return drain(cls.from_points_stages(points, cfg, crop_voxel))
+
+    @classmethod
+    def from_points_stages(cls, points: np.ndarray, cfg: PerceptionConfig = PerceptionConfig(),
+                           crop_voxel: float = 0.05):
+        """:meth:`from_points` as a generator of :data:`SCENE_STAGES` stages (it yields None after
+        the crop voxel pass and after the perception cloud, and returns the TickScene): the same
+        code, so advancing it a stage per tick gives the same scene."""
         x, y, z = as_soa(points=points)                                  # (N,) float32 each, one copy
         crop = (x, y, z)
         if crop_voxel > 0 and len(x):
@@ -85,10 +97,13 @@ class TickScene:
             idx = voxel_downsample_indices(x, y, z, crop_voxel, bounds=bounds)   # (N',) input order
             check_coordinate_range(bounds, cfg.max_coordinate)
             crop = (x[idx], y[idx], z[idx])
+        yield                                       # stage 1: the crop voxel pass over the N points
         source = (x, y, z)
         if crop_voxel > 0 and cfg.voxel_size > 0 and nests(crop_voxel, cfg.voxel_size):
             source = crop                           # the same voxels at cfg.voxel_size, from N' points
-        return cls(SceneCloud(*source, cfg), SceneCloud(*crop, dataclasses.replace(cfg, voxel_size=0.0)), cfg)
+        perception = SceneCloud(*source, cfg)
+        yield                                       # stage 2: the perception cloud and its index
+        return cls(perception, SceneCloud(*crop, dataclasses.replace(cfg, voxel_size=0.0)), cfg)
 
 
 def tick_inputs(scene: TickScene, bodies: BodyState, goal_t: Optional[np.ndarray] = None,

@@ -1,0 +1,161 @@
+"""A new cloud prepared on the tick thread a slice per tick (`loop.scene_ticks`): the same scene as the
+one-shot preparation, swapped in complete, the previous scene in use until then, the newest cloud winning."""
+import dataclasses
+
+import numpy as np
+import pytest
+import torch
+
+from demos_ros.core.body.model import BodyModel
+from demos_ros.core.body.prior import VPoser
+from demos_ros.core.nets.bundle import Networks
+from demos_ros.core.nets.goalnet import GoalNet
+from demos_ros.core.nets.posenet import PoseNet
+from demos_ros.core.nets.routenet import RouteNet
+from demos_ros.core.synthesis.config import LoopConfig, SynthesisConfig
+from demos_ros.core.synthesis.stages import StageRunner, drain
+from demos_ros.core.synthesis.synthesiser import (PREPARE_STAGES, SynthesisError, Synthesiser, prepare_scene,
+                                                  prepare_scene_stages)
+from nets_samples import tiny_config
+from synthesis_scenes import furnished_cloud
+
+START = (-1.5, 0.0, 0.0)
+STAGED = dataclasses.replace(SynthesisConfig(), loop=LoopConfig(scene_ticks=3))
+GRAPH_ARRAYS = ("origin", "height", "count", "coverage", "cls", "blocked", "blocked_box", "clearance", "walkable",
+                "edges", "component", "region", "region_centroid", "region_axis", "region_extent")
+
+
+@pytest.fixture(scope="module")
+def parts():
+    torch.manual_seed(0)
+    cfg = tiny_config()
+    nets = Networks("tiny", None, GoalNet.build(cfg).eval(), RouteNet.build(cfg).eval(), PoseNet.build(cfg).eval(),
+                    VPoser(num_neurons=32).eval())
+    return nets, BodyModel.from_config(), furnished_cloud()
+
+
+def _started(parts, cfg=STAGED, seed=1):
+    nets, body, cloud = parts
+    s = Synthesiser(nets, body, cfg, seed=seed)
+    s.reset(np.asarray([START]), cloud)
+    s.set_goal([(2.0, -1.0)])
+    s.step()
+    return s
+
+
+def _with_obstacle(cloud, x):
+    """The cloud and a 0.3 m block of points at (x, 1.0): a person who walked in."""
+    g = np.stack(np.meshgrid(np.arange(0.0, 0.3, 0.02), np.arange(0.0, 0.3, 0.02), np.arange(0.0, 1.6, 0.05)), -1)
+    return np.concatenate([cloud, (g.reshape(-1, 3) + (x, 1.0, 0.0)).astype(np.float32)])   # (N + M, 3)
+
+
+def _same_scene(scene, graph, want) -> bool:
+    """Whether the scene and graph in use equal ``want`` (a PreparedScene) exactly, every array."""
+    for name in GRAPH_ARRAYS:
+        if not np.array_equal(getattr(graph, name), getattr(want.graph, name), equal_nan=True):
+            return False
+    if (graph.shape, graph.z_floor) != (want.graph.shape, want.graph.z_floor):
+        return False
+    for cloud, ref in ((scene.perception, want.scene.perception), (scene.crop, want.scene.crop)):
+        if not all(np.array_equal(getattr(cloud, a), getattr(ref, a)) for a in ("x", "y", "z")):
+            return False
+        if tuple(cloud.index[:5]) != tuple(ref.index[:5]) or not np.array_equal(cloud.index.start, ref.index.start):
+            return False
+    return True
+
+
+def test_a_staged_cloud_is_the_one_shot_scene_swapped_in_at_the_third_tick(parts):
+    s = _started(parts)
+    before_scene, before_graph = s._scene, s.graph
+    moved = _with_obstacle(parts[2], -0.5)
+    centre = s._current().t[0].copy()                      # the graph is built around body 0 as it is now
+    s.update_scene(moved, 0.1)
+    assert s.preparing and s.graph is before_graph
+    spent = []
+    for _ in range(2):                                     # two ticks on the previous scene, a slice each
+        f = s.step()
+        spent.append(f.timings["scene"])
+        assert s.graph is before_graph and s._scene is before_scene and s.preparing
+    f = s.step()                                           # the third tick: complete, swapped in, used
+    spent.append(f.timings["scene"])
+    assert not s.preparing and s.graph is not before_graph
+    assert _same_scene(s._scene, s.graph, prepare_scene(moved, centre, s.cfg))
+    assert all(t > 0 for t in spent) and s.step().timings["scene"] == 0.0
+    assert not _same_scene(before_scene, before_graph, prepare_scene(moved, centre, s.cfg))   # it did change
+
+
+def test_a_newer_cloud_supersedes_the_one_in_preparation(parts):
+    s = _started(parts)
+    before = s.graph
+    first, second = _with_obstacle(parts[2], -0.5), _with_obstacle(parts[2], 1.6)
+    s.update_scene(first)
+    s.step()
+    centre = s._current().t[0].copy()
+    s.update_scene(second)                                 # latest wins: the first is dropped, the count restarts
+    s.step()
+    s.step()
+    assert s.graph is before and s.preparing               # the previous scene until the second is complete
+    s.step()
+    assert not s.preparing and _same_scene(s._scene, s.graph, prepare_scene(second, centre, s.cfg))
+
+
+def test_the_staged_loop_is_deterministic_for_a_seed_and_use_scene_wins_over_a_preparation(parts):
+    runs = []
+    for _ in range(2):
+        s = _started(parts, seed=3)
+        frames = []
+        for k in range(7):
+            if k % 3 == 0:
+                s.update_scene(_with_obstacle(parts[2], -0.5 + 0.1 * k))
+            frames.append(s.step())
+        runs.append(frames)
+    for a, b in zip(*runs):
+        assert np.array_equal(a.t, b.t) and np.array_equal(a.joints, b.joints) and a.events == b.events
+    s = _started(parts)
+    s.update_scene(_with_obstacle(parts[2], -0.5))
+    given = s.prepare_scene(parts[2])
+    s.use_scene(given)                                     # a scene handed in is newer than the one in preparation
+    assert not s.preparing and s.graph is given.graph
+    for _ in range(3):
+        s.step()
+    assert s.graph is given.graph
+
+
+def test_a_bad_cloud_is_refused_at_update_scene_and_a_failing_one_keeps_the_previous_scene(parts):
+    s = _started(parts)
+    with pytest.raises(SynthesisError, match="no finite point"):
+        s.update_scene(np.full((10, 3), np.nan, np.float32))
+    with pytest.raises(SynthesisError, match="cloud"):
+        s.update_scene(np.zeros((0, 3)))
+    assert not s.preparing
+    before = s.graph
+    far = np.concatenate([parts[2], np.array([[2.0e5, 0.0, 0.0]], np.float32)])   # beyond perception.max_coordinate
+    s.update_scene(far)
+    events = sum((s.step().events for _ in range(3)), [])
+    assert not s.preparing and s.graph is before
+    assert any("dropped" in e and "previous scene" in e for e in events)
+    with pytest.raises(ValueError, match="scene_ticks"):
+        LoopConfig(scene_ticks=0)
+
+
+def test_stage_runner_spreads_the_stages_evenly_and_ends_at_the_last_tick():
+    def job(log):
+        for k in range(PREPARE_STAGES - 1):
+            log.append(k)
+            yield
+        log.append("end")
+        return "result"
+
+    log = []
+    runner = StageRunner(job(log), PREPARE_STAGES, ticks=3)
+    seen = []
+    for _ in range(3):
+        done, result = runner.advance()
+        seen.append(len(log))
+    assert (done, result) == (True, "result") and seen == [2, 4, 6]
+    log = []
+    runner = StageRunner(job(log), PREPARE_STAGES - 2, ticks=2)          # fewer stages announced: still ends at 2
+    assert runner.advance() == (False, None) and runner.advance() == (True, "result")
+    assert drain(job([])) == "result"
+    stages = prepare_scene_stages(furnished_cloud()[::3], np.array([-1.5, 0.0, 0.9]), SynthesisConfig())
+    assert sum(1 for _ in stages) == PREPARE_STAGES        # its yields: the checks' + PREPARE_STAGES - 1 between stages
