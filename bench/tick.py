@@ -190,6 +190,14 @@ def bench_batch(B: int, ticks: int, stream, starts, goals, nets, body_model, cfg
     synth.set_goal([tuple(g) for g in goals[:B]])
     timed = TimedJoints(synth.joints_of)
     synth.joints_of = timed
+    advance, slice_own = synth._advance_preparation, []      # the thread CPU of each slice of a staged cloud
+
+    def timed_advance(timings):
+        c = time.thread_time()
+        advance(timings)
+        if timings["scene"] > 0:
+            slice_own.append(time.thread_time() - c)
+    synth._advance_preparation = timed_advance
     x0 = None
     parts = {k: [] for k in PARTS}
     tick_s, nets_alone, ref_s, ingest_ticks = [], [], [], []
@@ -261,6 +269,7 @@ def bench_batch(B: int, ticks: int, stream, starts, goals, nets, body_model, cfg
         out["cloud_to_use_ticks"] = {"min": min(to_use), "max": max(to_use), "n": len(to_use)} if to_use else None
         out["slice_ticks_cpu_ms"] = {str(a + 1): stats_ms(v) for a, v in sorted(slice_cpu.items())}
         out["slice_ticks_ms"] = {str(a + 1): stats_ms(v) for a, v in sorted(slice_wall.items())}
+        out["slice_cpu_ms"] = stats_ms(slice_own)             # the slices alone
     out["ratio_tick_p50_to_networks_p50"] = out["tick_ms"]["p50"] / out["networks_alone_ms"]["p50"]
     out["ratio_tick_p99_to_networks_p50"] = out["tick_ms"]["p99"] / out["networks_alone_ms"]["p50"]
     out["ratio_tick_cpu_p50_to_networks_cpu_p50"] = out["tick_cpu_ms"]["p50"] / out["networks_alone_cpu_ms"]["p50"]
@@ -330,7 +339,8 @@ def main() -> int:
         if "slice_ticks_cpu_ms" in r:
             sl = ", ".join(f"tick {a}: {v['p50']:.2f}/{v['p99']:.2f}" for a, v in r["slice_ticks_cpu_ms"].items())
             print(f"B / scene_ticks {B}: cloud in use at tick {r['cloud_to_use_ticks']} of its arrival; "
-                  f"tick CPU p50/p99 by tick of the preparation: {sl}")
+                  f"tick CPU p50/p99 by tick of the preparation: {sl}; the slice alone: CPU p50/p99 "
+                  f"{r['slice_cpu_ms']['p50']:.2f}/{r['slice_cpu_ms']['p99']:.2f}")
     for B, r in rows:
         if "ingestion_profile_top20" in r:
             print(f"\ncProfile of the ingestion ticks, B / scene_ticks = {B} (top 20 by own time):")

@@ -152,7 +152,7 @@ def test_stage_runner_spreads_the_stages_evenly_and_ends_at_the_last_tick():
     for _ in range(3):
         done, result = runner.advance()
         seen.append(len(log))
-    assert (done, result) == (True, "result") and seen == [2, 4, 6]
+    assert (done, result) == (True, "result") and seen == [-(-k * PREPARE_STAGES // 3) for k in (1, 2, 3)]
     log = []
     runner = StageRunner(job(log), PREPARE_STAGES - 2, ticks=2)          # fewer stages announced: still ends at 2
     assert runner.advance() == (False, None) and runner.advance() == (True, "result")

@@ -214,7 +214,7 @@ class Route:
 
 
 #: yields of :meth:`ElevationGraph.build_stages` before it returns the graph
-BUILD_STAGES = 3
+BUILD_STAGES = 4
 
 
 def _frozen(a: np.ndarray) -> np.ndarray:
@@ -364,8 +364,8 @@ class ElevationGraph:
     @classmethod
     def build_stages(cls, points: np.ndarray, center, z_floor: float,
                      cfg: ElevationGraphConfig = ElevationGraphConfig(), bounds=None):
-        """:meth:`build` as a generator of :data:`BUILD_STAGES` stages: it yields (None) after the
-        checks, after the per-point binning and surfaces, and after the blocked boxes, and returns
+        """:meth:`build` as a generator: it yields (None) :data:`BUILD_STAGES` times -- after the
+        checks, the per-point binning, the classes and regions, and the blocked boxes -- and returns
         the graph (``StopIteration.value``; :func:`~demos_ros.core.synthesis.stages.drain` runs it
         through).  :meth:`build` runs this code, so a caller that advances it a stage per tick gets
         the same graph."""
@@ -399,6 +399,7 @@ class ElevationGraph:
         most = np.max(np.stack([_shift(top_count, int(di), int(dj), 0.0) for di, dj in _MOVES] + [top_count]), 0)
         coverage = top_count / np.maximum(most, 1.0)                           # (H, W) in [0, 1]
         height = np.where(count > 0, top.reshape(H, W), np.nan)              # (H, W)
+        yield                                                                 # stage 2: the per-point binning
 
         # --- fill one-cell sampling holes inside a surface
         if cfg.fill_min_known:
@@ -434,9 +435,9 @@ class ElevationGraph:
             for di, dj in _MOVES:
                 near_unknown |= _shift(~known, int(di), int(dj), False)
             blocked = blocked | (floor & near_unknown & (coverage < cfg.min_coverage))
-        yield                                                                 # stage 2: binning, classes
+        yield                                                                 # stage 3: holes, classes, regions
         box = _blocked_boxes(pts, keep, flat, zk, blocked, origin, z_floor, cfg)    # (4, H, W)
-        yield                                                                 # stage 3: the blocked boxes
+        yield                                                                 # stage 4: the blocked boxes
         clearance = _box_clearance(box, cfg.body_radius, c)                   # (H, W) m
         walkable = floor & ~blocked & (clearance >= cfg.body_radius - 1e-9)
         edges = _edges(walkable, height, cfg.kerb, no_corner_cut=True)       # walkable cells: all FLOOR
