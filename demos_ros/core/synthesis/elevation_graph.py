@@ -521,16 +521,22 @@ def _blocked_boxes(pts: np.ndarray, keep: np.ndarray, flat: np.ndarray, zk: np.n
     obst &= blocked.ravel()[flat]
     f = flat[obst]                                                             # (M,)
     rows = np.flatnonzero(keep)[obst]                                          # (M,) rows of pts
-    u = pts[rows, :2].astype(np.float64)                                       # (M, 2)
-    u -= origin
+    # the extent of the raw coordinates per cell, then the cell units of the extremes only: u(x) =
+    # (x - x0) / c in float64 rounds monotonically in x, so the extreme u is the u of the extreme x,
+    # and u - floor(u) is the same for the cell's points as binned (one whole number per cell)
+    ext = np.empty((4, H * W), dtype=pts.dtype)                               # x_lo, y_lo, x_hi, y_hi
+    ext[:2], ext[2:] = np.inf, -np.inf
+    for a in range(2):
+        xa = pts[rows, a]                                                      # (M,) the points' dtype
+        np.minimum.at(ext[a], f, xa)                                           # same dtypes: numpy's fast path
+        np.maximum.at(ext[2 + a], f, xa)
+    box = ext.astype(np.float64)                                               # (4, H W), exact
+    seen = np.isfinite(box[0])                                                 # cells with obstacle points
+    u = box[:, seen]                                                           # (4, S)
+    u -= np.concatenate([origin, origin])[:, None]
     u /= c
     u -= np.floor(u)                                                           # in [0, 1) of the cell (as binned)
-    box = np.empty((4, H * W))
-    box[:2], box[2:] = np.inf, -np.inf
-    for a in range(2):
-        ua = np.ascontiguousarray(u[:, a])                                     # (M,)
-        np.minimum.at(box[a], f, ua)                                           # same dtypes: numpy's fast path
-        np.maximum.at(box[2 + a], f, ua)
+    box[:, seen] = u
     box = box.reshape(4, H, W)
     whole = blocked & ~np.isfinite(box[0])                                     # blocked without obstacle points
     box[:2, whole], box[2:, whole] = 0.0, 1.0
