@@ -214,7 +214,7 @@ class Route:
 
 
 #: yields of :meth:`ElevationGraph.build_stages` before it returns the graph
-BUILD_STAGES = 4
+BUILD_STAGES = 5
 
 
 def _frozen(a: np.ndarray) -> np.ndarray:
@@ -365,10 +365,10 @@ class ElevationGraph:
     def build_stages(cls, points: np.ndarray, center, z_floor: float,
                      cfg: ElevationGraphConfig = ElevationGraphConfig(), bounds=None):
         """:meth:`build` as a generator: it yields (None) :data:`BUILD_STAGES` times -- after the
-        checks, the per-point binning, the classes and regions, and the blocked boxes -- and returns
-        the graph (``StopIteration.value``; :func:`~demos_ros.core.synthesis.stages.drain` runs it
-        through).  :meth:`build` runs this code, so a caller that advances it a stage per tick gets
-        the same graph."""
+        checks, the points' cells, the cells' tops and coverage, the classes and regions, and the
+        blocked boxes -- and returns the graph (``StopIteration.value``;
+        :func:`~demos_ros.core.synthesis.stages.drain` runs it through).  :meth:`build` runs this
+        code, so a caller that advances it a stage per tick gets the same graph."""
         pts = np.asarray(points)
         if pts.ndim != 2 or pts.shape[1] != 3:
             raise ElevationGraphError(f"points must be an (N, 3) array, got shape {pts.shape}")
@@ -389,6 +389,7 @@ class ElevationGraph:
             pts = pts[np.isfinite(pts).all(axis=1)]                           # (N, 3)
         keep = pts[:, 2] <= z_floor + cfg.max_height                          # (N,), narrowed to the grid
         flat, zk = _bin_points(pts, origin, c, H, W, keep)                    # (N',), (N',)
+        yield                                                                 # stage 2: the points' cells
         top = np.full(H * W, -np.inf, dtype=zk.dtype)
         np.maximum.at(top, flat, zk)                                          # same dtypes: numpy's fast path
         top = top.astype(np.float64)                                          # exact: the points' own values
@@ -399,7 +400,7 @@ class ElevationGraph:
         most = np.max(np.stack([_shift(top_count, int(di), int(dj), 0.0) for di, dj in _MOVES] + [top_count]), 0)
         coverage = top_count / np.maximum(most, 1.0)                           # (H, W) in [0, 1]
         height = np.where(count > 0, top.reshape(H, W), np.nan)              # (H, W)
-        yield                                                                 # stage 2: the per-point binning
+        yield                                                                 # stage 3: tops, counts, coverage
 
         # --- fill one-cell sampling holes inside a surface
         if cfg.fill_min_known:
@@ -435,9 +436,9 @@ class ElevationGraph:
             for di, dj in _MOVES:
                 near_unknown |= _shift(~known, int(di), int(dj), False)
             blocked = blocked | (floor & near_unknown & (coverage < cfg.min_coverage))
-        yield                                                                 # stage 3: holes, classes, regions
+        yield                                                                 # stage 4: holes, classes, regions
         box = _blocked_boxes(pts, keep, flat, zk, blocked, origin, z_floor, cfg)    # (4, H, W)
-        yield                                                                 # stage 4: the blocked boxes
+        yield                                                                 # stage 5: the blocked boxes
         clearance = _box_clearance(box, cfg.body_radius, c)                   # (H, W) m
         walkable = floor & ~blocked & (clearance >= cfg.body_radius - 1e-9)
         edges = _edges(walkable, height, cfg.kerb, no_corner_cut=True)       # walkable cells: all FLOOR

@@ -143,7 +143,7 @@ def _yaw_r6(yaw: np.ndarray) -> np.ndarray:
 
 
 #: stages of :func:`prepare_scene_stages` after its checks: those of the TickScene (SCENE_STAGES + 1)
-#: and of the elevation graph (BUILD_STAGES + 1)
+#: and of the elevation graph (BUILD_STAGES + 1); 9 = three equal slices of 3
 PREPARE_STAGES = SCENE_STAGES + BUILD_STAGES + 2
 
 
@@ -168,24 +168,17 @@ def prepare_scene_stages(cloud: np.ndarray, centre: np.ndarray, cfg: SynthesisCo
     if not np.isfinite(centre).all():
         raise SynthesisError(f"prepare_scene: the graph centre must be finite, got {centre.tolist()}")
     yield                                                        # the checks
-    scene_stages = TickScene.from_points_stages(pts, cfg.perception, crop_voxel=cfg.loop.crop_voxel)
-    next(scene_stages)                                           # 1: the crop voxel pass (N points)
-    yield
-    next(scene_stages)                                           # 2: the perception cloud and its index
-    yield
+    scene = yield from TickScene.from_points_stages(pts, cfg.perception, crop_voxel=cfg.loop.crop_voxel)
+    yield                                                        # 1-3: crop voxel pass, perception cloud, crop index
     sub = pts[:: max(1, len(pts) // 20000)]                      # ≤ 20 k points for the percentiles (ms, not 10s of ms)
     z_floor = float(floor_under(sub, centre[None, :2])[0])
     half = cfg.graph.half_size                                   # the scanned extent, at most half_size around body 0
     lo = np.maximum(np.percentile(sub[:, :2], 0.1, axis=0) - 0.5, centre[:2] - half)
     hi = np.minimum(np.percentile(sub[:, :2], 99.9, axis=0) + 0.5, centre[:2] + half)
     bounds = (lo, np.maximum(hi, lo + cfg.graph.cell))
-    graph_stages = ElevationGraph.build_stages(pts, centre, z_floor, cfg.graph, bounds=bounds)
-    next(graph_stages)                                           # 3: the floor, the window, the graph's checks
-    yield
-    scene = drain(scene_stages)                                  # 4: the crop cloud's index
-    yield                                                        # (the order balances the slices of a tick)
-    graph = yield from graph_stages                              # 5-8: binning, classes, boxes, the rest
-    return PreparedScene(scene, graph, len(pts))
+    graph = yield from ElevationGraph.build_stages(pts, centre, z_floor, cfg.graph, bounds=bounds)
+    return PreparedScene(scene, graph, len(pts))                 # 4-9: floor and checks, cells, tops, classes,
+    #                                                              blocked boxes, the rest (about equal thirds)
 
 
 def floor_under(cloud: np.ndarray, xy: np.ndarray) -> np.ndarray:
