@@ -84,19 +84,26 @@ def test_a_staged_cloud_is_the_one_shot_scene_swapped_in_at_the_third_tick(parts
     assert not _same_scene(before_scene, before_graph, prepare_scene(moved, centre, s.cfg))   # it did change
 
 
-def test_a_newer_cloud_supersedes_the_one_in_preparation(parts):
+def test_a_newer_cloud_supersedes_the_one_in_preparation_by_its_deadline(parts):
     s = _started(parts)
     before = s.graph
     first, second = _with_obstacle(parts[2], -0.5), _with_obstacle(parts[2], 1.6)
     s.update_scene(first)
     s.step()
     centre = s._current().t[0].copy()
-    s.update_scene(second)                                 # latest wins: the first is dropped, the count restarts
-    s.step()
+    s.update_scene(second)                                 # latest wins: the first is dropped
     s.step()
     assert s.graph is before and s.preparing               # the previous scene until the second is complete
-    s.step()
+    s.step()                                               # the first one's third tick: the second is in use
     assert not s.preparing and _same_scene(s._scene, s.graph, prepare_scene(second, centre, s.cfg))
+    clouds = [_with_obstacle(parts[2], x) for x in (-0.5, 1.6, -0.2, 1.3)]
+    for k, cloud in enumerate(clouds):                     # a cloud every tick: still a scene every third tick
+        centre = s._current().t[0].copy()
+        s.update_scene(cloud)
+        s.step()
+        assert s.preparing == (k != 2)
+        if k == 2:
+            assert _same_scene(s._scene, s.graph, prepare_scene(cloud, centre, s.cfg))
 
 
 def test_the_staged_loop_is_deterministic_for_a_seed_and_use_scene_wins_over_a_preparation(parts):

@@ -83,7 +83,9 @@ room 0 (7.7 x 7.3 m, 12.2 x 12.2 m window = 61 x 61 cells) 12 ms, of which
 kerb regions and the obstacle boxes; with them, on the default scans of
 procedural rooms 0 and 1 (83 k and 143 k points, 45 x 43 and 43 x 63 cells)
 7-10 and 9-13 ms against 3.5-5 and 5-7.5 ms without (the boxes' per-point
-pass ~2.5 ms, the kerb regions ~1 ms); :func:`plan` 0.4 ms
+pass ~2.5 ms, the kerb regions ~1 ms); on the 300 k-point room of bench/tick.py (default window, 121 x 121
+cells) 27 -> 21 ms of thread CPU (load average ~3.5) once the blocked boxes came from each
+cell's extreme coordinates instead of every obstacle point's cell units; :func:`plan` 0.4 ms
 for a typical route in that room, 1.1 ms for the longest (6.8 m; A* 0.4 ms,
 the rest shortcutting and resampling); :func:`approachable` 0.3 ms with
 reach 0.6 m, 1.2 ms with bed_reach 1.0 m.

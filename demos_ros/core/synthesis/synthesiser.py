@@ -318,8 +318,9 @@ class Synthesiser:
         (:func:`prepare_scene_stages`, a fixed share of its stages per :meth:`step`, before the
         tick's perception): the previous scene stays in use until the new one is complete, and
         the n-th tick after this call uses the new one.  A newer cloud before that supersedes it
-        (latest wins; clouds more often than every n ticks are never all used -- keep n at most
-        the ticks between clouds).  The cloud is checked here (a bad one raises
+        (latest wins) and keeps its deadline: it is prepared over the ticks the superseded one had
+        left, so with clouds more often than every n ticks a scene (the newest) is still swapped in
+        every n ticks, at the cost of larger slices.  The cloud is checked here (a bad one raises
         :class:`SynthesisError` now); the result equals :func:`prepare_scene`'s.  With n = 1 it is
         :meth:`prepare_scene` then :meth:`use_scene`, at once."""
         if self._bodies is None:
@@ -330,7 +331,9 @@ class Synthesiser:
             return
         stages = prepare_scene_stages(cloud, self._current().t[0], self.cfg)
         next(stages)                                            # the checks: a bad cloud raises here
-        self._drop_preparation()                                # latest wins
+        if self._preparing is not None:                         # latest wins, by the superseded one's deadline
+            n = max(1, self._preparing.ticks - self._preparing.age)
+        self._drop_preparation()
         self._preparing = StageRunner(stages, PREPARE_STAGES, n)
 
     def _advance_preparation(self, timings: dict) -> None:
