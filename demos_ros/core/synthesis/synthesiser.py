@@ -155,8 +155,9 @@ def prepare_scene(cloud: np.ndarray, centre: np.ndarray, cfg: SynthesisConfig) -
 def prepare_scene_stages(cloud: np.ndarray, centre: np.ndarray, cfg: SynthesisConfig):
     """:func:`prepare_scene` as a generator: it yields (None) once after checking the cloud and the
     centre (a bad one raises :class:`SynthesisError` there), then runs the work in
-    :data:`PREPARE_STAGES` stages (a yield between two) and returns the PreparedScene.  :func:`prepare_scene` runs this
-    code at once; :meth:`Synthesiser.update_scene` a slice of it per tick (``loop.scene_ticks``)."""
+    :data:`PREPARE_STAGES` stages (a yield between two) and returns the PreparedScene.
+    :func:`prepare_scene` runs this code at once; :meth:`Synthesiser.update_scene` a slice of it
+    per tick (``loop.scene_ticks``)."""
     pts = np.asarray(cloud, np.float32)
     if pts.ndim != 2 or pts.shape[1] != 3 or len(pts) == 0:
         raise SynthesisError(f"update_scene: the cloud must be a non-empty (N, 3) array, got shape {pts.shape}")
@@ -176,9 +177,9 @@ def prepare_scene_stages(cloud: np.ndarray, centre: np.ndarray, cfg: SynthesisCo
     lo = np.maximum(np.percentile(sub[:, :2], 0.1, axis=0) - 0.5, centre[:2] - half)
     hi = np.minimum(np.percentile(sub[:, :2], 99.9, axis=0) + 0.5, centre[:2] + half)
     bounds = (lo, np.maximum(hi, lo + cfg.graph.cell))
+    # 4-9: floor and checks, cells, tops, classes, blocked boxes, the rest (1-3, 4-6, 7-9: about equal)
     graph = yield from ElevationGraph.build_stages(pts, centre, z_floor, cfg.graph, bounds=bounds)
-    return PreparedScene(scene, graph, len(pts))                 # 4-9: floor and checks, cells, tops, classes,
-    #                                                              blocked boxes, the rest (about equal thirds)
+    return PreparedScene(scene, graph, len(pts))
 
 
 def floor_under(cloud: np.ndarray, xy: np.ndarray) -> np.ndarray:
@@ -223,12 +224,12 @@ class Synthesiser:
 
     @property
     def graph(self) -> Optional[ElevationGraph]:
-        """The elevation graph of the last cloud (around body 0)."""
+        """The elevation graph of the scene in use (around body 0; a cloud in preparation is not in use yet)."""
         return self._graph
 
     @property
     def preparing(self) -> bool:
-        """Whether a cloud from :meth:`update_scene` is being prepared (the previous scene is in use until it is done)."""
+        """Whether a cloud from :meth:`update_scene` is in preparation (the previous scene is used until it is done)."""
         return self._preparing is not None
 
     @property
