@@ -38,7 +38,7 @@ def test_a_scan_file_gives_a_motion_a_record_and_a_summary(weights, scans, tmp_p
     assert rec["t"].shape == (15, 3) and rec["body_pose"].shape == (15, 21, 3) and rec["joints"].shape == (15, 55, 3)
     s = json.loads((out / "summary.json").read_text())
     assert s["ticks"] == 15 and s["method"] == "demos" and s["goal"] == [2.0, -1.0] and not s["refused_goals"]
-    assert set(s["parts_ms"]) == {"perception", "networks", "blending", "astar"}
+    assert set(s["parts_ms"]) == {"scene", "perception", "networks", "blending", "astar"}
 
 
 def test_an_unreachable_goal_is_reported_in_the_summary(weights, scans, tmp_path):
