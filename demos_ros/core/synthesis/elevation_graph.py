@@ -83,7 +83,9 @@ room 0 (7.7 x 7.3 m, 12.2 x 12.2 m window = 61 x 61 cells) 12 ms, of which
 kerb regions and the obstacle boxes; with them, on the default scans of
 procedural rooms 0 and 1 (83 k and 143 k points, 45 x 43 and 43 x 63 cells)
 7-10 and 9-13 ms against 3.5-5 and 5-7.5 ms without (the boxes' per-point
-pass ~2.5 ms, the kerb regions ~1 ms); :func:`plan` 0.4 ms
+pass ~2.5 ms, the kerb regions ~1 ms); on the 300 k-point room of bench/tick.py (default window, 121 x 121
+cells) 27 -> 21 ms of thread CPU (load average ~3.5) once the blocked boxes came from each
+cell's extreme coordinates instead of every obstacle point's cell units; :func:`plan` 0.4 ms
 for a typical route in that room, 1.1 ms for the longest (6.8 m; A* 0.4 ms,
 the rest shortcutting and resampling); :func:`approachable` 0.3 ms with
 reach 0.6 m, 1.2 ms with bed_reach 1.0 m.
@@ -102,9 +104,10 @@ from scipy.sparse import coo_matrix
 from scipy.sparse.csgraph import connected_components
 
 from demos_ros.core.polyline import arc_lengths, resample
+from demos_ros.core.synthesis.stages import drain
 
-__all__ = ["CellClass", "ElevationGraph", "ElevationGraphConfig", "ElevationGraphError", "Route", "Unreachable",
-           "approach_cells", "approachable", "nearest_cell",
+__all__ = ["BUILD_STAGES", "CellClass", "ElevationGraph", "ElevationGraphConfig", "ElevationGraphError", "Route",
+           "Unreachable", "approach_cells", "approachable", "nearest_cell",
            "plan", "plan_towards", "start_cell"]
 
 _SQRT2 = math.sqrt(2.0)
@@ -210,6 +213,10 @@ class Route:
     surface: np.ndarray
     cells: np.ndarray
     onto: bool = False
+
+
+#: yields of :meth:`ElevationGraph.build_stages` before it returns the graph
+BUILD_STAGES = 5
 
 
 def _frozen(a: np.ndarray) -> np.ndarray:
@@ -354,6 +361,16 @@ class ElevationGraph:
         ``z_floor`` (e.g. the pelvis height minus GoalConfig.standing_pelvis while standing);
         ``bounds`` ((x_min, y_min), (x_max, y_max)) replaces the window.  Non-finite points are
         dropped.  7-13 ms for 83-143 k points (module docstring)."""
+        return drain(cls.build_stages(points, center, z_floor, cfg, bounds))
+
+    @classmethod
+    def build_stages(cls, points: np.ndarray, center, z_floor: float,
+                     cfg: ElevationGraphConfig = ElevationGraphConfig(), bounds=None):
+        """:meth:`build` as a generator: it yields (None) :data:`BUILD_STAGES` times -- after the
+        checks, the points' cells, the cells' tops and coverage, the classes and regions, and the
+        blocked boxes -- and returns the graph (``StopIteration.value``;
+        :func:`~demos_ros.core.synthesis.stages.drain` runs it through).  :meth:`build` runs this
+        code, so a caller that advances it a stage per tick gets the same graph."""
         pts = np.asarray(points)
         if pts.ndim != 2 or pts.shape[1] != 3:
             raise ElevationGraphError(f"points must be an (N, 3) array, got shape {pts.shape}")
@@ -367,12 +384,14 @@ class ElevationGraph:
         z_floor = float(z_floor)
         c = cfg.cell
         origin, (H, W) = _window(ctr[:2], cfg, bounds)
+        yield                                                                 # stage 1: the checks
 
         # --- per-point binning: top surface below max_height
         if not np.isfinite(pts).all():
             pts = pts[np.isfinite(pts).all(axis=1)]                           # (N, 3)
         keep = pts[:, 2] <= z_floor + cfg.max_height                          # (N,), narrowed to the grid
         flat, zk = _bin_points(pts, origin, c, H, W, keep)                    # (N',), (N',)
+        yield                                                                 # stage 2: the points' cells
         top = np.full(H * W, -np.inf, dtype=zk.dtype)
         np.maximum.at(top, flat, zk)                                          # same dtypes: numpy's fast path
         top = top.astype(np.float64)                                          # exact: the points' own values
@@ -383,6 +402,7 @@ class ElevationGraph:
         most = np.max(np.stack([_shift(top_count, int(di), int(dj), 0.0) for di, dj in _MOVES] + [top_count]), 0)
         coverage = top_count / np.maximum(most, 1.0)                           # (H, W) in [0, 1]
         height = np.where(count > 0, top.reshape(H, W), np.nan)              # (H, W)
+        yield                                                                 # stage 3: tops, counts, coverage
 
         # --- fill one-cell sampling holes inside a surface
         if cfg.fill_min_known:
@@ -418,7 +438,9 @@ class ElevationGraph:
             for di, dj in _MOVES:
                 near_unknown |= _shift(~known, int(di), int(dj), False)
             blocked = blocked | (floor & near_unknown & (coverage < cfg.min_coverage))
+        yield                                                                 # stage 4: holes, classes, regions
         box = _blocked_boxes(pts, keep, flat, zk, blocked, origin, z_floor, cfg)    # (4, H, W)
+        yield                                                                 # stage 5: the blocked boxes
         clearance = _box_clearance(box, cfg.body_radius, c)                   # (H, W) m
         walkable = floor & ~blocked & (clearance >= cfg.body_radius - 1e-9)
         edges = _edges(walkable, height, cfg.kerb, no_corner_cut=True)       # walkable cells: all FLOOR
@@ -502,16 +524,22 @@ def _blocked_boxes(pts: np.ndarray, keep: np.ndarray, flat: np.ndarray, zk: np.n
     obst &= blocked.ravel()[flat]
     f = flat[obst]                                                             # (M,)
     rows = np.flatnonzero(keep)[obst]                                          # (M,) rows of pts
-    u = pts[rows, :2].astype(np.float64)                                       # (M, 2)
-    u -= origin
+    # the extent of the raw coordinates per cell, then the cell units of the extremes only: u(x) =
+    # (x - x0) / c in float64 rounds monotonically in x, so the extreme u is the u of the extreme x,
+    # and u - floor(u) is the same for the cell's points as binned (one whole number per cell)
+    ext = np.empty((4, H * W), dtype=pts.dtype)                               # x_lo, y_lo, x_hi, y_hi
+    ext[:2], ext[2:] = np.inf, -np.inf
+    for a in range(2):
+        xa = pts[rows, a]                                                      # (M,) the points' dtype
+        np.minimum.at(ext[a], f, xa)                                           # same dtypes: numpy's fast path
+        np.maximum.at(ext[2 + a], f, xa)
+    box = ext.astype(np.float64)                                               # (4, H W), exact
+    seen = np.isfinite(box[0])                                                 # cells with obstacle points
+    u = box[:, seen]                                                           # (4, S)
+    u -= np.concatenate([origin, origin])[:, None]
     u /= c
     u -= np.floor(u)                                                           # in [0, 1) of the cell (as binned)
-    box = np.empty((4, H * W))
-    box[:2], box[2:] = np.inf, -np.inf
-    for a in range(2):
-        ua = np.ascontiguousarray(u[:, a])                                     # (M,)
-        np.minimum.at(box[a], f, ua)                                           # same dtypes: numpy's fast path
-        np.maximum.at(box[2 + a], f, ua)
+    box[:, seen] = u
     box = box.reshape(4, H, W)
     whole = blocked & ~np.isfinite(box[0])                                     # blocked without obstacle points
     box[:2, whole], box[2:, whole] = 0.0, 1.0
