@@ -66,6 +66,14 @@ def synthetic_batch(B: int = 4, seed: int = 0) -> dict:
     }
 
 
+def tiny_networks(seed: int = 0) -> bundle.Networks:
+    """Tiny untrained GoalNet, RouteNet, PoseNet (:func:`tiny_config`) and a 32-wide prior, in eval mode."""
+    torch.manual_seed(seed)
+    cfg = tiny_config()
+    return bundle.Networks("tiny", None, GoalNet.build(cfg).eval(), RouteNet.build(cfg).eval(),
+                           PoseNet.build(cfg).eval(), VPoser(num_neurons=32).eval())
+
+
 def save_tiny_set(directory, seed: int = 0, manifest: bool = False):
     """Tiny untrained GoalNet, RouteNet, PoseNet and a 32-wide prior saved as a networks directory
     (:mod:`demos_ros.core.nets.bundle` layout; with ``manifest`` its SHA256SUMS too)."""

@@ -2,17 +2,11 @@
 `use_scene`) and goals for some bodies only."""
 import numpy as np
 import pytest
-import torch
 
 from demos_ros.core.body.model import BodyModel
-from demos_ros.core.body.prior import VPoser
-from demos_ros.core.nets.bundle import Networks
-from demos_ros.core.nets.goalnet import GoalNet
-from demos_ros.core.nets.posenet import PoseNet
-from demos_ros.core.nets.routenet import RouteNet
 from demos_ros.core.synthesis.config import SynthesisConfig
 from demos_ros.core.synthesis.synthesiser import PreparedScene, SynthesisError, Synthesiser
-from nets_samples import tiny_config
+from nets_samples import tiny_networks
 from synthesis_scenes import furnished_cloud
 
 START = (-1.5, 0.0, 0.0)
@@ -20,10 +14,7 @@ START = (-1.5, 0.0, 0.0)
 
 @pytest.fixture(scope="module")
 def parts():
-    torch.manual_seed(0)
-    cfg = tiny_config()
-    nets = Networks("tiny", None, GoalNet.build(cfg).eval(), RouteNet.build(cfg).eval(), PoseNet.build(cfg).eval(),
-                    VPoser(num_neurons=32).eval())
+    nets = tiny_networks()
     return nets, BodyModel.from_config(), furnished_cloud()
 
 

@@ -7,15 +7,9 @@ import time
 import numpy as np
 import pytest
 import rclpy
-import torch
 from std_msgs.msg import Header
 
 from demos_ros.core.body.model import BodyModel
-from demos_ros.core.body.prior import VPoser
-from demos_ros.core.nets.bundle import Networks
-from demos_ros.core.nets.goalnet import GoalNet
-from demos_ros.core.nets.posenet import PoseNet
-from demos_ros.core.nets.routenet import RouteNet
 from demos_ros.core.synthesis.config import SynthesisConfig
 from demos_ros.core.synthesis.synthesiser import Synthesiser
 from demos_ros.ros.body_markers import BodySurface
@@ -23,17 +17,14 @@ from demos_ros.ros.frames import FrameMap
 from demos_ros.ros.pointcloud2 import create_cloud
 from demos_ros.ros.synthesis_node import SynthesisNode
 from demos_ros.ros.synthesis_settings import SynthesisSettings
-from nets_samples import tiny_config
+from nets_samples import tiny_networks
 from synthesis_node_driver import pose
 from synthesis_scenes import furnished_cloud
 
 
 @pytest.fixture(scope="module")
 def node():
-    torch.manual_seed(0)
-    cfg = tiny_config()
-    nets = Networks("tiny", None, GoalNet.build(cfg).eval(), RouteNet.build(cfg).eval(), PoseNet.build(cfg).eval(),
-                    VPoser(num_neurons=32).eval())
+    nets = tiny_networks()
     bm = BodyModel.from_config()
     synth = Synthesiser(nets, bm, SynthesisConfig())
     surface = BodySurface.build(bm, synth.joints_of, 50, 200)

@@ -4,19 +4,13 @@ import dataclasses
 
 import numpy as np
 import pytest
-import torch
 
 from demos_ros.core.body.model import BodyModel
-from demos_ros.core.body.prior import VPoser
-from demos_ros.core.nets.bundle import Networks
-from demos_ros.core.nets.goalnet import GoalNet
-from demos_ros.core.nets.posenet import PoseNet
-from demos_ros.core.nets.routenet import RouteNet
 from demos_ros.core.synthesis.config import LoopConfig, SynthesisConfig
 from demos_ros.core.synthesis.stages import StageRunner, drain
 from demos_ros.core.synthesis.synthesiser import (PREPARE_STAGES, SynthesisError, Synthesiser, prepare_scene,
                                                   prepare_scene_stages)
-from nets_samples import tiny_config
+from nets_samples import tiny_networks
 from synthesis_scenes import furnished_cloud
 
 START = (-1.5, 0.0, 0.0)
@@ -27,10 +21,7 @@ GRAPH_ARRAYS = ("origin", "height", "count", "coverage", "cls", "blocked", "bloc
 
 @pytest.fixture(scope="module")
 def parts():
-    torch.manual_seed(0)
-    cfg = tiny_config()
-    nets = Networks("tiny", None, GoalNet.build(cfg).eval(), RouteNet.build(cfg).eval(), PoseNet.build(cfg).eval(),
-                    VPoser(num_neurons=32).eval())
+    nets = tiny_networks()
     return nets, BodyModel.from_config(), furnished_cloud()
 
 

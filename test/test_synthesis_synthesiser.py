@@ -7,18 +7,12 @@ import dataclasses
 
 import numpy as np
 import pytest
-import torch
 
 from demos_ros.core.body.model import BodyModel
-from demos_ros.core.body.prior import VPoser
-from demos_ros.core.nets.bundle import Networks
-from demos_ros.core.nets.goalnet import GoalNet
-from demos_ros.core.nets.posenet import PoseNet
-from demos_ros.core.nets.routenet import RouteNet
 from demos_ros.core.synthesis.config import SynthesisConfig
 from demos_ros.core.synthesis.grounding import GroundingConfig
 from demos_ros.core.synthesis.synthesiser import GoalStatus, SynthesisError, Synthesiser
-from nets_samples import tiny_config
+from nets_samples import tiny_networks
 from synthesis_scenes import BOX, furnished_cloud
 
 UNGROUNDED = SynthesisConfig(grounding=GroundingConfig(enabled=False))   # the baselines as the paper has them
@@ -27,10 +21,7 @@ START = (-1.5, 0.0, 0.0)          # x, y, yaw on the furnished floor, BOX ahead 
 
 @pytest.fixture(scope="module")
 def parts():
-    torch.manual_seed(0)
-    cfg = tiny_config()
-    nets = Networks("tiny", None, GoalNet.build(cfg).eval(), RouteNet.build(cfg).eval(), PoseNet.build(cfg).eval(),
-                    VPoser(num_neurons=32).eval())
+    nets = tiny_networks()
     return nets, BodyModel.from_config(), furnished_cloud()
 
 

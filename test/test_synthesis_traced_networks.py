@@ -6,25 +6,17 @@ import pytest
 import torch
 
 from demos_ros.core.body.model import BodyModel
-from demos_ros.core.body.prior import VPoser
-from demos_ros.core.nets.bundle import Networks
-from demos_ros.core.nets.goalnet import GoalNet
-from demos_ros.core.nets.posenet import PoseNet
-from demos_ros.core.nets.routenet import RouteNet
 from demos_ros.core.synthesis.config import LoopConfig, SynthesisConfig
 from demos_ros.core.synthesis.synthesiser import Synthesiser
 from demos_ros.core.synthesis.tick_inputs import BodyState, TickScene, tick_inputs
 from demos_ros.core.synthesis.traced_networks import TracedTick
-from nets_samples import tiny_config
+from nets_samples import tiny_networks
 from synthesis_scenes import furnished_cloud
 
 
 @pytest.fixture(scope="module")
 def nets():
-    torch.manual_seed(0)
-    cfg = tiny_config()
-    return Networks("tiny", None, GoalNet.build(cfg).eval(), RouteNet.build(cfg).eval(), PoseNet.build(cfg).eval(),
-                    VPoser(num_neurons=32).eval())
+    return tiny_networks()
 
 
 def _inputs(nets, B, seed=0):
