@@ -63,8 +63,8 @@ def test_shipped_weights_stream_30_hz_walk_to_a_goal_reset_and_move_camera_cloud
             assert {("skeleton", 5), ("state", 9), ("mesh", 11)} <= kinds          # LINE_LIST, TEXT, TRIANGLE_LIST
             assert len(obs.motions[-1].frames) == 60 and len(obs.paths[-1].poses) == 60
 
-            # the shipped networks walk slowly (README, Online synthesis): a goal 0.1 m from where the
-            # body is now is reached within a few ticks, which is what the event and diagnostics are about
+            # a goal 0.1 m from where the body is now is reached within a few ticks, whatever the
+            # networks' walking speed: the event and the diagnostics are what this checks
             here = obs.bodies[-1].root_pose.position
             goal = (here.x + 0.1, here.y)
             obs.goal_pubs[""].publish(pose("map", *goal))
