@@ -15,8 +15,8 @@ synthesis:
     flush_denormal: true       # torch.set_flush_denormal(True): subnormal floats slow the CPU kernels
     retry_refused: true        # a refused user goal is checked again at every re-plan (new cloud) until accepted
     hypothesis_every: 20       # demos: ticks per new hypothesis (paper 1); in between the buffer runs frame by frame.
-                               # Every tick, the shipped networks' lagging first frames (slow, small strides) dominate
-                               # the executed frame and the gait dies out (0.27 m/s, 0/4 static goals); 20: 0.70 m/s, 2/4
+                               # Every tick, the pre-Step-9 networks' lagging first frames (slow, small strides) dominated
+                               # the executed frame and the gait died out (0.27 m/s, 0/4 static goals); 20: 0.70 m/s, 2/4
     scene_ticks: 3             # ticks over which update_scene prepares a new cloud on the tick thread (1: at once);
                                # 3 = a 10 Hz cloud at 30 Hz ticks, in use at the third tick (bench/tick.py)
   blend:
@@ -68,5 +68,5 @@ synthesis:
     sit_on_beds: true          # sitting goals may also be bed edges no higher than a seat
     approach_distance: 3.0     # m, beyond the paper: a floor goal nearer than this is shown to the networks this
                                # far ahead on the line to it (the goal check uses the goal itself; 0: off). The
-                               # shipped RouteNet ends its routes 0.6-0.7 m short and barely moves within ~0.9 m:
+                               # pre-Step-9 RouteNet ended its routes 0.6-0.7 m short, barely moving within ~0.9 m:
                                # static rooms 0-7, 15 s: 0 -> 2/8 goals reached, 3.0 -> 8/8 (goals.py docstring)

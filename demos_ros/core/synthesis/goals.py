@@ -42,15 +42,15 @@ Approach (:func:`approach_goal`, beyond the paper).  A training sample's goal is
 at the first frame of the rest that ends its walk (``MotionRecord.goals``; the pelvis moves
 under 1.2 cm in the second after it), with that body's own standing height and arrival
 heading: procedural walks 0.6-0.9 m from their goal move at 0.79 m/s and stand on it 2 s
-later.  The shipped RouteNet does not: its 2 s route ends 0.6-0.7 m short of the goal from
-any distance (0.63 m from 2.1 m away, still walking), and within about 0.9 m it barely
-moves (0.18 m in 2 s from 0.88 m, 0.06 m from 0.68 m), so bodies stood idle 0.6-0.85 m
-short.  The goal's z and yaw do not explain it (±0.1 m of z or the approach yaw move the
+later.  The RouteNet trained on the motion before Step 9 did not: its 2 s route ended
+0.6-0.7 m short of the goal from any distance (0.63 m from 2.1 m away, still walking), and
+within about 0.9 m it barely moved (0.18 m in 2 s from 0.88 m, 0.06 m from 0.68 m), so
+bodies stood idle 0.6-0.85 m short.  The goal's z and yaw do not explain it (±0.1 m of z or the approach yaw move the
 route's end by under 3 cm).  So a floor goal nearer than ``approach_distance`` is shown to
 the networks that far ahead on the line from the body through it; the goal check and the
 reported goal keep the goal itself, and once it is reached the networks see the goal itself
 again (a body stopping there).  Measured in procedural rooms (``room_source`` seeds 0-7,
-15 s, shipped weights): approach_distance 0 reaches 2/8 goals, 3.0 reaches 8/8, closer
+15 s, those weights): approach_distance 0 reaches 2/8 goals, 3.0 reaches 8/8, closer
 (1.0-2.0 m) leaves room 1 standing 0.47-0.70 m short at 12 s.  The point shown is not
 checked against the map: near a wall or a bend it may lie beyond the wall, while the route
 correction still turns the route along the A* path to the goal itself.

@@ -36,7 +36,7 @@ class GroundingConfig:
     # lifted walkers 1.1 m in one tick under a table's cell)
     upright_kappa: float = 0.0   # share of a standing or walking body's root tilt taken out per tick (0: off, as
     # the paper; config/synthesis.yaml ships 0.3: without it the lean grows to 30-50° in 12 s of the loop and the
-    # shipped RouteNet's 2-s routes shrink from ~1.9 m to ~0.5 m as it does)
+    # pre-Step-9 RouteNet's 2-s routes shrank from ~1.9 m to ~0.5 m as it did)
 
     def __post_init__(self) -> None:
         for name in ("kappa", "upright_kappa"):

@@ -21,8 +21,8 @@ One tick T with ``method = "demos"``:
 2. :func:`~demos_ros.core.synthesis.tick_inputs.tick_inputs` gives the networks the
    perceived scene around each body (SAP, BEP, nearest points) and the goal -- a floor goal
    nearer than ``goal.approach_distance`` shown that far ahead on the line to it
-   (:func:`~demos_ros.core.synthesis.goals.approach_goal`; the shipped networks otherwise
-   stop 0.6-0.7 m short of it);
+   (:func:`~demos_ros.core.synthesis.goals.approach_goal`; the networks trained on the motion
+   before Step 9 stopped 0.6-0.7 m short of it otherwise);
 3. RouteNet and PoseNet hypothesise Ŝ_T (K = 60 future frames, z^p ~ N(0, I) from the
    synthesiser's seeded generator), mapped back to the world;
 4. blending (Eq. blending, ν = 4): S̈_T = blend(S̈_{T−1}, Ŝ_T), S̈_0 = Ŝ_0;
