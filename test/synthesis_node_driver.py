@@ -2,6 +2,8 @@
 
 The node runs in its own process (as `ros2 run` starts it) in a namespace of its own; the
 test process publishes clouds and goals and subscribes to every output like RViz would.
+:func:`in_process_node` builds one in the test's process instead, for tests that call its
+tick directly.
 """
 from __future__ import annotations
 
@@ -10,6 +12,7 @@ import os
 import random
 import sys
 import time
+from contextlib import contextmanager
 from typing import Callable, Optional
 
 import numpy as np
@@ -23,13 +26,36 @@ from std_msgs.msg import Header
 from std_srvs.srv import Trigger
 from visualization_msgs.msg import MarkerArray
 
+from demos_ros.core.body.model import BodyModel
+from demos_ros.core.synthesis.config import SynthesisConfig
+from demos_ros.core.synthesis.synthesiser import Synthesiser
 from demos_ros.msg import BodyFrame, Motion
 from demos_ros.ros import qos
+from demos_ros.ros.body_markers import BodySurface
+from demos_ros.ros.frames import FrameMap
 from demos_ros.ros.pointcloud2 import create_cloud
+from demos_ros.ros.synthesis_node import SynthesisNode
+from demos_ros.ros.synthesis_settings import SynthesisSettings
 
 import ros_processes
+from nets_samples import tiny_networks
 
 STARTUP_S = 60.0   # generous: the machine is shared and torch, the networks and the body model load first
+
+
+@contextmanager
+def in_process_node(settings: SynthesisSettings):
+    """A SynthesisNode in this process (frame ``map``, tiny untrained networks, a small body
+    surface) inside ``rclpy.init()``; nothing spins it: the test calls its ``_on_tick``."""
+    bm = BodyModel.from_config()
+    synth = Synthesiser(tiny_networks(), bm, SynthesisConfig())
+    surface = BodySurface.build(bm, synth.joints_of, 50, 200)
+    with rclpy.init():
+        node = SynthesisNode(synth, bm, surface, FrameMap("map", {}), settings)
+        try:
+            yield node
+        finally:
+            node.destroy_node()
 
 
 def namespace(tag: str) -> str:

@@ -6,35 +6,21 @@ import time
 
 import numpy as np
 import pytest
-import rclpy
 from std_msgs.msg import Header
 
-from demos_ros.core.body.model import BodyModel
-from demos_ros.core.synthesis.config import SynthesisConfig
-from demos_ros.core.synthesis.synthesiser import Synthesiser
-from demos_ros.ros.body_markers import BodySurface
-from demos_ros.ros.frames import FrameMap
 from demos_ros.ros.pointcloud2 import create_cloud
-from demos_ros.ros.synthesis_node import SynthesisNode
 from demos_ros.ros.synthesis_settings import SynthesisSettings
-from nets_samples import tiny_networks
-from synthesis_node_driver import pose
+from synthesis_node_driver import in_process_node, pose
 from synthesis_scenes import furnished_cloud
 
 
 @pytest.fixture(scope="module")
 def node():
-    nets = tiny_networks()
-    bm = BodyModel.from_config()
-    synth = Synthesiser(nets, bm, SynthesisConfig())
-    surface = BodySurface.build(bm, synth.joints_of, 50, 200)
-    with rclpy.init():
-        n = SynthesisNode(synth, bm, surface, FrameMap("map", {}),
-                          SynthesisSettings(start=(-1.5, 0.0, 0.0), diagnostics_rate_hz=10.0, ingest_process=False))
+    with in_process_node(SynthesisSettings(start=(-1.5, 0.0, 0.0), diagnostics_rate_hz=10.0,
+                                           ingest_process=False)) as n:
         n.sent = []
         n._body_pub.publish = n.sent.append                        # what the tick publishes, in order
         yield n
-        n.destroy_node()
 
 
 def _tick_until_scene(node, timeout=10.0):

@@ -6,18 +6,12 @@ import time
 
 import numpy as np
 import pytest
-import rclpy
 from std_msgs.msg import Header
 
-from demos_ros.core.body.model import BodyModel
-from demos_ros.core.synthesis.config import SynthesisConfig
-from demos_ros.core.synthesis.synthesiser import Synthesiser
-from demos_ros.ros.body_markers import BodySurface, body_markers
-from demos_ros.ros.frames import FrameMap
+from demos_ros.ros.body_markers import body_markers
 from demos_ros.ros.pointcloud2 import create_cloud
-from demos_ros.ros.synthesis_node import SynthesisNode
 from demos_ros.ros.synthesis_settings import SynthesisSettings
-from nets_samples import tiny_networks
+from synthesis_node_driver import in_process_node
 from synthesis_scenes import furnished_cloud
 
 IDS = ("a", "b", "c")
@@ -25,19 +19,12 @@ IDS = ("a", "b", "c")
 
 @pytest.fixture(scope="module")
 def node():
-    nets = tiny_networks()
-    bm = BodyModel.from_config()
-    synth = Synthesiser(nets, bm, SynthesisConfig())
-    surface = BodySurface.build(bm, synth.joints_of, 50, 200)
-    with rclpy.init():
-        n = SynthesisNode(synth, bm, surface, FrameMap("map", {}),
-                          SynthesisSettings(bodies=IDS, start=(-1.5, 0.0, 0.0), body_spacing=0.6,
-                                            mesh_rate_hz=30.0, motion_rate_hz=0.0, path_rate_hz=0.0,
-                                            body_points_rate_hz=0.0, ingest_process=False))
+    with in_process_node(SynthesisSettings(bodies=IDS, start=(-1.5, 0.0, 0.0), body_spacing=0.6,
+                                           mesh_rate_hz=30.0, motion_rate_hz=0.0, path_rate_hz=0.0,
+                                           body_points_rate_hz=0.0, ingest_process=False)) as n:
         n.markers = []
         n._marker_pub.publish = n.markers.append                   # what each tick publishes on 'markers'
         yield n
-        n.destroy_node()
 
 
 def _meshes(arr) -> list[int]:

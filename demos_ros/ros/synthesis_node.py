@@ -131,8 +131,7 @@ class SynthesisNode(Node):
         self._ids = list(settings.bodies)
         self._throttle = CauseThrottle(LOG_THROTTLE_S)
         self._refresh_cached_parameters()
-        self._frame: Optional[SynthesisFrame] = None      # the newest execution frame (the synthesiser's state)
-        self._ready: Optional[SynthesisFrame] = None      # computed last tick, published at the start of this one
+        self._frame: Optional[SynthesisFrame] = None      # the newest execution frame: published at the next tick
         self._published: Optional[SynthesisFrame] = None  # the last published frame
         self._phase_prev = np.zeros(len(self._ids))
         self._cloud: Optional[IngestedCloud] = None       # the scene in use
@@ -144,8 +143,7 @@ class SynthesisNode(Node):
         self._stats = TickStats(self._rate_hz)
         self._cloud_to_tick: deque[float] = deque(maxlen=100)  # s from a cloud's stamp to the tick that uses it
         self._every = {k: _Every() for k in ("motion", "path", "mesh", "points", "diagnostics")}
-        self._motion_body = -1                            # the body whose motion went out last
-        self._mesh_body = -1                              # the body whose mesh went out last
+        self._turn = {"motion": -1, "mesh": -1}          # the body whose motion / mesh went out last
         st = self._settings
         self._preparer = ScenePreparer(synth.cfg, st.ingest_nice) if st.ingest_process else None
         self._ingest = CloudIngest(self._preparer or synth.prepare_scene, frames, st.max_cloud_points,
@@ -357,9 +355,8 @@ class SynthesisNode(Node):
     def _on_tick(self) -> None:
         clock_now, wall = self.get_clock().now(), time.perf_counter()
         start = clock_now.nanoseconds * 1e-9
-        if self._ready is not None:               # last tick's frame first: on time, whatever the step costs
-            self._publish(self._ready, start, clock_now.to_msg())
-        self._ready = None
+        if self._frame is not None:               # last tick's frame first: on time, whatever the step costs
+            self._publish(self._frame, start, clock_now.to_msg())
         try:
             self._prepare_tick()
         except Exception as exc:  # noqa: BLE001 - a reset or goal that fails must not stop the stream
@@ -367,7 +364,7 @@ class SynthesisNode(Node):
                       f"could not apply the new scene, reset or goals ({type(exc).__name__}: {exc})")
         frame = self._step() if self._cloud is not None else None
         if frame is not None:
-            self._ready = self._frame = frame
+            self._frame = frame
         else:
             self._log("info", ("waiting",), f"waiting for a PointCloud2 on '{self._cloud_sub.topic_name}' "
                       f"in '{self._frames.world_frame}'{' or ' + str(self._frames.source_frames) if self._frames.source_frames else ''}")
@@ -406,9 +403,8 @@ class SynthesisNode(Node):
 
     def _next_body(self, output: str) -> int:
         """The body whose ``output`` ("motion" or "mesh") goes out now: the bodies in turn."""
-        attr = f"_{output}_body"
-        setattr(self, attr, (getattr(self, attr) + 1) % len(self._ids))
-        return getattr(self, attr)
+        self._turn[output] = (self._turn[output] + 1) % len(self._ids)
+        return self._turn[output]
 
     def _next_extra(self, now: float) -> Optional[str]:
         """The most overdue of motion, path, mesh and body points (marked done), or None."""
@@ -466,6 +462,7 @@ report_error = fatal_on(NODE_NAME, [
                       "(GoalNet, RouteNet, PoseNet, prior) or leave it empty for the shipped weights."),
     ((ConfigError, BodyModelError, SynthesisError), "cannot build the synthesiser: {exc}"),
     ((ParameterException, SettingsError, FrameError), "bad parameter: {exc}")])
+
 
 def main(args=None) -> None:
     run(make_node, args, on_error=report_error)
