@@ -17,6 +17,15 @@ synthesis:
     hypothesis_every: 20       # demos: ticks per new hypothesis (paper 1); in between the buffer runs frame by frame.
                                # Every tick, the pre-Step-9 networks' lagging first frames (slow, small strides) dominated
                                # the executed frame and the gait died out (0.27 m/s, 0/4 static goals); 20: 0.70 m/s, 2/4
+    max_speed: 1.0             # m/s, RouteNet's route is slowed to this mean speed before PoseNet reads it (beyond the
+                               # paper; null: off); routes at 1.2-1.6 m/s, which few training windows have, drew
+                               # swing-foot jumps of 23-47 cm per frame from PoseNet (route_length.py)
+    route_to_goal: true        # RouteNet's route never runs past a floor goal: walking to it, no longer than the
+                               # distance + goal_tolerance; reached, than the distance (beyond the paper; without it
+                               # bodies stood 0.5-1.0 m past the goal they had reached; route_length.py)
+    max_joint_step: 0.18       # m, a joint stepping farther between two output frames moves the pose back towards the
+                               # previous one (beyond the paper; null: off; a swing foot peaks at 13-17 cm per frame
+                               # at 1.4-1.6 m/s); the stance-foot corrections after it may add a few cm (joint_speed.py)
     scene_ticks: 3             # ticks over which update_scene prepares a new cloud on the tick thread (1: at once);
                                # 3 = a 10 Hz cloud at 30 Hz ticks, in use at the third tick (bench/tick.py)
   blend:

@@ -13,7 +13,7 @@ import dataclasses
 import math
 import os
 from dataclasses import dataclass, field
-from typing import Iterable
+from typing import Iterable, Optional
 
 from demos_ros.core.config import ConfigError, load_section, load_section_merged, shipped_config_files
 from demos_ros.core.constants import FPS
@@ -48,6 +48,11 @@ class LoopConfig:
     hypothesis_every: int = 1        # demos: ticks per new hypothesis Ŝ_T (paper 1: every tick); between them the
     # buffer S̈ is executed frame by frame (route correction and no-skating still every tick); a new goal
     # hypothesises at once
+    max_speed: Optional[float] = None  # m/s, mean horizontal speed RouteNet's route is limited to before PoseNet
+    # reads it (route_length.py, beyond the paper; None: no limit)
+    route_to_goal: bool = False      # RouteNet's route never runs past a floor goal (route_length.py, beyond the paper)
+    max_joint_step: Optional[float] = None  # m, largest joint step between output frames; a larger one moves the
+    # pose back towards the previous frame's (joint_speed.py, beyond the paper; None: no limit)
     scene_ticks: int = 1             # ticks over which update_scene's cloud is prepared on the tick thread (beyond the
     # paper; 1: at once in update_scene); the n-th tick after the cloud uses it, the previous scene until then
 
@@ -66,6 +71,11 @@ class LoopConfig:
         if int(self.scene_ticks) != self.scene_ticks or self.scene_ticks < 1:
             raise ValueError(f"synthesis.loop.scene_ticks must be an integer >= 1 tick (1: at once), "
                              f"got {self.scene_ticks}")
+        if self.max_speed is not None and not (math.isfinite(self.max_speed) and self.max_speed > 0):
+            raise ValueError(f"synthesis.loop.max_speed must be a speed > 0 m/s or null (no limit), got {self.max_speed}")
+        if self.max_joint_step is not None and not (math.isfinite(self.max_joint_step) and self.max_joint_step > 0):
+            raise ValueError(f"synthesis.loop.max_joint_step must be a distance > 0 m or null (no limit), "
+                             f"got {self.max_joint_step}")
         if not (math.isfinite(self.max_step) and self.max_step > 0):
             raise ValueError(f"synthesis.loop.max_step must be > 0 m, got {self.max_step}")
         if self.crop_voxel < 0:

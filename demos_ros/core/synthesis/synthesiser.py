@@ -24,7 +24,9 @@ One tick T with ``method = "demos"``:
    (:func:`~demos_ros.core.synthesis.goals.approach_goal`; the networks trained on the motion
    before Step 9 stopped 0.6-0.7 m short of it otherwise);
 3. RouteNet and PoseNet hypothesise Ŝ_T (K = 60 future frames, z^p ~ N(0, I) from the
-   synthesiser's seeded generator), mapped back to the world;
+   synthesiser's seeded generator), mapped back to the world; beyond the paper, RouteNet's
+   route is slowed to ``loop.max_speed`` and, with ``loop.route_to_goal``, kept from running
+   past a floor goal before PoseNet reads it (:mod:`~demos_ros.core.synthesis.route_length`);
 4. blending (Eq. blending, ν = 4): S̈_T = blend(S̈_{T−1}, Ŝ_T), S̈_0 = Ŝ_0;
 5. route correction towards the A* route on the elevation graph of the perceived cloud
    (velocity spectra, low-pass, M_rot at m = 15), re-planned every ``loop.replan_every`` ticks,
@@ -32,7 +34,10 @@ One tick T with ``method = "demos"``:
    region is not the body's on the current graph) the route leads to the body's region's cell
    nearest the goal (:func:`~demos_ros.core.synthesis.elevation_graph.plan_towards`) and the
    goal stays: the next graph without the obstacle routes to it again;
-6. no-skating: the anchored part of the execution frame (state and phase) is moved
+6. beyond the paper, a joint of the execution frame that would step farther than
+   ``loop.max_joint_step`` from the previous output moves the pose (not the root) back towards
+   the previous frame's (:func:`~demos_ros.core.synthesis.joint_speed.limit_joint_step`); then
+   no-skating: the anchored part of the execution frame (state and phase) is moved
    κ = 0.6 of the way back to where it was in the previous execution frame; then, beyond the
    paper, stance feet are grounded on the perceived floor (:mod:`.grounding`);
 7. the execution frame S̈_T[0] is output; a body within ``loop.goal_tolerance`` of its goal
@@ -77,8 +82,10 @@ from demos_ros.core.synthesis.elevation_graph import BUILD_STAGES, ElevationGrap
 from demos_ros.core.synthesis.goals import Goal, approach_goal, check_goal, sample_goal
 from demos_ros.core.synthesis.latent import LatentMotion
 from demos_ros.core.synthesis.grounding import anchor_on_floor, floor_offset, upright_rotation
+from demos_ros.core.synthesis.joint_speed import limit_joint_step
 from demos_ros.core.synthesis.no_skating import anchor_weights, apply_offset, no_skating_offset
 from demos_ros.core.synthesis.route_correction import correct_route
+from demos_ros.core.synthesis.route_length import route_length_limits
 from demos_ros.core.synthesis.stages import StageRunner, drain
 from demos_ros.core.synthesis.start_pose import standing_start
 from demos_ros.core.synthesis.tick_inputs import SCENE_STAGES, BodyState, TickScene, tick_inputs
@@ -473,9 +480,16 @@ class Synthesiser:
         t0 = time.perf_counter()
         x, frame = tick_inputs(self._scene, cur, goal_t, goal_r, num_points=self.nets.num_points)
         t1 = time.perf_counter()
+        lp = self.cfg.loop
+        status = np.array([int(s) for s in self._goal_status])
+        floor = self._goal_floor & ~np.isnan(self._goal_t[:, 0]) & lp.route_to_goal
+        max_len = route_length_limits(self.batch, self.nets.route.horizon, lp.max_speed, cur.t[:, :2],
+                                      np.nan_to_num(self._goal_t[:, :2]),
+                                      floor & (status == int(GoalStatus.ACTIVE)),
+                                      floor & (status == int(GoalStatus.REACHED)), lp.goal_tolerance)
         with torch.no_grad():
-            nets = self._tick_nets if self.cfg.loop.net_fast_path else self._tick_nets.eager
-            t_hat, r_hat, out = nets(x, self._generator)                                 # (B, K, 3), (B, K, 6), P̂
+            nets = self._tick_nets if lp.net_fast_path else self._tick_nets.eager
+            t_hat, r_hat, out = nets(x, self._generator, torch.as_tensor(max_len))       # (B, K, 3), (B, K, 6), P̂
             tw, rw = to_world(frame, t_hat, r_hat)
         timings["perception"] += t1 - t0
         timings["networks"] += time.perf_counter() - t1
@@ -535,6 +549,17 @@ class Synthesiser:
         latent = self._hold_diverged(latent, cur)
         e = latent.execution_frame()
         joints, body_pose = self.joints_of.joints_and_pose(e.t, e.r6, self._bodies.betas, e.pose)  # θp decoded once
+        if lp.max_joint_step is not None and self._joints_prev is not None and prev_exec is not None:
+            t = time.perf_counter()
+            pose, joints, body_pose = limit_joint_step(self.joints_of, self._joints_prev, prev_exec.pose, e.t, e.r6,
+                                                       self._bodies.betas, e.pose, lp.max_joint_step,
+                                                       joints=joints, body_pose=body_pose)
+            if not np.array_equal(pose, e.pose):                                        # frame 0 of S̈_T limited
+                P = latent.pose.copy()
+                P[:, 0] = pose
+                latent = dataclasses.replace(latent, pose=P)
+                e = latent.execution_frame()
+            timings["blending"] += time.perf_counter() - t
         if self.method == "demos" and self._joints_prev is not None and prev_exec is not None:
             t = time.perf_counter()
             ns = self.cfg.no_skating

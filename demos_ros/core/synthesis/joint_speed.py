@@ -1,0 +1,99 @@
+"""A joint speed limit on the execution frame (beyond the paper): no joint moves more than
+``loop.max_joint_step`` metres from one output frame to the next.
+
+    pose, joints, body_pose = limit_joint_step(bj, prev_joints, prev_pose, t, r6, betas, pose, limit)
+
+PoseNet decodes every frame's pose latent θp on its own; where its mixture of experts and the
+prior's decoder meet a start pose or a route unlike the training windows, a foot can jump
+between two frames (swing feet of the shipped networks up to 50 cm per frame inside single
+hypotheses of 1 m/s walks, against ≤ 19 cm on the test windows).  A human swing foot peaks at
+roughly 2.5-3 times the walking speed, ≈ 4-5 m/s at 1.4-1.6 m/s, i.e. 13-17 cm per frame at
+30 FPS.
+
+For a body whose largest joint step (world, pelvis motion included) from ``prev_joints``
+exceeds ``limit``, the pose (θp ⊕ θh) is moved back towards the previous frame's pose:
+P(s) = P_{T−1} + s (P_T − P_{T−1}), s ∈ [0, 1).  Joint displacement is close to linear in s
+for the small latent steps of consecutive frames, so s = 0.97 limit / step (aiming 3 % inside the limit), refined ``iters`` times
+from the step at the last s inside the bracket of the largest s found within the limit and the
+smallest beyond it (halving the bracket when the linear guess leaves it); the largest s found
+within the limit is kept, s = 0 (the previous pose) when none was.  Each try is one
+:meth:`~demos_ros.core.synthesis.body_joints.BodyJoints.joints_and_pose` pass over the limited
+bodies only.  The root (t, r6) is not touched: a body whose pelvis alone steps farther than the
+limit keeps its pose (the divergence guard ``loop.max_step`` handles root jumps).  The limited pose replaces frame 0 of the
+buffer, so the next frames catch up from it within the same limit.
+"""
+from __future__ import annotations
+
+from typing import Optional
+
+import numpy as np
+
+from demos_ros.core.synthesis.body_joints import BodyJoints
+
+__all__ = ["limit_joint_step"]
+
+
+def _largest_step(joints: np.ndarray, prev: np.ndarray) -> np.ndarray:
+    return np.linalg.norm(joints - prev, axis=-1).max(axis=1)                  # (B,) m
+
+
+def limit_joint_step(bj: BodyJoints, prev_joints: Optional[np.ndarray], prev_pose: Optional[np.ndarray],
+                     t: np.ndarray, r6: np.ndarray, betas: np.ndarray, pose: np.ndarray,
+                     limit: Optional[float], iters: int = 2, joints: Optional[np.ndarray] = None,
+                     body_pose: Optional[np.ndarray] = None) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """-> (pose (B, 56), joints (B, 55, 3), body_pose (B, 21, 3)) of the execution frames at
+    ``t (B, 3)``, ``r6 (B, 6)``, with the poses of bodies stepping farther than ``limit`` m from
+    ``prev_joints (B, 55, 3)`` moved towards ``prev_pose (B, 56)``.  No limit or no previous
+    frame: the poses as given.  ``joints`` and ``body_pose`` of the given poses, when the caller
+    has them, save their decode."""
+    pose = np.array(pose, np.float64)
+    if joints is None or body_pose is None:
+        joints, body_pose = bj.joints_and_pose(t, r6, betas, pose)
+    joints, body_pose = np.array(joints), np.array(body_pose)
+    if limit is None or prev_joints is None or prev_pose is None:
+        return pose, joints, body_pose
+    step = _largest_step(joints, prev_joints)
+    pelvis = np.linalg.norm(joints[:, 0] - prev_joints[:, 0], axis=-1)          # (B,) the root's own step
+    bad = np.flatnonzero((step > limit) & (pelvis < limit))
+    if not len(bad):
+        return pose, joints, body_pose
+    delta = pose[bad] - prev_pose[bad]                                           # (b, 56)
+    n = len(bad)
+    lo, hi = np.zeros(n), np.ones(n)                     # s within the limit (the previous pose), s beyond it
+    s, cur = np.ones(n), step[bad]
+    best_j, best_bp = None, None
+    for _ in range(max(1, iters)):
+        guess = s * 0.97 * limit / np.maximum(cur, 1e-9)                         # linear in s, 3 % inside
+        s = np.where((guess > lo) & (guess < hi), guess, 0.5 * (lo + hi))        # else halve the bracket
+        j, bp = bj.joints_and_pose(t[bad], r6[bad], betas[bad], prev_pose[bad] + s[:, None] * delta)
+        cur = _largest_step(j, prev_joints[bad])
+        ok = cur <= limit
+        if best_j is None:
+            best_j, best_bp = j.copy(), bp.copy()
+        take = ok & (s >= lo)
+        best_j[take], best_bp[take] = j[take], bp[take]
+        lo, hi = np.where(ok, s, lo), np.where(ok, hi, s)
+    found = lo > 0                                       # else the previous pose at the new root (decoded now)
+    if (~found).any():
+        miss = np.flatnonzero(~found)
+        best_j[miss], best_bp[miss] = bj.joints_and_pose(t[bad][miss], r6[bad][miss], betas[bad][miss],
+                                                         prev_pose[bad][miss])
+    pose[bad] = prev_pose[bad] + lo[:, None] * delta
+    joints[bad], body_pose[bad] = best_j, best_bp
+    return pose, joints, body_pose
+    delta = pose[bad] - prev_pose[bad]                                           # (b, 56)
+    n = len(bad)
+    s, cur = np.ones(n), step[bad]                                               # the last try and its step
+    best_s, best_step, best_ok = np.zeros(n), np.full(n, np.inf), np.zeros(n, bool)
+    best_j, best_bp = joints[bad].copy(), body_pose[bad].copy()
+    for _ in range(max(1, iters)):
+        s = np.clip(s * limit / np.maximum(cur, 1e-9), 0.0, 1.0)
+        j, bp = bj.joints_and_pose(t[bad], r6[bad], betas[bad], prev_pose[bad] + s[:, None] * delta)
+        cur = _largest_step(j, prev_joints[bad])
+        ok = cur <= limit
+        better = (ok & (~best_ok | (s > best_s))) | (~ok & ~best_ok & (cur < best_step))  # largest s within
+        best_s[better], best_step[better], best_ok[better] = s[better], cur[better], ok[better]
+        best_j[better], best_bp[better] = j[better], bp[better]
+    pose[bad] = prev_pose[bad] + best_s[:, None] * delta
+    joints[bad], body_pose[bad] = best_j, best_bp
+    return pose, joints, body_pose
