@@ -24,8 +24,9 @@ tick (30 Hz ticks, one thread).  Per run, from the executed frames and their SMP
   the route moving by more than 10 cm from what was planned for it then;
 * per-tick time p50/p99 split into perception, networks, blending and A*.
 
-Prints a table per method (means over runs) and a JSON object; ``--videos DIR`` also renders
-an MP4 per scenario and method.
+Prints a table per method (means over runs) and a JSON object; ``--videos DIR`` also writes
+``DIR/<scene>.mp4`` per scene for seed 0: the methods side by side at the same tick, the moving
+obstacles in red (``--video-every`` frames apart).
 """
 from __future__ import annotations
 
@@ -48,7 +49,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1]))  # run from a sourc
 from _report import emit_json  # noqa: E402
 from demos_ros.core.body.model import BodyModel, BodyParams  # noqa: E402
 from demos_ros.core.nets.bundle import load_networks  # noqa: E402
-from demos_ros.core.synthesis.cli import render_motion  # noqa: E402
+from demos_ros.core.synthesis.cli import render_side_by_side  # noqa: E402
 from demos_ros.core.synthesis.config import SynthesisConfig  # noqa: E402
 from demos_ros.core.synthesis.offline import room_source, scenario_source, synthesise  # noqa: E402
 from demos_ros.core.synthesis.synthesiser import METHODS  # noqa: E402
@@ -147,7 +148,9 @@ def main() -> int:
     ap.add_argument("--seeds", type=int, default=2)
     ap.add_argument("--seconds", type=float, default=15.0)
     ap.add_argument("--quick", action="store_true", help="1 seed, 6 s, two scenes")
-    ap.add_argument("--videos", type=Path, default=None)
+    ap.add_argument("--videos", type=Path, default=None,
+                    help="write DIR/<scene>.mp4 for seed 0: the methods side by side, moving obstacles in red")
+    ap.add_argument("--video-every", type=int, default=3, help="draw every n-th frame into the videos")
     ap.add_argument("--weights", type=Path, default=None)
     ap.add_argument("--scenes", default=None, help="comma-separated subset of 'room' and the presets (default: all)")
     ap.add_argument("--methods", default=None, help="comma-separated subset of the methods (default: all)")
@@ -178,6 +181,7 @@ def main() -> int:
             except ScenarioError as exc:
                 print(f"skip {scene} seed {seed}: {exc}")
                 continue
+            shown = {}
             for method in methods:
                 res = synthesise(source, nets, body_model, cfg, seconds, method, seed)
                 m = run_metrics(res, source, body_model, world, cfg.loop.rate_hz)
@@ -187,9 +191,9 @@ def main() -> int:
                       f"coll {m['collision_frames']:3d} skate95 {m['skating_p95_cm']:.1f} cm step {m['max_joint_step_cm']:.1f} cm "
                       f"tick {m['tick_ms']['p50']:.1f}/{m['tick_ms']['p99']:.1f} ms", flush=True)
                 if a.videos is not None and seed == 0:
-                    out = a.videos / f"{scene}_{method}"
-                    out.mkdir(parents=True, exist_ok=True)
-                    render_motion(res, source, body_model, out, 2)
+                    shown[method] = res
+            if shown:
+                render_side_by_side(shown, source, body_model, a.videos / f"{scene}.mp4", a.video_every)
     table = {}
     for method in methods:
         rs = [r for r in runs if r["method"] == method]

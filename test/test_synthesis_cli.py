@@ -68,3 +68,25 @@ def test_a_procedural_room_renders_a_video(weights, tmp_path):
     assert cli.main(["--scene", "room", "--seed", "1", "--seconds", "0.3", "--weights", str(weights),
                      "--out", str(out), "--every", "3"]) == 0
     assert (out / "motion.mp4").stat().st_size > 0
+
+
+def test_methods_render_side_by_side_with_the_moving_obstacles(weights):
+    import imageio.v3 as iio
+
+    from demos_ros.core.body.model import BodyModel
+    from demos_ros.core.nets.bundle import load_networks
+    from demos_ros.core.synthesis.config import SynthesisConfig
+    from demos_ros.core.synthesis.offline import scenario_source, synthesise
+    from demos_ros.core.world.config import WorldConfig
+    bm, nets, cfg = BodyModel.from_config(), load_networks(weights), SynthesisConfig.from_config()
+    source = scenario_source("person_crossing", 0, WorldConfig.from_config(), bm)
+    assert any(o.is_active(0.0) for o in source.obstacles)                  # the person walks from the start
+    results = {m: synthesise(source, nets, bm, cfg, 0.2, m, 0) for m in ("demos", "concat")}
+    one, _ = cli.motion_frames(results["demos"], source, bm, 3)
+    path = cli.render_side_by_side(results, source, bm, weights.parent / "side" / "person_crossing.mp4", 3)
+    video = iio.imread(path, index=None)                                    # (F, H, W, 3)
+    assert video.shape[0] == len(one) == 2 and video.shape[2] == 2 * one[0].shape[1]
+    assert video.shape[1] == one[0].shape[0]
+    r, g, b = (video[..., c].astype(int) for c in range(3))
+    red = (r > 230) & (g < 80) & (b < 80) & (abs(g - b) < 15)             # red points, not the crimson path
+    assert red[:, :, : one[0].shape[1]].any() and red[:, :, one[0].shape[1]:].any()   # the person in both panels

@@ -108,18 +108,54 @@ def make_source(a: argparse.Namespace, body_model: BodyModel, world: WorldConfig
     return src
 
 
-def render_motion(result, source: SceneSource, body_model: BodyModel, out: Path, every: int) -> Optional[Path]:
-    """motion.mp4 of the executed frames (static scene points; moving obstacles not drawn)."""
+def motion_frames(result, source: SceneSource, body_model: BodyModel, every: int, title: Optional[str] = None
+                  ) -> tuple[list[np.ndarray], float]:
+    """The executed frames drawn (every ``every``-th): the static scene, the body mesh and the
+    moving obstacles of ``source`` at each frame's time (red points); -> (RGB images, fps)."""
     rec = result.record
     idx = np.asarray(frame_indices(len(rec.t), every, None))
     verts, joints = body_geometry(body_model, rec.t[idx], rec.r6[idx], rec.betas, rec.body_pose[idx], rec.hand_pca[idx])
     yaw = np.asarray(rotations.body_heading(rotations.rot6d_to_matrix(rec.r6.astype(np.float64))))
     points = source.static_points if source.static_points is not None else source.cloud_at(0.0)
-    fr = FrameRenderer(points, rec.t, View(), f"{source.name}: {result.summary['method']}", faces=body_model.faces)
-    images = [fr.draw(int(f), verts[k], joints[k], float(yaw[f]), int(rec.state[f]), float(rec.phase[f]),
-                      extra=f"tick {int(f)}") for k, f in enumerate(idx)]
-    fr.close()
-    return write_mp4(out / "motion.mp4", images, rec.fps / every)
+    fr = FrameRenderer(points, rec.t, View(), title or f"{source.name}: {result.summary['method']}",
+                       faces=body_model.faces)
+    images = []
+    try:
+        for k, f in enumerate(idx):
+            t = float(f) / rec.fps
+            moving = [o.points_at(t) for o in source.obstacles if o.is_active(t)]
+            arts = []
+            if moving:
+                m = np.concatenate(moving)
+                arts.append(fr.ax.scatter(m[:, 0], m[:, 1], m[:, 2], color="red", s=3.0, linewidths=0, alpha=0.8,
+                                          depthshade=False, zorder=2, axlim_clip=True))
+                top = m[:: max(1, len(m) // 400)]                                  # the top view: where they are
+                arts.append(fr.inset.scatter(top[:, 0], top[:, 1], color="red", s=2.0, linewidths=0, zorder=4))
+            images.append(fr.draw(int(f), verts[k], joints[k], float(yaw[f]), int(rec.state[f]), float(rec.phase[f]),
+                                  extra=f"tick {int(f)}" + ("   red: moving obstacles" if source.obstacles else "")))
+            for art in arts:
+                art.remove()
+    finally:
+        fr.close()
+    return images, rec.fps / every
+
+
+def render_motion(result, source: SceneSource, body_model: BodyModel, out: Path, every: int) -> Optional[Path]:
+    """motion.mp4 of the executed frames (:func:`motion_frames`)."""
+    images, fps = motion_frames(result, source, body_model, every)
+    return write_mp4(out / "motion.mp4", images, fps)
+
+
+def render_side_by_side(results: dict, source: SceneSource, body_model: BodyModel, path: Path, every: int
+                        ) -> Optional[Path]:
+    """One MP4 of several methods' motions in the same scene, left to right in the order of
+    ``results`` (method -> SynthesisResult), each panel titled with its method; frames at the
+    same tick side by side (a shorter motion holds its last frame)."""
+    panels = [motion_frames(r, source, body_model, every, f"{source.name}: {m}")[0] for m, r in results.items()]
+    n = max(len(p) for p in panels)
+    frames = [np.concatenate([p[min(k, len(p) - 1)] for p in panels], axis=1) for k in range(n)]
+    path.parent.mkdir(parents=True, exist_ok=True)
+    return write_mp4(path, frames, next(iter(results.values())).record.fps / every)
 
 
 def save_record(path: Path, rec) -> None:
