@@ -60,7 +60,10 @@ def start(device: str = "auto") -> Processes:
 
 
 def stop(procs: Processes) -> None:
-    """Leave the process group :func:`start` joined."""
+    """Leave the process group :func:`start` joined, all ranks together: a rank that destroyed
+    its group and exited while another was still working (rank 0 evaluating the prior after
+    training) was aborted by gloo ("terminate called without an active exception")."""
     if procs.distributed and dist.is_initialized():
+        dist.barrier()
         dist.destroy_process_group()
 
