@@ -69,7 +69,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1]))  # run from a sourc
 
 from _report import emit_json  # noqa: E402  (bench/_report.py)
 from demos_ros.core import rotations  # noqa: E402
-from demos_ros.core.constants import NUM_BETAS, START_POSE_DIM  # noqa: E402
+from demos_ros.core.constants import FPS, NUM_BETAS, START_POSE_DIM  # noqa: E402
 from demos_ros.core.nets.bundle import load_networks  # noqa: E402
 from demos_ros.core.nets.checkpoint import CheckpointError  # noqa: E402
 from demos_ros.core.nets.config import NetsConfig  # noqa: E402
@@ -79,6 +79,7 @@ from demos_ros.core.nets.hypothesis import hypothesise  # noqa: E402
 from demos_ros.core.nets.inputs import NetInputs  # noqa: E402
 from demos_ros.core.nets.posenet import MixtureOfExperts, PoseNet  # noqa: E402
 from demos_ros.core.nets.routenet import RouteNet  # noqa: E402
+from demos_ros.core.synthesis.config import SynthesisConfig  # noqa: E402
 from demos_ros.core.synthesis.traced_networks import TickModule  # noqa: E402
 
 torch.set_num_threads(1)
@@ -307,7 +308,9 @@ def bench_batch(cfg, nets, B: int, rounds: int, repeats: int, use_compile: bool)
     x = tick_inputs(cfg, B)
     gen = torch.Generator().manual_seed(0)
     z = torch.randn(B, pose.latent_dim, generator=torch.Generator().manual_seed(1))
-    args = (*tensors_of(x), z)
+    max_speed = SynthesisConfig.from_config().loop.max_speed          # the route limit as the loop applies it
+    max_len = torch.full((B,), float("inf") if max_speed is None else max_speed * route.horizon / FPS)
+    args = (*tensors_of(x), z, max_len)
     tick = TickModule(route, pose).eval()
     res: dict = {"batch": B}
     with torch.inference_mode():
