@@ -16,9 +16,11 @@ P(s) = P_{T−1} + s (P_T − P_{T−1}), s ∈ [0, 1).  Joint displacement is c
 for the small latent steps of consecutive frames, so s = 0.97 limit / step (aiming 3 % inside the limit), refined ``iters`` times
 from the step at the last s inside the bracket of the largest s found within the limit and the
 smallest beyond it (halving the bracket when the linear guess leaves it); the largest s found
-within the limit is kept, s = 0 (the previous pose) when none was.  Each try is one
-:meth:`~demos_ros.core.synthesis.body_joints.BodyJoints.joints_and_pose` pass over the limited
-bodies only.  The root (t, r6) is not touched: a body whose pelvis alone steps farther than the
+within the limit is kept, s = 0 (the previous pose, one more decode) where none was.  Each try
+is one :meth:`~demos_ros.core.synthesis.body_joints.BodyJoints.joints_and_pose` pass over the
+limited bodies only.  Cost (``bench/tick.py``, one thread, the other core busy): the loop's
+"blending" time p50 / p99 0.84 / 1.67 ms without the limit, 0.96 / 7.87 ms with it (one body;
+four: 1.05 / 2.15 and 1.22 / 10.18 ms); tick p50 15.7 → 17.2 ms (one body), 18.7 → 21.2 ms (four).  The root (t, r6) is not touched: a body whose pelvis alone steps farther than the
 limit keeps its pose (the divergence guard ``loop.max_step`` handles root jumps).  The limited pose replaces frame 0 of the
 buffer, so the next frames catch up from it within the same limit.
 """
@@ -59,41 +61,22 @@ def limit_joint_step(bj: BodyJoints, prev_joints: Optional[np.ndarray], prev_pos
         return pose, joints, body_pose
     delta = pose[bad] - prev_pose[bad]                                           # (b, 56)
     n = len(bad)
-    lo, hi = np.zeros(n), np.ones(n)                     # s within the limit (the previous pose), s beyond it
+    lo, hi = np.zeros(n), np.ones(n)                     # s known within the limit, s known beyond it
     s, cur = np.ones(n), step[bad]
-    best_j, best_bp = None, None
+    best_j, best_bp = joints[bad].copy(), body_pose[bad].copy()
     for _ in range(max(1, iters)):
         guess = s * 0.97 * limit / np.maximum(cur, 1e-9)                         # linear in s, 3 % inside
         s = np.where((guess > lo) & (guess < hi), guess, 0.5 * (lo + hi))        # else halve the bracket
         j, bp = bj.joints_and_pose(t[bad], r6[bad], betas[bad], prev_pose[bad] + s[:, None] * delta)
         cur = _largest_step(j, prev_joints[bad])
         ok = cur <= limit
-        if best_j is None:
-            best_j, best_bp = j.copy(), bp.copy()
-        take = ok & (s >= lo)
+        take = ok & (s > lo)                                                     # the largest s within so far
         best_j[take], best_bp[take] = j[take], bp[take]
-        lo, hi = np.where(ok, s, lo), np.where(ok, hi, s)
-    found = lo > 0                                       # else the previous pose at the new root (decoded now)
-    if (~found).any():
-        miss = np.flatnonzero(~found)
+        lo, hi = np.where(take, s, lo), np.where(ok, hi, s)
+    miss = np.flatnonzero(lo == 0)                       # none within: the previous pose at the new root
+    if len(miss):
         best_j[miss], best_bp[miss] = bj.joints_and_pose(t[bad][miss], r6[bad][miss], betas[bad][miss],
                                                          prev_pose[bad][miss])
     pose[bad] = prev_pose[bad] + lo[:, None] * delta
-    joints[bad], body_pose[bad] = best_j, best_bp
-    return pose, joints, body_pose
-    delta = pose[bad] - prev_pose[bad]                                           # (b, 56)
-    n = len(bad)
-    s, cur = np.ones(n), step[bad]                                               # the last try and its step
-    best_s, best_step, best_ok = np.zeros(n), np.full(n, np.inf), np.zeros(n, bool)
-    best_j, best_bp = joints[bad].copy(), body_pose[bad].copy()
-    for _ in range(max(1, iters)):
-        s = np.clip(s * limit / np.maximum(cur, 1e-9), 0.0, 1.0)
-        j, bp = bj.joints_and_pose(t[bad], r6[bad], betas[bad], prev_pose[bad] + s[:, None] * delta)
-        cur = _largest_step(j, prev_joints[bad])
-        ok = cur <= limit
-        better = (ok & (~best_ok | (s > best_s))) | (~ok & ~best_ok & (cur < best_step))  # largest s within
-        best_s[better], best_step[better], best_ok[better] = s[better], cur[better], ok[better]
-        best_j[better], best_bp[better] = j[better], bp[better]
-    pose[bad] = prev_pose[bad] + best_s[:, None] * delta
     joints[bad], body_pose[bad] = best_j, best_bp
     return pose, joints, body_pose
