@@ -19,6 +19,7 @@ rotations from the body, hand and (zero) face poses.
 """
 from __future__ import annotations
 
+import functools
 from dataclasses import dataclass
 from typing import Optional
 
@@ -88,17 +89,38 @@ def full_rotations(body: torch.Tensor, hands_aa: torch.Tensor) -> torch.Tensor:
     return torch.cat([eye, body, eye.expand(N, NUM_FACE_JOINTS, 3, 3), hands], 1)
 
 
+@functools.lru_cache(maxsize=8)
+def _tree_levels(parents: tuple) -> tuple[list, torch.Tensor]:
+    """The kinematic tree ``parents`` (parent index per joint, -1 at the root) by depth: for each
+    depth d >= 1, the joints at d and their parents' positions among the joints at d - 1; and
+    each joint's position in the depth-ordered concatenation."""
+    depth = [0] * len(parents)
+    for j in range(1, len(parents)):
+        depth[j] = depth[parents[j]] + 1
+    by_depth = [[j for j in range(len(parents)) if depth[j] == d] for d in range(max(depth) + 1)]
+    levels, position = [], {}
+    for d, ids in enumerate(by_depth):
+        if d:
+            prev = {j: k for k, j in enumerate(by_depth[d - 1])}
+            levels.append((torch.tensor(ids), torch.tensor([prev[parents[j]] for j in ids])))
+        for j in ids:
+            position[j] = len(position)
+    return levels, torch.tensor([position[j] for j in range(len(parents))])
+
+
 def _rigid_transforms(rot: torch.Tensor, J: torch.Tensor, parents: torch.Tensor):
-    """Posed joints (N, 55, 3) and relative transforms (N, 55, 4, 4) along the kinematic tree."""
+    """Posed joints (N, 55, 3) and relative transforms (N, 55, 4, 4) along the kinematic tree,
+    one batched product per tree depth (10 for SMPL-X, instead of 54 one joint at a time)."""
     N = rot.shape[0]
     rel = J.clone()
     rel[:, 1:] = J[:, 1:] - J[:, parents[1:]]                                     # (N, 55, 3) bone offsets
     T = torch.cat([torch.cat([rot, rel[..., None]], -1),
                    torch.tensor([0.0, 0.0, 0.0, 1.0], dtype=rot.dtype).expand(N, NUM_JOINTS, 1, 4)], -2)
-    chain = [T[:, 0]]
-    for i in range(1, NUM_JOINTS):                                                # 54 small matmuls over N
-        chain.append(chain[int(parents[i])] @ T[:, i])
-    G = torch.stack(chain, 1)                                                     # (N, 55, 4, 4) world-of-joint
+    levels, order = _tree_levels(tuple(int(p) for p in parents))
+    chain = [T[:, :1]]                                                            # depth 0: the root
+    for ids, parent_pos in levels:                                                # one batched matmul per depth
+        chain.append(chain[-1][:, parent_pos] @ T[:, ids])
+    G = torch.cat(chain, 1)[:, order]                                             # (N, 55, 4, 4) world-of-joint
     posed = G[..., :3, 3]                                                         # (N, 55, 3)
     A = G.clone()
     A[..., :3, 3] = G[..., :3, 3] - (G[..., :3, :3] @ J[..., None])[..., 0]       # remove the rest position
