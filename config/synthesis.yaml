@@ -22,7 +22,7 @@ synthesis:
                                # swing-foot jumps of 23-47 cm per frame from PoseNet (route_length.py)
     route_to_goal: true        # RouteNet's route never runs past a floor goal: walking to it, no longer than the
                                # distance + goal_tolerance; reached, than the distance (beyond the paper; without it
-                               # bodies stood 0.5-1.0 m past the goal they had reached; route_length.py)
+                               # 8 of 11 bodies ended 0.5-1.2 m from the goal they had reached; route_length.py)
     max_joint_step: 0.18       # m, a joint stepping farther between two output frames moves the pose back towards the
                                # previous one (beyond the paper; null: off; a swing foot peaks at 13-17 cm per frame
                                # at 1.4-1.6 m/s); the stance-foot corrections after it may add a few cm (joint_speed.py)

@@ -13,16 +13,20 @@ roughly 2.5-3 times the walking speed, ≈ 4-5 m/s at 1.4-1.6 m/s, i.e. 13-17 cm
 For a body whose largest joint step (world, pelvis motion included) from ``prev_joints``
 exceeds ``limit``, the pose (θp ⊕ θh) is moved back towards the previous frame's pose:
 P(s) = P_{T−1} + s (P_T − P_{T−1}), s ∈ [0, 1).  Joint displacement is close to linear in s
-for the small latent steps of consecutive frames, so s = 0.97 limit / step (aiming 3 % inside the limit), refined ``iters`` times
-from the step at the last s inside the bracket of the largest s found within the limit and the
-smallest beyond it (halving the bracket when the linear guess leaves it); the largest s found
-within the limit is kept, s = 0 (the previous pose, one more decode) where none was.  Each try
-is one :meth:`~demos_ros.core.synthesis.body_joints.BodyJoints.joints_and_pose` pass over the
-limited bodies only.  Cost (``bench/tick.py``, one thread, the other core busy): the loop's
-"blending" time p50 / p99 0.84 / 1.67 ms without the limit, 0.96 / 7.87 ms with it (one body;
-four: 1.05 / 2.15 and 1.22 / 10.18 ms); tick p50 15.7 → 17.2 ms (one body), 18.7 → 21.2 ms (four).  The root (t, r6) is not touched: a body whose pelvis alone steps farther than the
-limit keeps its pose (the divergence guard ``loop.max_step`` handles root jumps).  The limited pose replaces frame 0 of the
-buffer, so the next frames catch up from it within the same limit.
+for the small latent steps of consecutive frames, so s = 0.97 limit / step (aiming 3 % inside
+the limit), refined ``iters`` times from the step at the last s inside the bracket of the
+largest s found within the limit and the smallest beyond it (halving the bracket when the
+linear guess leaves it); the largest s found within the limit is kept, s = 0 (the previous
+pose, one more decode) where none was.  Each try is one
+:meth:`~demos_ros.core.synthesis.body_joints.BodyJoints.joints_and_pose` pass over the limited
+bodies only.  The root (t, r6) is not touched: a body whose pelvis alone steps farther than
+the limit keeps its pose (the divergence guard ``loop.max_step`` handles root jumps).  The
+limited pose replaces frame 0 of the buffer, so the next frames catch up from it within the
+same limit.
+
+Cost (``bench/tick.py``, one thread, the other core busy): the loop's "blending" time p50 /
+p99 0.84 / 1.67 ms without the limit, 0.96 / 7.87 ms with it (one body; four: 1.05 / 2.15 and
+1.22 / 10.18 ms); tick p50 15.7 → 17.2 ms (one body), 18.7 → 21.2 ms (four).
 """
 from __future__ import annotations
 
@@ -46,12 +50,10 @@ def limit_joint_step(bj: BodyJoints, prev_joints: Optional[np.ndarray], prev_pos
     """-> (pose (B, 56), joints (B, 55, 3), body_pose (B, 21, 3)) of the execution frames at
     ``t (B, 3)``, ``r6 (B, 6)``, with the poses of bodies stepping farther than ``limit`` m from
     ``prev_joints (B, 55, 3)`` moved towards ``prev_pose (B, 56)``.  No limit or no previous
-    frame: the poses as given.  ``joints`` and ``body_pose`` of the given poses, when the caller
-    has them, save their decode."""
-    pose = np.array(pose, np.float64)
+    frame, or no body beyond the limit: the arrays as given (not copied).  ``joints`` and
+    ``body_pose`` of the given poses, when the caller has them, save their decode."""
     if joints is None or body_pose is None:
         joints, body_pose = bj.joints_and_pose(t, r6, betas, pose)
-    joints, body_pose = np.array(joints), np.array(body_pose)
     if limit is None or prev_joints is None or prev_pose is None:
         return pose, joints, body_pose
     step = _largest_step(joints, prev_joints)
@@ -59,6 +61,7 @@ def limit_joint_step(bj: BodyJoints, prev_joints: Optional[np.ndarray], prev_pos
     bad = np.flatnonzero((step > limit) & (pelvis < limit))
     if not len(bad):
         return pose, joints, body_pose
+    pose, joints, body_pose = np.array(pose, np.float64), np.array(joints), np.array(body_pose)  # changed below
     delta = pose[bad] - prev_pose[bad]                                           # (b, 56)
     n = len(bad)
     lo, hi = np.zeros(n), np.ones(n)                     # s known within the limit, s known beyond it

@@ -19,7 +19,8 @@ one counts):
   distance to the goal + ``goal_tolerance`` (it arrives at walking pace, then slows down), and
   a body that has reached its goal (``on_goal: stop``) L ≤ its distance to it.  The networks
   are shown a near goal farther ahead (``goal.approach_distance``) and keep walking through
-  it: without this limit bodies stood 0.5-1.0 m past the goal they had reached.
+  it: without this limit 8 of the 11 bodies that reached their goal in ``bench/dynamic.py`` (2
+  seeds) ended 0.5-1.2 m from it.
 """
 from __future__ import annotations
 

@@ -554,7 +554,7 @@ class Synthesiser:
             pose, joints, body_pose = limit_joint_step(self.joints_of, self._joints_prev, prev_exec.pose, e.t, e.r6,
                                                        self._bodies.betas, e.pose, lp.max_joint_step,
                                                        joints=joints, body_pose=body_pose)
-            if not np.array_equal(pose, e.pose):                                        # frame 0 of S̈_T limited
+            if pose is not e.pose:                                                      # frame 0 of S̈_T limited
                 P = latent.pose.copy()
                 P[:, 0] = pose
                 latent = dataclasses.replace(latent, pose=P)
