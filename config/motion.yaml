@@ -11,7 +11,7 @@ motion:
   double_support: 0.10         # share of the gait cycle at each end of stance
   accel_steps: 2               # steps to reach (and to leave) the steady speed
   knee_swing_peak_deg: 52.0    # peak knee flexion in early swing
-  swing_peak_at: 0.24          # where in the swing the knee peaks (0..1)
+  swing_peak_at: 0.26          # where in the swing the knee peaks (0..1)
   toe_off_pitch_deg: 68.0      # heel-up angle of the foot at toe-off (60-90)
   heel_strike_pitch_deg: 25.0  # toe-up angle of the foot at heel strike (20-35)
   foot_clearance: 0.015        # m, minimal toe/heel clearance in swing
@@ -30,7 +30,7 @@ motion:
   turn_step_duration: 0.42     # s, one turning step on the spot
   turn_on_spot_deg: 25.0       # start/end yaw off the path tangent by more than this: turn on the spot
   turn_end_back: 0.15          # m, a walk ending in such a turn stops this short and steps back while turning
-  path_smoothing: 0.1          # m, gaussian smoothing of the walked path along its length (no kinks)
+  path_smoothing: 0.3          # m, gaussian smoothing of the walked path along its length (no kinks)
   idle_duration: [1.0, 2.5]    # s, standing still between activities
   sit_duration: [1.8, 2.2]     # s, stand-to-sit
   sit_idle_duration: [2.0, 4.0]   # s, sitting still
@@ -43,11 +43,11 @@ motion:
   stand_up_heel_gap: 0.02      # m, drawn-back heels in front of the seat's front edge
   feet_back_duration: 0.6      # s, drawing the feet back one after the other
   lie_duration: [3.5, 4.5]     # s, sit-to-lie and lie-to-sit
-  lie_idle_duration: [2.0, 4.0]   # s, lying still
+  lie_idle_duration: [3.0, 6.0]   # s, lying still
   betas_std: 1.0               # betas ~ N(0, std^2) clipped to +-betas_clip
   betas_clip: 2.0
   max_penetration: 0.015       # m, the generator lifts a body out of furniture deeper than this
-  max_joint_step: 0.145        # m/frame, planned peak of the swinging foot joint (~2.7x the walking speed): caps walks at 1.63 m/s
+  max_joint_step: 0.149        # m/frame, planned peak of the swinging foot joint (~2.7x the walking speed; the Step 4 bound is 0.15)
   # ---- gait shape and walker variability (bench/gait.py) ----
   knee_heel_strike_deg: 5.0    # stance knee at heel strike; the stance leg sets the pelvis height
   knee_loading_deg: 16.0       # loading-response peak of the stance knee ...

@@ -14,7 +14,8 @@ from demos_ros.core.procedural.stand import stand_at
 from demos_ros.core.procedural.style import GaitStyle
 from demos_ros.core.procedural.walk import (
     MIDSTANCE, MIN_KNEE_STANCE, PREP, SIDE, SWING_PEAK_FACTOR, PathCurve, WalkError, heading_profile,
-    pelvis_below, plan_footsteps, shape_for_peak, stance_knee_profile, sway_amplitude, swing_peak_factor,
+    SWAY_TRAVEL_TAN, pelvis_below, plan_footsteps, shape_for_peak, stance_knee_profile, sway_amplitude, sway_keys,
+    swing_peak_factor,
     swing_profile, walk_track,
 )
 
@@ -234,7 +235,9 @@ def test_front_loaded_swing_covers_the_step_and_peaks_at_its_factor(shape):
 
 
 def test_shape_for_peak_is_the_most_front_loaded_shape_under_a_peak_factor():
-    f = np.array([1.0, SWING_PEAK_FACTOR, 1.25, 1.3, 3.0])
+    top = float(swing_peak_factor(1.0))                      # the most front-loaded shape's factor
+    assert SWING_PEAK_FACTOR < 1.25 < top
+    f = np.array([1.0, SWING_PEAK_FACTOR, 1.25, 0.5 * (1.25 + top), 3.0])
     q = shape_for_peak(f)
     assert q[0] == 0.0 and q[1] == pytest.approx(0.0, abs=1e-9) and q[-1] == 1.0
     np.testing.assert_allclose(swing_peak_factor(q[2:4]), f[2:4], rtol=1e-9)
@@ -273,3 +276,23 @@ def test_slow_walkers_sway_more():
     assert a[1] == pytest.approx(CFG.pelvis_sway)
     assert a[0] > a[1] > a[2]
     assert sway_amplitude(CFG, 1.3, GaitStyle(sway_scale=1.2)) == pytest.approx(1.2 * CFG.pelvis_sway)
+
+
+def test_sway_is_capped_only_where_it_would_turn_the_travel_off_the_path():
+    tau = np.array([0.75, 0.6])
+    slow = sway_keys(CFG, 0.5, tau, GaitStyle(sway_scale=1.25))
+    np.testing.assert_allclose(slow, SWAY_TRAVEL_TAN * 0.5 * tau / 3.0)          # capped per step
+    assert np.all(slow < sway_amplitude(CFG, 0.5, GaitStyle(sway_scale=1.25)))
+    assert sway_keys(CFG, 1.3, np.array([0.55]))[0] == pytest.approx(CFG.pelvis_sway)   # normal walks: as before
+
+
+def test_a_slow_walk_travels_along_its_path_not_crabwise(sk):
+    # a 0.5 m/s walker of the widest sway style: uncapped, its travel swung 24 deg to either side
+    # (capped: 17 deg, the cap's 15 plus the forward speed's dip within a step)
+    xy, z = straight(8.0, 81)
+    tr, _ = walk_track(sk, CFG, stand_at(sk, (0.0, 0.0), 0.0, 0.0), xy, z, 0.5, style=GaitStyle(sway_scale=1.25))
+    v = np.gradient(tr.t[:, :2], axis=0) * 30.0
+    moving = np.linalg.norm(v, axis=1) > 0.3
+    off = np.rad2deg(np.abs(np.arctan2(v[moving, 1], v[moving, 0])))
+    assert moving.sum() > 200
+    assert off.max() < 20.0

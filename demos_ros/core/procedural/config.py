@@ -90,7 +90,7 @@ class MotionConfig:
     # m, gaussian smoothing (along the path) of the walked path: the vertices of the
     # planner's polyline (0.1 m apart) and its joins become smooth turns instead of
     # one-frame kinks of the pelvis direction; a straight end stays where it was
-    path_smoothing: float = 0.1
+    path_smoothing: float = 0.3
     # s, standing still between activities
     idle_duration: tuple[float, float] = (1.0, 2.5)
     # s, stand-to-sit (1.5-2.5 s)
@@ -119,7 +119,7 @@ class MotionConfig:
     # s, sit-to-lie and lie-to-sit (3-5 s)
     lie_duration: tuple[float, float] = (3.5, 4.5)
     # s, lying still
-    lie_idle_duration: tuple[float, float] = (2.0, 4.0)
+    lie_idle_duration: tuple[float, float] = (3.0, 6.0)
     # body shapes: betas ~ N(0, betas_std^2), clipped to +-betas_clip
     betas_std: float = 1.0
     betas_clip: float = 2.0
@@ -131,10 +131,11 @@ class MotionConfig:
     # and contact_speed, config/annotation.yaml, passed to MotionGenerator)
     # m, largest planned frame-to-frame displacement of the swinging foot joint
     # (the fastest joint of a walker, ~2.7x the walking speed at its peak).  It
-    # caps straight walks (at 30 FPS and 0.145 m: 1.63 m/s, faster requested
-    # speeds are reduced to that) and slows single steps whose foot travels
-    # further (the outer foot in a tight turn)
-    max_joint_step: float = 0.145
+    # slows steps whose foot joint would pass 0.99 of it: the longest strides of
+    # fast walks (at 0.149 m, straight 1.6 m/s walks run up to 1.6 % below the
+    # requested speed, bench/gait.py) and single steps whose foot travels
+    # further (the outer foot in a tight turn); under the Step 4 bound of 0.15 m
+    max_joint_step: float = 0.149
 
     # ---- gait shape and walker variability (bench/gait.py measures them; eval.gait) ----
     # The pelvis height of a walk follows from the stance leg: the leg of the last heel

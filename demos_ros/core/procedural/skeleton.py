@@ -28,6 +28,10 @@ from demos_ros.core.body.model import R_WORLD_FROM_SMPLX, BodyModel
 M = R_WORLD_FROM_SMPLX          # body <- smplx
 NB = 1 + JT.NUM_BODY_JOINTS     # 22 joints driven by the generator (pelvis + body pose)
 PARENTS = np.asarray(JT.PARENTS[:NB])
+#: m, the toe rocker's pivot on the sole ahead of the toe (ball) joint.  The sole vertices
+#: between the joint and the toes' skinning rotate with the foot: about the point under the
+#: joint, a 68 deg toe-off pushed them 1.1 cm through the floor in the frame before lift-off
+TOE_PIVOT_AHEAD = 0.015
 
 # joint indices used by the generator
 PELVIS, L_HIP, R_HIP, SPINE1, L_KNEE, R_KNEE, SPINE2, L_ANKLE, R_ANKLE, SPINE3, \
@@ -99,7 +103,7 @@ class Skeleton:
     pelvis_height: float       # m, pelvis above the sole of the rest body
     ankle_height: float        # m, ankle above the sole
     heel: np.ndarray           # (3,) heel pivot relative to the ankle (on the sole), foot frame
-    toe: np.ndarray            # (3,) toe pivot (under the toe joint, on the sole) relative to the ankle
+    toe: np.ndarray            # (3,) toe pivot (on the sole, TOE_PIVOT_AHEAD ahead of the toe joint) relative to the ankle
     toe_tip: np.ndarray        # (3,) front end of the toes (on the sole) relative to the ankle
     gluteus_drop: float        # m, lowest gluteus vertex below the pelvis joint (rest)
     gluteus_back: float        # m, rearmost gluteus vertex behind the pelvis joint (rest)
@@ -134,7 +138,7 @@ class Skeleton:
         foot = vb[parts["left_foot"]]
         ankle = rest[L_ANKLE]
         heel_x = foot[:, 0].min() + 0.015
-        toe_x = rest[L_FOOT, 0]
+        toe_x = rest[L_FOOT, 0] + TOE_PIVOT_AHEAD
         tip_x = foot[:, 0].max()
         rel = lambda x: np.array([x - ankle[0], 0.0, sole - ankle[2]])  # noqa: E731
         glute = vb[parts["gluteus"]]

@@ -96,15 +96,16 @@ STEP_SLOWDOWN = 4.0             # step duration grows by this per metre of heigh
 LATE_SWING = 0.6                # share of the swing after which the swinging leg reaches for the floor
 SWING_RAMP = 0.12               # share of the swing spent accelerating (and decelerating) the foot at the cap
 SWING_RISE_MAX = 0.2            # ... its acceleration share where the joint-step cap leaves room
-SWING_DECAY_MAX = 0.4           # ... and its deceleration share (the foot is nearly there by late swing)
+SWING_DECAY_MAX = 0.25          # ... and its deceleration share (0.4 had the foot arrive early and wait ahead of the hip)
 PELVIS_LEAD = 0.47              # at a heel strike the pelvis is this share of the step past the trailing foot
 TURN_SLOWDOWN = 0.15            # a step turning by a rad lasts this share longer (hands on the outer arc)
-STEP_CAP_MARGIN = 0.97          # a step is slowed when its foot joint would pass this share of max_joint_step
+STEP_CAP_MARGIN = 0.99          # a step is slowed when its foot joint would pass this share of max_joint_step
                                 # (the hands and knees, swinging round a tight turn, move nearly as fast)
 SHAPE_MARGIN = 0.8              # a front-loaded swing keeps its foot joint under this share of max_joint_step
                                 # (the knee, swinging round a turn, then moves nearly as fast as the foot)
 KNEE_EXTENDED_AT = 0.9          # share of the swing by which the swing knee has re-extended
 MIDSTANCE = 0.7                 # share of a step (own heel strike to the other's) at mid-stance (35 % of the cycle)
+SWAY_TRAVEL_TAN = float(np.tan(np.deg2rad(15.0)))   # the sway turns the pelvis's travel at most this far off the path
 HEEL_OFF = 0.4                  # the heel rises this share of a step before the other heel strikes (terminal stance)
 PITCH_CARRY = 0.3               # share of the swing over which the toe-off pitch rate dies out
 PITCH_OVERSHOOT = np.deg2rad(5.0)   # the foot pitches at most this much beyond toe_off_pitch_deg after toe-off
@@ -194,7 +195,7 @@ def heading_profile(curve: PathCurve, yaw0: float, yaw1: float | None) -> Callab
     """Heading h(s) ((N,) arc lengths -> (N,) yaw): path tangent, blended into ``yaw0`` at the
     start and ``yaw1`` at the end (none: the tangent)."""
     L = curve.length
-    D0 = min(0.8, 0.5 * L)
+    D0 = min(0.5, 0.5 * L)
     D1 = min(1.2, 0.6 * L)
 
     ht0 = float(curve.tangent_yaw(np.array([0.0]))[0])
@@ -689,6 +690,18 @@ def sway_amplitude(cfg: MotionConfig, speed: float, style: GaitStyle | None = No
     return cfg.pelvis_sway * scale * (1.3 / max(float(speed), 0.5)) ** cfg.pelvis_sway_exponent
 
 
+def sway_keys(cfg: MotionConfig, speed: float, tau: np.ndarray, style: GaitStyle | None = None) -> np.ndarray:
+    """(n,) m, sway amplitude at the mid-swing of each step of duration ``tau (n,)`` s:
+    :func:`sway_amplitude`, at most ``SWAY_TRAVEL_TAN * speed * tau / 3``.  The sway crosses
+    from one side to the other in a step (a monotone cubic between its keys: lateral speed up
+    to 3 A / tau), so the cap keeps the pelvis's direction of travel within
+    atan(``SWAY_TRAVEL_TAN``) of the path.  Slow walkers still sway more than fast ones, but
+    do not walk crabwise: uncapped, a 0.5 m/s walk swayed its travel up to 24 deg to either side
+    (capped: 17 deg, the forward speed dipping within a step)."""
+    cap = SWAY_TRAVEL_TAN * float(speed) * np.asarray(tau, dtype=np.float64) / 3.0
+    return np.minimum(sway_amplitude(cfg, speed, style), cap)
+
+
 def pelvis_path(sk: Skeleton, cfg: MotionConfig, plan: WalkPlan, style: GaitStyle | None = None) -> PelvisPath:
     """Stage 3: the pelvis keyframed on the step events (see the module doc, 4.)."""
     fs, ds, n, times, curve = plan.steps, plan.ds, plan.n, plan.times, plan.curve
@@ -703,7 +716,7 @@ def pelvis_path(sk: Skeleton, cfg: MotionConfig, plan: WalkPlan, style: GaitStyl
     r = fs.ramp[1:]
     edge_t = [0.0, fs.T[0], fs.T[n], T_end]
     zeros4 = [0.0] * 4
-    sway, _ = _keys(times, edge_t + list(mid), zeros4 + list(sway_amplitude(cfg, plan.speed, style) * stance_side * r))
+    sway, _ = _keys(times, edge_t + list(mid), zeros4 + list(sway_keys(cfg, plan.speed, fs.tau[1:n + 1], style) * stance_side * r))
     strikes = np.array([fs.T[i] for i in range(1, n)])       # (n-1,)
     obl, _ = _keys(times, edge_t + list(mid),
                    zeros4 + list(np.deg2rad(cfg.pelvis_obliquity_deg) * stance_side * r))
