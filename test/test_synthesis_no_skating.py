@@ -97,3 +97,17 @@ def test_stance_from_height_anchors_the_lower_foot_whatever_the_phase():
     assert anchor_code(state, phase)[0] == 1 and anchor_code(state, phase, now)[0] == 2
     with pytest.raises(ValueError, match="stance_from"):
         NoSkatingConfig(stance_from="feet")
+
+
+def test_an_anchor_that_moved_farther_than_max_drift_is_not_held():
+    prev, now = _frames(2, seed=4)
+    now[0, LEFT] = prev[0, LEFT] + [0.03, 0.0, 0.0]          # a planted foot skating 3 cm: held
+    now[1, LEFT] = prev[1, LEFT] + [0.12, 0.0, 0.0]          # a swinging foot the phase calls planted
+    state, phase = np.array([L, L]), np.array([0.2, 0.2])
+    off = no_skating_offset(prev, now, state, phase, state, phase + 0.03, kappa=0.6, max_drift=0.08)
+    np.testing.assert_allclose(off[0], [-0.6 * 0.03, 0.0, 0.0], atol=1e-12)
+    np.testing.assert_array_equal(off[1], 0.0)
+    held = no_skating_offset(prev, now, state, phase, state, phase + 0.03, kappa=0.6)   # no limit: the paper
+    np.testing.assert_allclose(held[1], [-0.6 * 0.12, 0.0, 0.0], atol=1e-12)
+    with pytest.raises(ValueError, match="max_drift"):
+        NoSkatingConfig(max_drift=0.0)

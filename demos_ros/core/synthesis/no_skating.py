@@ -61,12 +61,18 @@ class NoSkatingConfig:
     # Which foot a walking body stands on: "phase" (the paper: phase in [0, 0.5) the left foot, else the right) or
     # "height" (beyond the paper: the lower foot of the frame's pose, for networks whose phase and poses disagree).
     stance_from: str = "phase"
+    # m, beyond the paper: an anchored part whose drift |x_{T−1} − x_T| exceeds this in one tick is
+    # not held (offset 0): a planted foot does not move that far in a frame, a swinging foot that the
+    # phase calls planted does; None turns the check off.
+    max_drift: Optional[float] = None
 
     def __post_init__(self) -> None:
         if not (np.isfinite(self.kappa) and 0.0 <= self.kappa <= 1.0):
             raise ValueError(f"NoSkatingConfig.kappa must lie in [0, 1] (paper 0.6), got {self.kappa!r}")
         if self.stance_from not in ("phase", "height"):
             raise ValueError(f"NoSkatingConfig.stance_from must be 'phase' (paper) or 'height', got {self.stance_from!r}")
+        if self.max_drift is not None and not (np.isfinite(self.max_drift) and self.max_drift > 0):
+            raise ValueError(f"NoSkatingConfig.max_drift must be > 0 m or None, got {self.max_drift!r}")
 
 
 _FEET_L = ("left_ankle", "left_foot")
@@ -130,7 +136,8 @@ def _check(name: str, a, shape: tuple[int, ...]) -> np.ndarray:
 def no_skating_offset(joints_prev: np.ndarray, joints_now: np.ndarray, state_prev: np.ndarray,
                       phase_prev: np.ndarray, state_now: np.ndarray, phase_now: np.ndarray,
                       kappa: float = NoSkatingConfig.kappa, vertical: bool = NoSkatingConfig.vertical,
-                      stance_from: str = NoSkatingConfig.stance_from) -> np.ndarray:
+                      stance_from: str = NoSkatingConfig.stance_from,
+                      max_drift: Optional[float] = NoSkatingConfig.max_drift) -> np.ndarray:
     """(B, 3) translation κ (x_{T−1} − x_T) of each body; see the module docstring.
 
     ``joints_prev`` / ``joints_now`` (B, 55, 3): SMPL-X joint positions (world, m) of the previous
@@ -138,6 +145,7 @@ def no_skating_offset(joints_prev: np.ndarray, joints_now: np.ndarray, state_pre
     (argmax of state_prob, ExecutionFrame.state), ``phase_*`` (B,) in [0, 1).  The offset is 0 for
     a body whose anchored part differs between the two frames; its z is 0 unless ``vertical``.
     ``stance_from = "height"`` takes a walking body's stance foot as its lower foot in each frame.
+    ``max_drift`` (m): a body whose anchored part drifted farther than this gets offset 0.
     """
     jp = np.asarray(joints_prev, dtype=np.float64)
     if jp.ndim != 3:
@@ -154,6 +162,8 @@ def no_skating_offset(joints_prev: np.ndarray, joints_now: np.ndarray, state_pre
     w = _W[code_now]                                              # (B, 55) anchored joints' weights
     x_prev = np.einsum("bj,bjc->bc", w, jp)                       # (B, 3) x_{T−1}
     x_now = np.einsum("bj,bjc->bc", w, jn)                        # (B, 3) x_T
+    if max_drift is not None:
+        same &= np.linalg.norm(x_prev - x_now, axis=-1) <= max_drift
     offset = np.where(same[:, None], kappa * (x_prev - x_now), 0.0)   # (B, 3)
     if not vertical:
         offset[:, 2] = 0.0

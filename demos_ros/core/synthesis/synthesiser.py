@@ -564,7 +564,7 @@ class Synthesiser:
             t = time.perf_counter()
             ns = self.cfg.no_skating
             off = no_skating_offset(self._joints_prev, joints, prev_exec.state, prev_exec.phase, e.state, e.phase,
-                                    ns.kappa, ns.vertical, ns.stance_from)
+                                    ns.kappa, ns.vertical, ns.stance_from, ns.max_drift)
             if ns.planted_margin is not None:
                 off = off * anchor_on_floor(joints, e.state, e.phase, self._graph, self._foot_height,
                                             ns.planted_margin)[:, None]
