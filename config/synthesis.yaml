@@ -43,7 +43,7 @@ synthesis:
     planted_margin: 0.03       # m, beyond the paper: a foot is anchored only while on the perceived floor
     stance_from: phase         # a walker's anchored foot: phase (paper) or height (the lower foot, beyond the paper)
     max_drift: 0.08            # m, beyond the paper: an anchored part that moved farther in one tick is not held
-                               # (a swinging foot the phase calls planted; held, it threw the body 8.5 cm in a frame)
+                               # (a foot the phase called planted moved 14 cm in a tick; held, it threw the body 8.5 cm)
   grounding:                   # beyond the paper: stance feet grounded on the perceived floor
     enabled: true
     kappa: 0.6                 # share of the gap to the floor closed per tick

@@ -116,7 +116,7 @@ def _rigid_transforms(rot: torch.Tensor, J: torch.Tensor, parents: torch.Tensor)
     rel[:, 1:] = J[:, 1:] - J[:, parents[1:]]                                     # (N, 55, 3) bone offsets
     T = torch.cat([torch.cat([rot, rel[..., None]], -1),
                    torch.tensor([0.0, 0.0, 0.0, 1.0], dtype=rot.dtype).expand(N, NUM_JOINTS, 1, 4)], -2)
-    levels, order = _tree_levels(tuple(int(p) for p in parents))
+    levels, order = _tree_levels(tuple(parents.tolist()))                      # cached per tree (0.6 µs key)
     chain = [T[:, :1]]                                                            # depth 0: the root
     for ids, parent_pos in levels:                                                # one batched matmul per depth
         chain.append(chain[-1][:, parent_pos] @ T[:, ids])

@@ -131,8 +131,8 @@ class MotionConfig:
     # and contact_speed, config/annotation.yaml, passed to MotionGenerator)
     # m, largest planned frame-to-frame displacement of the swinging foot joint
     # (the fastest joint of a walker, ~2.7x the walking speed at its peak).  It
-    # slows steps whose foot joint would pass 0.99 of it: the longest strides of
-    # fast walks (at 0.149 m, straight 1.6 m/s walks run up to 1.6 % below the
+    # slows steps whose foot joint would pass walk.STEP_CAP_MARGIN of it: the longest strides
+    # of fast walks (at 0.149 m, straight 1.6 m/s walks run up to 1.5 % below the
     # requested speed, bench/gait.py) and single steps whose foot travels
     # further (the outer foot in a tight turn); under the Step 4 bound of 0.15 m
     max_joint_step: float = 0.149
