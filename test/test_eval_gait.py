@@ -30,7 +30,7 @@ def unit(a_deg):
     return np.stack([np.sin(a), np.zeros_like(a), -np.cos(a)], -1)
 
 
-def synthetic_walk(T=330, v=1.2, knee_keys=KNEE_KEYS, sway=0.04, strides=None):
+def synthetic_walk(T=330, v=1.2, knee_keys=KNEE_KEYS, sway=0.04, strides=None, pitch_keys=PITCH_KEYS):
     """(T, 55, 3) joints walking along +x with known knee, foot and pelvis curves, and its events.
 
     ``strides``: stride durations (frames) of consecutive cycles (default all STRIDE).
@@ -53,7 +53,7 @@ def synthetic_walk(T=330, v=1.2, knee_keys=KNEE_KEYS, sway=0.04, strides=None):
         J[:, HIP[f]] = hip
         J[:, KNEE[f]] = hip + L1 * unit(a)
         J[:, ANKLE[f]] = J[:, KNEE[f]] + L2 * unit(a - k)
-        p = np.deg2rad(smooth(phi, PITCH_KEYS) + FLAT)
+        p = np.deg2rad(smooth(phi, pitch_keys) + FLAT)
         J[:, TOE[f]] = J[:, ANKLE[f]] + FOOT * np.stack([np.cos(p), np.zeros(T), -np.sin(p)], -1)
         hs.append(strikes[strikes < T - 1])
         to.append((strikes + TO_PHASE * np.append(strides, STRIDE)[:len(strikes)])[:len(hs[-1])])
@@ -75,6 +75,26 @@ def test_foot_pitch_is_the_ankle_to_toe_elevation():
     J = np.zeros((4, 55, 3))
     J[:, TOE] = FOOT * np.stack([np.cos(np.deg2rad(p)), 0 * p, -np.sin(np.deg2rad(p))], -1)[:, None]
     np.testing.assert_allclose(foot_pitch(J), np.stack([p, p], -1), atol=1e-9)
+
+
+def test_foot_pitch_in_the_walks_sagittal_plane_goes_on_past_vertical():
+    p = np.array([30.0, 85.0, 100.0, 110.0])               # heel up, the last two with the ankle ahead of the ball
+    J = np.zeros((4, 55, 3))
+    J[:, TOE] = FOOT * np.stack([np.cos(np.deg2rad(p)), 0 * p, -np.sin(np.deg2rad(p))], -1)[:, None]
+    np.testing.assert_allclose(foot_pitch(J, 0.0), np.stack([p, p], -1), atol=1e-9)
+    np.testing.assert_allclose(foot_pitch(J)[:, 0], [30.0, 85.0, 80.0, 70.0], atol=1e-9)   # unsigned: folds back
+    # walking along +y, the same foot turned with the walk
+    Jy = J.copy()
+    Jy[:, TOE, 0], Jy[:, TOE, 1] = -J[:, TOE, 1], J[:, TOE, 0]
+    np.testing.assert_allclose(foot_pitch(Jy, np.pi / 2), np.stack([p, p], -1), atol=1e-9)
+
+
+def test_heel_rise_past_vertical_is_measured_not_folded():
+    # flat foot at 20 deg, 80 deg of heel rise at toe-off: the ankle-toe line stands at 100 deg
+    keys = (PITCH_KEYS[0], [-25.0, 0.0, 0.0, 80.0, 20.0, 0.0, -25.0, -25.0])
+    J, ev = synthetic_walk(v=1.2, pitch_keys=keys)
+    # (between frames the pitch is interpolated linearly: the sharp peak reads ~1 deg low; folded it read ~60)
+    assert measure_gait(J, 0.0, FPS, events=ev).heel_rise_toe_off == pytest.approx(80.0, abs=1.5)
 
 
 def test_jerk_of_a_cubic_is_six_times_its_coefficient():

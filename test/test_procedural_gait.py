@@ -53,8 +53,6 @@ def test_the_foot_lands_heel_first(gait):
     assert gait.toe_lift_heel_strike >= 20.0
 
 
-@pytest.mark.xfail(strict=True, reason="heel rise at the Zeni toe-off measures ≈ 56-60 deg: the foot levels out "
-                   "fast after lift-off (toes kept up so the swing knee stays under the joint-step bound)")
 def test_the_foot_pushes_off_on_its_toes(gait):
     assert gait.heel_rise_toe_off >= 60.0
 

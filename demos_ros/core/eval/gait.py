@@ -14,7 +14,8 @@ cycles, P = 101 points of a normalised cycle (0-100 %).  The walking direction
   (starting and stopping) are left out.
 * **Knee angle** = geometric angle between the hip->knee and knee->ankle
   lines (0 = straight).  **Foot pitch** = elevation of the ankle->toe vector
-  against the floor, relative to the flat foot of mid-stance (20-40 % of the
+  against the floor in the sagittal plane of the heading (past vertical it
+  reads beyond 90 deg), relative to the flat foot of mid-stance (20-40 % of the
   cycle): heel rise at toe-off is the pitch there (heel up +), toe lift at
   heel strike minus the pitch there.  **Ankle dorsiflexion proxy** =
   90 deg - angle(ankle->knee, ankle->toe).  **Hip flexion** = sagittal angle
@@ -135,11 +136,22 @@ def knee_angles(joints) -> np.ndarray:
     return _angle(a, b)
 
 
-def foot_pitch(joints) -> np.ndarray:
-    """(T, 2) deg, elevation of the ankle above the toe along the foot (heel up +), raw."""
+def foot_pitch(joints, heading=None) -> np.ndarray:
+    """(T, 2) deg, elevation of the ankle above the toe along the foot (heel up +), raw.
+
+    With ``heading`` (scalar or (T,)) the angle is taken in the sagittal plane of the walk
+    (the ankle->toe vector's forward component), so a foot pitched past vertical (ankle ahead
+    of the ball) reads beyond 90 deg.  Without it the horizontal part is the vector's length,
+    and the angle folds back past vertical: a foot 10 deg past it reads 80.
+    """
     J = np.asarray(joints, dtype=np.float64)
     v = J[:, TOE] - J[:, ANKLE]                                       # (T, 2, 3) ankle -> toe
-    return np.rad2deg(np.arctan2(-v[..., 2], np.linalg.norm(v[..., :2], axis=-1)))
+    if heading is None:
+        horiz = np.linalg.norm(v[..., :2], axis=-1)
+    else:
+        fwd, _ = _heading_axes(heading, len(J))
+        horiz = np.einsum("tfc,tc->tf", v[..., :2], fwd)              # (T, 2) forward +
+    return np.rad2deg(np.arctan2(-v[..., 2], horiz))
 
 
 def ankle_dorsiflexion(joints) -> np.ndarray:
@@ -208,7 +220,7 @@ def measure_gait(joints, heading, fps: float = FPS, trim: int = 1,
     """
     J = as_array("gait: joints", joints, 3, (55, 3))
     ev = gait_events(J, heading, fps) if events is None else events
-    knee, pitch = knee_angles(J), foot_pitch(J)
+    knee, pitch = knee_angles(J), foot_pitch(J, heading)
     dorsi, hip = ankle_dorsiflexion(J), hip_flexion(J, heading)
     _, left = _heading_axes(heading, len(J))
     per = {k: [] for k in ("knee", "pitch", "dorsi", "hip", "to_pct", "stride", "to_pitch")}
