@@ -50,6 +50,14 @@ synthesis:
     max_gap: 0.25              # m, a larger gap to the surface under the stance feet is not their floor (table, seat)
     upright_kappa: 0.3         # share of a walking body's root tilt taken out per tick (0: off); without it the
                                # forward lean grows to 30-50° in 12 s and RouteNet's routes shrink with it
+  foot_lock:                   # beyond the paper: a planted foot stays put, the leg re-posed by two-bone IK
+    enabled: true
+    height_margin: 0.015       # m, a ball (foot joint) within this of its standing height over the floor may lock
+    engage_step: 0.025         # m, ... when the networks' ball moved at most this since the last tick
+    release_distance: 0.12     # m, the networks' ball this far from the lock point lets it go
+    chase_step: 0.08           # m, the most a let-go ball moves per frame on its way back to the networks' ball
+    step_height: 0.05          # m, the most it is lifted on that way (stepped, not dragged)
+    max_below: 0.25            # m, a ball farther below the surface under it is not over its floor (a shelf top)
   graph:
     cell: 0.2                  # m, elevation-graph cell (= perception S / M, the paper's BEV bin)
     half_size: 12.0            # m, largest window half side around the body (clipped to the scan's extent)

@@ -7,7 +7,7 @@ import pytest
 from demos_ros.core.body.model import BodyModel
 from demos_ros.core.synthesis.body_joints import BodyJoints
 from demos_ros.core.synthesis.config import LoopConfig
-from demos_ros.core.synthesis.joint_speed import limit_joint_step
+from demos_ros.core.synthesis.joint_speed import limit_joint_step, limit_offset_step
 from nets_samples import tiny_networks
 from synthesis_scenes import furnished_cloud
 from test_synthesis_synthesiser import START, UNGROUNDED, _run
@@ -83,6 +83,24 @@ def test_the_synthesiser_keeps_every_joint_step_within_the_limit(bj):
     assert (free > limit).any() and not np.allclose(P_free, P_lim)                      # it had work to do
     ok = (limited <= limit + 1e-5) | (limited <= root_only + 1e-5) | (pelvis >= limit)   # or the root's own step
     assert ok.all(), (limited, root_only, pelvis)
+
+
+def test_a_root_offset_after_the_pose_limit_is_cut_to_the_limit():
+    rng = np.random.default_rng(3)
+    prev = rng.normal(size=(3, 55, 3))
+    joints = prev + rng.uniform(-0.01, 0.01, (3, 55, 3))
+    joints[0, 10] = prev[0, 10] + [0.17, 0.0, 0.0]                 # a foot 17 cm ahead, inside 0.18
+    joints[2, 10] = prev[2, 10] + [0.25, 0.0, 0.0]                 # already beyond the limit
+    off = np.array([[0.05, 0.0, 0.0], [0.02, 0.01, 0.0], [0.04, 0.0, 0.0]])
+    out = limit_offset_step(joints, prev, off, 0.18)
+    step = np.linalg.norm(joints + out[:, None] - prev, axis=-1).max(1)
+    assert step[0] == pytest.approx(0.18, abs=1e-9)                 # cut to the limit, same direction
+    np.testing.assert_allclose(np.cross(out[0], off[0]), 0.0, atol=1e-12)
+    np.testing.assert_array_equal(out[1], off[1])                  # small enough: as given
+    assert step[2] == pytest.approx(np.linalg.norm(joints[2] - prev[2], axis=-1).max(), abs=1e-9)  # no worse
+    back = -off[2]                                                  # an offset that shortens the step passes
+    np.testing.assert_allclose(limit_offset_step(joints[2:], prev[2:], back[None], 0.18)[0], back)
+    assert limit_offset_step(joints, prev, off, None) is off and limit_offset_step(joints, None, off, 0.18) is off
 
 
 def test_the_limit_is_validated():

@@ -10,12 +10,14 @@ import pytest
 
 from demos_ros.core.body.model import BodyModel
 from demos_ros.core.synthesis.config import SynthesisConfig
+from demos_ros.core.synthesis.foot_lock import FootLockConfig
 from demos_ros.core.synthesis.grounding import GroundingConfig
 from demos_ros.core.synthesis.synthesiser import GoalStatus, SynthesisError, Synthesiser
 from nets_samples import tiny_networks
 from synthesis_scenes import BOX, furnished_cloud
 
-UNGROUNDED = SynthesisConfig(grounding=GroundingConfig(enabled=False))   # the baselines as the paper has them
+UNGROUNDED = SynthesisConfig(grounding=GroundingConfig(enabled=False),   # the baselines as the paper has them
+                             foot_lock=FootLockConfig(enabled=False))
 START = (-1.5, 0.0, 0.0)          # x, y, yaw on the furnished floor, BOX ahead at x 0.4..1.0
 
 

@@ -21,6 +21,7 @@ from demos_ros.core.perception import PerceptionConfig
 from demos_ros.core.synthesis.blending import BlendConfig
 from demos_ros.core.synthesis.elevation_graph import ElevationGraphConfig
 from demos_ros.core.synthesis.goals import GoalConfig
+from demos_ros.core.synthesis.foot_lock import FootLockConfig
 from demos_ros.core.synthesis.grounding import GroundingConfig
 from demos_ros.core.synthesis.no_skating import NoSkatingConfig
 from demos_ros.core.synthesis.route_correction import RouteCorrectionConfig
@@ -91,13 +92,14 @@ class SynthesisConfig:
     route: RouteCorrectionConfig = field(default_factory=RouteCorrectionConfig)
     no_skating: NoSkatingConfig = field(default_factory=NoSkatingConfig)
     grounding: GroundingConfig = field(default_factory=GroundingConfig)
+    foot_lock: FootLockConfig = field(default_factory=FootLockConfig)
     graph: ElevationGraphConfig = field(default_factory=ElevationGraphConfig)
     goal: GoalConfig = field(default_factory=GoalConfig)
     perception: PerceptionConfig = field(default_factory=PerceptionConfig)
 
     @classmethod
     def from_config(cls, paths: Iterable[os.PathLike | str] | None = None, **overrides) -> "SynthesisConfig":
-        """Section ``synthesis`` (its keys: loop, blend, route, no_skating, grounding, graph, goal) and
+        """Section ``synthesis`` (its keys: loop, blend, route, no_skating, grounding, foot_lock, graph, goal) and
         section ``perception`` of the config files; an override of a part is merged into the file's
         (``loop={"on_goal": "next"}`` changes that key only)."""
         if "perception" in overrides:

@@ -36,7 +36,7 @@ import numpy as np
 
 from demos_ros.core.synthesis.body_joints import BodyJoints
 
-__all__ = ["limit_joint_step"]
+__all__ = ["limit_joint_step", "limit_offset_step"]
 
 
 def _largest_step(joints: np.ndarray, prev: np.ndarray) -> np.ndarray:
@@ -83,3 +83,28 @@ def limit_joint_step(bj: BodyJoints, prev_joints: Optional[np.ndarray], prev_pos
     pose[bad] = prev_pose[bad] + lo[:, None] * delta
     joints[bad], body_pose[bad] = best_j, best_bp
     return pose, joints, body_pose
+
+
+def limit_offset_step(joints: np.ndarray, prev_joints: Optional[np.ndarray], offset: np.ndarray,
+                      limit: Optional[float]) -> np.ndarray:
+    """(B, 3) ``offset`` scaled down per body so that moving ``joints (B, 55, 3)`` by it keeps
+    every joint within ``limit`` m of ``prev_joints``, or within the body's largest step before
+    the offset where that is already beyond the limit: a root offset after the pose limit
+    (no-skating, grounding) never makes the largest joint step exceed the limit, nor grow.
+
+    For one joint with step ``d`` and offset ``o``, ``|d + c o| <= L`` holds for ``c`` between
+    the roots of ``c^2 |o|^2 + 2 c d·o + |d|^2 - L^2``; the scale is the least upper root over
+    the joints, in [0, 1].  No limit or no previous frame: the offset as given.
+    """
+    if limit is None or prev_joints is None:
+        return offset
+    d = joints - prev_joints                                                    # (B, J, 3)
+    L = np.maximum(float(limit), np.linalg.norm(d, axis=-1).max(axis=1))        # (B,) never worse than now
+    oo = np.sum(offset * offset, axis=-1)                                       # (B,)
+    do = np.einsum("bjc,bc->bj", d, offset)                                     # (B, J)
+    dd = np.sum(d * d, axis=-1)                                                 # (B, J)
+    disc = np.maximum(do * do - oo[:, None] * (dd - L[:, None] ** 2), 0.0)      # >= 0: c = 0 is inside
+    upper = (-do + np.sqrt(disc)) / np.maximum(oo[:, None], 1e-18)              # (B, J) upper root
+    c = np.clip(upper.min(axis=1), 0.0, 1.0)
+    c = np.where(oo > 1e-18, c, 1.0)
+    return offset * c[:, None]

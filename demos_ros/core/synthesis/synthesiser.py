@@ -39,7 +39,12 @@ One tick T with ``method = "demos"``:
    the previous frame's (:func:`~demos_ros.core.synthesis.joint_speed.limit_joint_step`); then
    no-skating: the anchored part of the execution frame (state and phase) is moved
    κ = 0.6 of the way back to where it was in the previous execution frame; then, beyond the
-   paper, stance feet are grounded on the perceived floor (:mod:`.grounding`);
+   paper, stance feet are grounded on the perceived floor (:mod:`.grounding`); both root
+   offsets are scaled down where they would carry a joint past ``loop.max_joint_step``
+   (:func:`~demos_ros.core.synthesis.joint_speed.limit_offset_step`); then, beyond the paper
+   and on the output frame only, planted feet are locked where they were put down, the legs
+   re-posed by two-bone IK (:mod:`.foot_lock`; the latent buffer, and what no-skating holds
+   next tick, stay the networks');
 7. the execution frame S̈_T[0] is output; a body within ``loop.goal_tolerance`` of its goal
    (horizontal distance) reports ``goal reached`` once and then stops there (``on_goal:
    stop``: its goal stays, the networks keep it idle) or gets a new GoalNet goal (``next``).
@@ -82,7 +87,8 @@ from demos_ros.core.synthesis.elevation_graph import BUILD_STAGES, ElevationGrap
 from demos_ros.core.synthesis.goals import Goal, approach_goal, check_goal, sample_goal
 from demos_ros.core.synthesis.latent import LatentMotion
 from demos_ros.core.synthesis.grounding import anchor_on_floor, floor_offset, upright_rotation
-from demos_ros.core.synthesis.joint_speed import limit_joint_step
+from demos_ros.core.synthesis.foot_lock import BALL, FootLock
+from demos_ros.core.synthesis.joint_speed import limit_joint_step, limit_offset_step
 from demos_ros.core.synthesis.no_skating import anchor_weights, apply_offset, no_skating_offset
 from demos_ros.core.synthesis.route_correction import correct_route
 from demos_ros.core.synthesis.route_length import route_length_limits
@@ -122,7 +128,7 @@ class SynthesisFrame:
     r6: np.ndarray                  # (B, 6) root orientation
     latent: np.ndarray              # (B, 32) θp
     hand: np.ndarray                # (B, 24) θh
-    body_pose: np.ndarray           # (B, 21, 3) axis-angle, decoded θp
+    body_pose: np.ndarray           # (B, 21, 3) axis-angle, decoded θp (legs re-posed by the foot lock)
     betas: np.ndarray               # (B, 10)
     joints: np.ndarray              # (B, 55, 3) SMPL-X joints, m
     state: np.ndarray               # (B,) AnchorState of the execution frame
@@ -278,6 +284,8 @@ class Synthesiser:
         j = self.joints_of.joints(bodies.t, bodies.r6, bodies.betas, np.concatenate([bodies.latent, bodies.hand], 1))
         feet = anchor_weights()[0]                                                    # (55,) both feet
         self._foot_height = j[:, :, 2] @ feet - floor_under(np.asarray(cloud, np.float32), bodies.t[:, :2])
+        self._ball_height = j[:, BALL, 2].mean(1) - floor_under(np.asarray(cloud, np.float32), bodies.t[:, :2])
+        self._foot_lock = FootLock(self.cfg.foot_lock, B)
         self._state0 = np.full(B, int(AnchorState.IDLE))
         self._goal_t = np.full((B, 3), np.nan)
         self._goal_r = np.tile(_yaw_r6(np.zeros(1))[0], (B, 1))
@@ -568,6 +576,7 @@ class Synthesiser:
             if ns.planted_margin is not None:
                 off = off * anchor_on_floor(joints, e.state, e.phase, self._graph, self._foot_height,
                                             ns.planted_margin)[:, None]
+            off = limit_offset_step(joints, self._joints_prev, off, lp.max_joint_step)
             latent = apply_offset(latent, off)
             joints = joints + off[:, None, :]
             e = latent.execution_frame()
@@ -575,6 +584,7 @@ class Synthesiser:
         if self.cfg.grounding.enabled:
             g = self.cfg.grounding
             off = floor_offset(joints, e.state, e.phase, self._graph, self._foot_height, g.kappa, g.max_gap)
+            off = limit_offset_step(joints, self._joints_prev, off, lp.max_joint_step)
             latent = apply_offset(latent, off)
             joints = joints + off[:, None, :]
             if g.upright_kappa > 0:
@@ -585,7 +595,12 @@ class Synthesiser:
                 joints = t0 + np.einsum("bij,bnj->bni", Q, joints - t0)                  # the same turn about it
             e = latent.execution_frame()
         self._latent = latent
-        self._joints_prev = joints
+        self._joints_prev = joints                       # the loop's own frame: what no-skating holds next tick
+        if self.cfg.foot_lock.enabled:
+            t = time.perf_counter()
+            joints, body_pose = self._foot_lock.apply(joints, body_pose, e.r6, e.state, self._graph.height_at,
+                                                      self._ball_height, lp.max_joint_step)
+            timings["blending"] += time.perf_counter() - t
         self._check_goals(e.t)
         events, self._events = self._events, []
         frame = SynthesisFrame(tick=self._tick, stamp=self._t0 + self._tick / lp.rate_hz,
