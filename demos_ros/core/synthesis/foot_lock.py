@@ -78,8 +78,20 @@ def _unit(v: np.ndarray) -> np.ndarray:
 
 
 def _rodrigues(axis: np.ndarray, angle: np.ndarray) -> np.ndarray:
-    """(..., 3, 3) rotations by ``angle (...)`` about unit ``axis (..., 3)``."""
-    return np.asarray(rotations.axis_angle_to_matrix(axis * angle[..., None]))
+    """(..., 3, 3) rotations by ``angle (...)`` about unit ``axis (..., 3)`` (Rodrigues' formula,
+    written out: the generic numpy/torch converter costs 3x more on these few legs)."""
+    c, s = np.cos(angle)[..., None, None], np.sin(angle)[..., None, None]
+    x, y, z = axis[..., 0], axis[..., 1], axis[..., 2]
+    zero = np.zeros_like(x)
+    K = np.stack([np.stack([zero, -z, y], -1), np.stack([z, zero, -x], -1), np.stack([-y, x, zero], -1)], -2)
+    return c * np.eye(3) + s * K + (1.0 - c) * axis[..., :, None] * axis[..., None, :]
+
+
+def _rot_x(angle: np.ndarray) -> np.ndarray:
+    """(..., 3, 3) rotations by ``angle (...)`` about x."""
+    c, s = np.cos(angle), np.sin(angle)
+    one, zero = np.ones_like(c), np.zeros_like(c)
+    return np.stack([np.stack([one, zero, zero], -1), np.stack([zero, c, -s], -1), np.stack([zero, s, c], -1)], -2)
 
 
 def leg_ik(hip: np.ndarray, knee: np.ndarray, ankle: np.ndarray, knee_axis: np.ndarray,
@@ -240,7 +252,7 @@ class _Legs:
         A, R_hip, R_knee = self.A[rows], self.R_hip[rows], self.R_knee[rows]
         phi, Rh, knee_n, ankle_n = leg_ik(self.hip[rows], self.knee[rows], self.ankle[rows],
                                           self.W_knee[rows][:, :, 0], self.ankle[rows] + d)
-        Rx = _rodrigues(np.broadcast_to([1.0, 0.0, 0.0], (len(phi), 3)), phi)
+        Rx = _rot_x(phi)
         R_hip_n = np.swapaxes(A, -1, -2) @ Rh @ A @ R_hip
         R_knee_n = R_knee @ Rx
         R_ank_n = np.swapaxes(A @ R_hip_n @ R_knee_n, -1, -2) @ self.W_ank[rows]   # the foot keeps its orientation
