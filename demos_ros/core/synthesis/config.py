@@ -20,8 +20,8 @@ from demos_ros.core.constants import FPS
 from demos_ros.core.perception import PerceptionConfig
 from demos_ros.core.synthesis.blending import BlendConfig
 from demos_ros.core.synthesis.elevation_graph import ElevationGraphConfig
-from demos_ros.core.synthesis.goals import GoalConfig
 from demos_ros.core.synthesis.foot_lock import FootLockConfig
+from demos_ros.core.synthesis.goals import GoalConfig
 from demos_ros.core.synthesis.grounding import GroundingConfig
 from demos_ros.core.synthesis.no_skating import NoSkatingConfig
 from demos_ros.core.synthesis.route_correction import RouteCorrectionConfig

@@ -283,8 +283,9 @@ class Synthesiser:
         B = len(bodies)
         j = self.joints_of.joints(bodies.t, bodies.r6, bodies.betas, np.concatenate([bodies.latent, bodies.hand], 1))
         feet = anchor_weights()[0]                                                    # (55,) both feet
-        self._foot_height = j[:, :, 2] @ feet - floor_under(np.asarray(cloud, np.float32), bodies.t[:, :2])
-        self._ball_height = j[:, BALL, 2].mean(1) - floor_under(np.asarray(cloud, np.float32), bodies.t[:, :2])
+        floor = floor_under(np.asarray(cloud, np.float32), bodies.t[:, :2])           # (B,)
+        self._foot_height = j[:, :, 2] @ feet - floor
+        self._ball_height = j[:, BALL, 2].mean(1) - floor
         self._foot_lock = FootLock(self.cfg.foot_lock, B)
         self._state0 = np.full(B, int(AnchorState.IDLE))
         self._goal_t = np.full((B, 3), np.nan)
