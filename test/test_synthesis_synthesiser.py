@@ -93,6 +93,22 @@ def test_without_a_goal_goalnet_samples_one_on_walkable_floor(parts):
     assert np.isfinite(g).all() and s.graph.class_at(g[None, :2])[0] in (1, 2, 3)   # FLOOR, SEAT or BED
 
 
+def test_a_body_no_goal_can_be_sampled_for_tries_again_every_replan_period_not_every_tick(parts):
+    nets, body, cloud = parts
+    cfg = dataclasses.replace(SynthesisConfig(), loop=dataclasses.replace(SynthesisConfig().loop, replan_every=5))
+    s = Synthesiser(nets, body, cfg)
+    s.reset(np.array([START, (9.0, 9.0, 0.0)]), cloud)          # body 1 far outside the scanned floor
+    s.set_goal([(2.0, -1.0), None])
+    tries = []
+    for k in range(16):
+        f = s.step()
+        tries += [k for e in f.events if e.startswith("body 1: no goal could be sampled")]
+        assert f.goal_status[1] == GoalStatus.NONE
+    assert tries == [0, 5, 10, 15]
+    s.set_goal([None], bodies=[1])                                # asked again: sampled at the next tick
+    assert any(e.startswith("body 1: no goal could be sampled") for e in s.step().events)
+
+
 def test_calls_out_of_order_and_bad_input_are_clear_errors(parts):
     nets, body, cloud = parts
     s = Synthesiser(nets, body, SynthesisConfig())

@@ -48,6 +48,9 @@ One tick T with ``method = "demos"``:
 7. the execution frame S̈_T[0] is output; a body within ``loop.goal_tolerance`` of its goal
    (horizontal distance) reports ``goal reached`` once and then stops there (``on_goal:
    stop``: its goal stays, the networks keep it idle) or gets a new GoalNet goal (``next``).
+   A body whose GoalNet sampling found no reachable goal (e.g. it stands outside the scanned
+   window) tries again ``loop.replan_every`` ticks later, not at every tick (GoalNet and the
+   perception of the whole batch run for each try).
    The check compares the output pelvis with the accepted goal (the user's point, or the
    walkable cell centre it was snapped to) in x, y of the world frame, every tick.
 
@@ -292,6 +295,7 @@ class Synthesiser:
         self._goal_r = np.tile(_yaw_r6(np.zeros(1))[0], (B, 1))
         self._goal_floor = np.zeros(B, bool)                              # goal state IDLE / LOCOMOTION
         self._goal_status = [GoalStatus.NONE] * B
+        self._sample_wait = np.zeros(B, np.int64)                        # ticks until a failed sampling is retried
         self._routes: list[Optional[np.ndarray]] = [None] * B
         self._pending: list[Optional[tuple]] = [None] * B                 # refused user goals, retried on re-plans
         self._events: list[str] = []
@@ -393,6 +397,7 @@ class Synthesiser:
             if g is None:
                 self._goal_t[b] = np.nan
                 self._goal_status[b] = GoalStatus.NONE
+                self._sample_wait[b] = 0
                 reasons.append("")
                 continue
             g = np.asarray(g, np.float64).ravel()
@@ -458,8 +463,10 @@ class Synthesiser:
             try:
                 goal = sample_goal(self._graph, cur.t[b], t_hat[b], hint, self._rng, self.cfg.goal)
             except (Unreachable, ValueError) as exc:
-                self._events.append(f"body {b}: no goal could be sampled: {exc}")
+                self._events.append(f"body {b}: no goal could be sampled: {exc}; trying again in "
+                                    f"{self.cfg.loop.replan_every} ticks")
                 self._goal_status[b] = GoalStatus.NONE
+                self._sample_wait[b] = self.cfg.loop.replan_every - 1
                 continue
             self._accept(b, goal, goal.yaw)
             self._events.append(f"body {b}: sampled goal ({goal.t[0]:.2f}, {goal.t[1]:.2f}) {goal.state.name}")
@@ -520,7 +527,8 @@ class Synthesiser:
             t = time.perf_counter()
             self._retry_refused(cur)
             timings["astar"] += time.perf_counter() - t
-        need = np.array([s == GoalStatus.NONE for s in self._goal_status])
+        need = np.array([s == GoalStatus.NONE for s in self._goal_status]) & (self._sample_wait <= 0)
+        self._sample_wait = np.maximum(self._sample_wait - 1, 0)
         if need.any() and lp.sample_goals:
             t = time.perf_counter()
             self._sample_goals(cur, need)
