@@ -13,6 +13,8 @@ import numpy as np
 import pytest
 import yaml
 from builtin_interfaces.msg import Time
+from nav_msgs.msg import Path as PathMsg
+from rclpy.serialization import deserialize_message
 from std_msgs.msg import Header
 
 from demos_ros.core.body.model import BodyModel
@@ -20,6 +22,7 @@ from demos_ros.core.body.skinning import farthest_point_subset
 from demos_ros.core.constants import AnchorState
 from demos_ros.core.synthesis.config import SynthesisConfig
 from demos_ros.core.synthesis.synthesiser import GoalStatus, SynthesisError, SynthesisFrame, prepare_scene
+from demos_ros.msg import BodyFrame
 from demos_ros.ros.body_markers import BONES, decimate_by_clustering
 from demos_ros.ros.body_msgs import msgs_to_frames
 from demos_ros.ros.cloud_ingest import CloudIngest
@@ -151,7 +154,8 @@ def test_body_frames_carry_each_body_and_read_back():
     bm = BodyModel.from_config()
     omega = phase_step(f.phase, np.array([0.95, 0.3]), f.state)
     np.testing.assert_allclose(omega, [0.15, 0.0], atol=1e-6)                 # wraps round; 0 outside walking
-    msgs = body_frame_msgs(f, bm, omega, Time(sec=3), "map", ["a", "b"])
+    msgs = [deserialize_message(raw, BodyFrame) for raw in body_frame_msgs(f, bm, omega, Time(sec=3), "map",
+                                                                          ["a", "b"])]
     assert [m.body_id for m in msgs] == ["a", "b"] and all(m.frame_index == 7 for m in msgs)
     rec = msgs_to_frames(msgs[:1])
     np.testing.assert_allclose(rec.t[0], f.t[0], atol=1e-6)
@@ -161,7 +165,7 @@ def test_body_frames_carry_each_body_and_read_back():
 
 def test_a_path_faces_along_the_route_and_is_stamped_per_frame():
     route = np.stack([np.zeros(5), np.arange(5.0), np.full(5, 0.9)], 1)       # along +y
-    p = path_msg(Header(frame_id="map", stamp=Time(sec=1)), route)
+    p = deserialize_message(path_msg(Header(frame_id="map", stamp=Time(sec=1)), route), PathMsg)
     assert len(p.poses) == 5 and p.poses[0].header.frame_id == "map"
     yaw = 2 * math.atan2(p.poses[2].pose.orientation.z, p.poses[2].pose.orientation.w)
     assert yaw == pytest.approx(math.pi / 2)

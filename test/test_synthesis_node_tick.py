@@ -6,8 +6,10 @@ import time
 
 import numpy as np
 import pytest
+from rclpy.serialization import deserialize_message
 from std_msgs.msg import Header
 
+from demos_ros.msg import BodyFrame
 from demos_ros.ros.pointcloud2 import create_cloud
 from demos_ros.ros.synthesis_settings import SynthesisSettings
 from synthesis_node_driver import in_process_node, pose
@@ -19,7 +21,7 @@ def node():
     with in_process_node(SynthesisSettings(start=(-1.5, 0.0, 0.0), diagnostics_rate_hz=10.0,
                                            ingest_process=False)) as n:
         n.sent = []
-        n._body_pub.publish = n.sent.append                        # what the tick publishes, in order
+        n._body_pub.publish = lambda raw: n.sent.append(deserialize_message(raw, BodyFrame))   # in order
         yield n
 
 
@@ -65,9 +67,10 @@ def test_a_frame_goes_out_at_the_start_of_the_next_tick_stamped_with_it(node, mo
     events = []
     real_publish, real_step = node._body_pub.publish, node._synth.step
 
-    def publish(msg):
+    def publish(raw):
+        msg = deserialize_message(raw, BodyFrame)
         events.append(("publish", msg.header.stamp.sec + msg.header.stamp.nanosec * 1e-9, msg.frame_index))
-        real_publish(msg)
+        real_publish(raw)
 
     def step():
         events.append(("step", node.get_clock().now().nanoseconds * 1e-9, None))

@@ -6,7 +6,9 @@ import time
 
 import numpy as np
 import pytest
+from rclpy.serialization import deserialize_message
 from std_msgs.msg import Header
+from visualization_msgs.msg import MarkerArray
 
 from demos_ros.ros.body_markers import body_markers
 from demos_ros.ros.pointcloud2 import create_cloud
@@ -23,11 +25,15 @@ def node():
                                            mesh_rate_hz=30.0, motion_rate_hz=0.0, path_rate_hz=0.0,
                                            body_points_rate_hz=0.0, ingest_process=False)) as n:
         n.markers = []
-        n._marker_pub.publish = n.markers.append                   # what each tick publishes on 'markers'
+        n._marker_pub.publish = lambda raw: n.markers.append(deserialize_message(raw, MarkerArray))  # each tick's
         yield n
 
 
-def _meshes(arr) -> list[int]:
+def _markers(raw: bytes) -> MarkerArray:
+    return deserialize_message(raw, MarkerArray)
+
+
+def _meshes(arr: MarkerArray) -> list[int]:
     return sorted(m.id for m in arr.markers if m.ns == "mesh")
 
 
@@ -53,8 +59,8 @@ def test_mesh_markers_only_for_the_bodies_asked_for(node):
     frame = node._frame
     mesh = node._surface.mesh(frame)                                # (3, C, 3)
     header = Header(frame_id="map")
-    assert _meshes(body_markers(header, frame, IDS, mesh, node._surface.mesh_faces)) == [0, 1, 2]
-    one = body_markers(header, frame, IDS, mesh, node._surface.mesh_faces, mesh_bodies=(1,))
+    assert _meshes(_markers(body_markers(header, frame, IDS, mesh, node._surface.mesh_faces))) == [0, 1, 2]
+    one = _markers(body_markers(header, frame, IDS, mesh, node._surface.mesh_faces, mesh_bodies=(1,)))
     assert _meshes(one) == [1]
     tri = next(m for m in one.markers if m.ns == "mesh")
     assert len(tri.points) == 3 * len(node._surface.mesh_faces)

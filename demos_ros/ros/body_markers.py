@@ -12,8 +12,10 @@
   green active, blue reached, red refused; deleted while there is none), the
   state text (``state``, TEXT_VIEW_FACING 0.35 m above the head) and, on the
   ticks that carry it, the mesh (``mesh``, TRIANGLE_LIST) of the bodies named
-  in ``mesh_bodies`` (a mesh is ~3.7 k Point messages per body, ~10 ms each
-  to build and as much to serialise: a node sends one body's per tick).
+  in ``mesh_bodies`` (a mesh is ~3.7 k points per body: a node sends one
+  body's per tick).  The MarkerArray comes serialised, written from the numpy
+  arrays (:mod:`demos_ros.ros.cdr`): as Point objects a mesh took ~10 ms to
+  build and as much for rclpy to convert.
 """
 from __future__ import annotations
 
@@ -22,9 +24,8 @@ from typing import Optional, Sequence
 
 import numpy as np
 import torch
-from geometry_msgs.msg import Point
-from std_msgs.msg import ColorRGBA, Header
-from visualization_msgs.msg import Marker, MarkerArray
+from std_msgs.msg import Header
+from visualization_msgs.msg import Marker
 
 from demos_ros.core import rotations
 from demos_ros.core.body.joints import PARENTS
@@ -33,6 +34,7 @@ from demos_ros.core.body.skinning import SkinningTables, farthest_point_subset, 
 from demos_ros.core.constants import AnchorState
 from demos_ros.core.synthesis.body_joints import BodyJoints
 from demos_ros.core.synthesis.synthesiser import GoalStatus, SynthesisFrame
+from demos_ros.ros.cdr import marker_array, write_marker
 
 __all__ = ["BodySurface", "decimate_by_clustering", "body_markers", "BONES"]
 
@@ -94,47 +96,33 @@ class BodySurface:
         return self._world(self.mesh_tables, frame)
 
 
-def _points(xyz: np.ndarray) -> list[Point]:
-    return [Point(x=x, y=y, z=z) for x, y, z in np.asarray(xyz, np.float64).tolist()]
-
-
-def _marker(header: Header, ns: str, i: int, kind: int, rgb: Sequence[float], alpha: float = 1.0) -> Marker:
-    m = Marker(header=header, ns=ns, id=i, type=kind, action=Marker.ADD)
-    m.pose.orientation.w = 1.0
-    m.color = ColorRGBA(r=float(rgb[0]), g=float(rgb[1]), b=float(rgb[2]), a=alpha)
-    return m
-
-
 def body_markers(header: Header, frame: SynthesisFrame, body_ids: Sequence[str],
                  mesh: Optional[np.ndarray] = None, mesh_faces: Optional[np.ndarray] = None,
-                 mesh_bodies: Optional[Sequence[int]] = None) -> MarkerArray:
-    """The MarkerArray of one tick (see the module docstring); ``mesh`` (B, C, 3) with its faces, or None;
-    the mesh markers of ``mesh_bodies`` only (default: every body)."""
-    out = MarkerArray()
-    meshed = set(range(len(body_ids)) if mesh_bodies is None else mesh_bodies)
+                 mesh_bodies: Optional[Sequence[int]] = None) -> bytes:
+    """The MarkerArray of one tick (see the module docstring), serialised (:mod:`demos_ros.ros.cdr`:
+    ``Publisher.publish`` takes it as it is, ``rclpy.serialization.deserialize_message`` reads it back);
+    ``mesh`` (B, C, 3) with its faces, or None; the mesh markers of ``mesh_bodies`` only (default: every body)."""
+    B = len(body_ids)
+    meshed = set(range(B) if mesh_bodies is None else mesh_bodies) if mesh is not None and mesh_faces is not None \
+        else set()
+    stamp, frame_id = header.stamp, header.frame_id
+    w = marker_array(3 * B + len(meshed & set(range(B))))
+    joints = np.asarray(frame.joints, np.float64)                               # (B, J, 3)
     for b, body_id in enumerate(body_ids):
-        skel = _marker(header, "skeleton", b, Marker.LINE_LIST, (1.0, 0.6, 0.1))
-        skel.scale.x = 0.02                                                    # line width, m
-        skel.points = _points(frame.joints[b][BONES.reshape(-1)])              # (2 * 54, 3)
-        out.markers.append(skel)
+        write_marker(w, stamp, frame_id, "skeleton", b, Marker.LINE_LIST, Marker.ADD, scale=(0.02, 0.0, 0.0),
+                     color=(1.0, 0.6, 0.1, 1.0), points=joints[b][BONES.reshape(-1)])   # (2 * 54, 3); x: line width
         status = frame.goal_status[b]
         if np.isfinite(frame.goal_t[b]).all():
-            goal = _marker(header, "goal", b, Marker.SPHERE, _GOAL_COLOURS[status], 0.8)
-            goal.pose.position.x, goal.pose.position.y, goal.pose.position.z = (float(v) for v in frame.goal_t[b])
-            goal.scale.x = goal.scale.y = goal.scale.z = 0.25
+            write_marker(w, stamp, frame_id, "goal", b, Marker.SPHERE, Marker.ADD, position=frame.goal_t[b],
+                         scale=(0.25, 0.25, 0.25), color=(*_GOAL_COLOURS[status], 0.8))
         else:
-            goal = Marker(header=header, ns="goal", id=b, action=Marker.DELETE)
-        out.markers.append(goal)
-        text = _marker(header, "state", b, Marker.TEXT_VIEW_FACING, (1.0, 1.0, 1.0))
-        head = frame.joints[b, :, 2].max()
-        text.pose.position.x, text.pose.position.y = float(frame.t[b, 0]), float(frame.t[b, 1])
-        text.pose.position.z = float(head) + 0.35
-        text.scale.z = 0.15                                                    # text height, m
-        text.text = f"{body_id}: {AnchorState(int(frame.state[b])).name.lower()}, goal {status.name.lower()}"
-        out.markers.append(text)
-        if mesh is not None and mesh_faces is not None and b in meshed:
-            tri = _marker(header, "mesh", b, Marker.TRIANGLE_LIST, (0.75, 0.7, 0.65))
-            tri.scale.x = tri.scale.y = tri.scale.z = 1.0
-            tri.points = _points(mesh[b][mesh_faces.reshape(-1)])              # (3 F', 3)
-            out.markers.append(tri)
-    return out
+            write_marker(w, stamp, frame_id, "goal", b, 0, Marker.DELETE)
+        text = f"{body_id}: {AnchorState(int(frame.state[b])).name.lower()}, goal {status.name.lower()}"
+        head = float(joints[b, :, 2].max())
+        write_marker(w, stamp, frame_id, "state", b, Marker.TEXT_VIEW_FACING, Marker.ADD,
+                     position=(frame.t[b, 0], frame.t[b, 1], head + 0.35), scale=(0.0, 0.0, 0.15),  # z: text height
+                     color=(1.0, 1.0, 1.0, 1.0), text=text)
+        if b in meshed:
+            write_marker(w, stamp, frame_id, "mesh", b, Marker.TRIANGLE_LIST, Marker.ADD, scale=(1.0, 1.0, 1.0),
+                         color=(0.75, 0.7, 0.65, 1.0), points=mesh[b][mesh_faces.reshape(-1)])   # (3 F', 3)
+    return w.bytes()

@@ -6,8 +6,10 @@ Read/write pairs around the two message types: ``frames_to_msgs`` /
 hand pose (``record.hand_pose``; :func:`demos_ros.core.body.sequence.with_decoded`
 adds it) and no invalid frame (``BodyFrame`` has no invalid state); ``joints``
 are sent when the record has them.  Rotations are converted once per call for
-all frames (batched); only the per-message field assignment loops over
-frames, which the message API requires.
+all frames (batched, :func:`record_fields`); only the per-message field
+assignment loops over frames, which the message API requires.
+:func:`motion_to_bytes` writes the same Motion serialised, without message
+objects (:mod:`demos_ros.ros.cdr`), for publishers on a 30 Hz tick.
 
 ROS quaternions are ``(x, y, z, w)``; ``demos_ros.core.rotations`` uses
 ``(w, x, y, z)``: the reordering happens here and nowhere else.
@@ -26,6 +28,7 @@ from demos_ros.core.constants import BODY_POSE_DIM, FPS, NUM_BODY_JOINTS, NUM_HA
 from demos_ros.core.record import Motion, MotionRecord, RecordError
 from demos_ros.msg import BodyFrame as BodyFrameMsg
 from demos_ros.msg import Motion as MotionMsg
+from demos_ros.ros.cdr import BodyFrameFields, motion_bytes
 
 _NSEC = 1_000_000_000
 
@@ -74,13 +77,8 @@ def add_time(stamp: Time, seconds: float) -> Time:
     return Time(sec=ns // _NSEC, nanosec=ns % _NSEC)
 
 
-def frames_to_msgs(
-    frames: MotionRecord,
-    stamp: Time,
-    frame_id: str,
-    body_id: str,
-) -> list[BodyFrameMsg]:
-    """One ``BodyFrame`` message per frame; frame i is stamped ``stamp + i / frames.fps``.
+def record_fields(frames: MotionRecord, stamp: Time) -> BodyFrameFields:
+    """The BodyFrame fields of every frame of ``frames``; frame i stamped ``stamp + i / frames.fps``.
 
     Raises :class:`~demos_ros.core.record.RecordError` (a ``ValueError``) when
     the record has no pose latent, no decoded hand pose or an invalid frame.
@@ -97,37 +95,56 @@ def frames_to_msgs(
                           "STATE_IDLE..STATE_LYING only")
     T = len(frames)
     R = frames.root_matrix()                                           # (T, 3, 3)
-    aa = rotations.matrix_to_axis_angle(R).astype(np.float32)         # (T, 3)
     q = rotations.matrix_to_quaternion(R)                              # (T, 4) wxyz
-    r6 = rotations.matrix_to_rot6d(R).astype(np.float32)              # (T, 6) orthonormalised
-    body_pose = frames.body_pose.reshape(T, BODY_POSE_DIM)             # (T, 21*3)
-    hand_pose = frames.hand_pose.reshape(T, 2, NUM_HAND_JOINTS * 3)    # (T, 2, 15*3)
-    joints = None if frames.joints is None else frames.joints.reshape(T, -1)  # (T, 55*3)
-    index = frames.frame_indices()                                     # (T,)
+    t0 = stamp.sec * _NSEC + stamp.nanosec
+    return BodyFrameFields(
+        stamp_ns=t0 + np.array([int(round(i / frames.fps * _NSEC)) for i in range(T)], np.int64),
+        frame_index=frames.frame_indices(), betas=frames.betas, t=frames.t, q_xyzw=q[:, [1, 2, 3, 0]],
+        r6=rotations.matrix_to_rot6d(R).astype(np.float32),           # (T, 6) orthonormalised
+        axis_angle=rotations.matrix_to_axis_angle(R).astype(np.float32),
+        latent=frames.body_latent, body_pose=frames.body_pose.reshape(T, BODY_POSE_DIM),
+        hand_pca=frames.hand_pca, hand_pose=frames.hand_pose.reshape(T, 2, NUM_HAND_JOINTS * 3),
+        joints=None if frames.joints is None else frames.joints.reshape(T, -1),
+        state=frames.state, phase=frames.phase, phase_step=frames.omega)
+
+
+def fields_to_msgs(f: BodyFrameFields, frame_id: str, body_id: str) -> list[BodyFrameMsg]:
+    """One ``BodyFrame`` message object per frame of ``f``."""
     msgs = []
-    for i in range(T):
+    for i in range(len(f.stamp_ns)):
         m = BodyFrameMsg()
-        m.header.stamp = add_time(stamp, i / frames.fps)
+        ns = int(f.stamp_ns[i])
+        m.header.stamp = Time(sec=ns // _NSEC, nanosec=ns % _NSEC)
         m.header.frame_id = frame_id
         m.body_id = body_id
-        m.frame_index = int(index[i])
-        m.betas = frames.betas
-        m.root_pose = _pose(frames.t[i], q[i])
-        m.root_orient_6d = r6[i]
-        m.root_orient_axis_angle = aa[i]
-        m.body_pose_latent = frames.body_latent[i]
-        m.body_pose = body_pose[i]
-        m.left_hand_pca = frames.hand_pca[i, 0]
-        m.right_hand_pca = frames.hand_pca[i, 1]
-        m.left_hand_pose = hand_pose[i, 0]
-        m.right_hand_pose = hand_pose[i, 1]
-        if joints is not None:
-            m.joints = joints[i].tolist()
-        m.state = int(frames.state[i])
-        m.phase = float(frames.phase[i])
-        m.phase_step = float(frames.omega[i])
+        m.frame_index = int(f.frame_index[i])
+        m.betas = np.asarray(f.betas, np.float32)
+        x, y, z, w = f.q_xyzw[i]
+        m.root_pose = _pose(f.t[i], (w, x, y, z))
+        m.root_orient_6d = f.r6[i]
+        m.root_orient_axis_angle = f.axis_angle[i]
+        m.body_pose_latent = np.asarray(f.latent[i], np.float32)
+        m.body_pose = np.asarray(f.body_pose[i], np.float32)
+        m.left_hand_pca, m.right_hand_pca = (np.asarray(a, np.float32) for a in f.hand_pca[i])
+        m.left_hand_pose, m.right_hand_pose = (np.asarray(a, np.float32) for a in f.hand_pose[i])
+        if f.joints is not None:
+            m.joints = np.asarray(f.joints[i], np.float32).tolist()
+        m.state = int(f.state[i])
+        m.phase = float(f.phase[i])
+        m.phase_step = float(f.phase_step[i])
         msgs.append(m)
     return msgs
+
+
+def frames_to_msgs(
+    frames: MotionRecord,
+    stamp: Time,
+    frame_id: str,
+    body_id: str,
+) -> list[BodyFrameMsg]:
+    """One ``BodyFrame`` message per frame; frame i is stamped ``stamp + i / frames.fps``
+    (:func:`record_fields`: the same checks and errors)."""
+    return fields_to_msgs(record_fields(frames, stamp), frame_id, body_id)
 
 
 def msgs_to_frames(msgs: Sequence[BodyFrameMsg], frame_rate: float = FPS) -> MotionRecord:
@@ -176,6 +193,15 @@ def motion_to_msg(motion: Motion, stamp: Time, frame_id: str, body_id: str) -> M
     msg.goal = _pose(motion.goal_t, rotations.matrix_to_quaternion(R_goal))
     msg.goal_state = int(motion.goal_state)
     return msg
+
+
+def motion_to_bytes(motion: Motion, stamp: Time, frame_id: str, body_id: str) -> bytes:
+    """:func:`motion_to_msg` serialised (:mod:`demos_ros.ros.cdr`: no message objects; ``Publisher.publish``
+    takes the bytes, ``rclpy.serialization.deserialize_message`` reads them back)."""
+    q = rotations.matrix_to_quaternion(rotations.rot6d_to_matrix(motion.goal_r6.astype(np.float64)))   # wxyz
+    return motion_bytes(stamp, frame_id, body_id, int(motion.kind), float(motion.frame_rate),
+                        record_fields(motion.frames, stamp), np.asarray(motion.goal_t, np.float64),
+                        q[[1, 2, 3, 0]], int(motion.goal_state))
 
 
 def msg_to_motion(msg: MotionMsg) -> Motion:

@@ -1,12 +1,17 @@
-"""One synthesiser tick -> ``BodyFrame``, ``Motion`` and ``nav_msgs/Path`` messages.
+"""One synthesiser tick -> ``BodyFrame``, ``Motion`` and ``nav_msgs/Path`` messages, serialised.
+
+The node publishes these every tick or at a few Hz per body; as message objects they cost
+milliseconds in Python (a Motion's 60 BodyFrames ~6 ms, a Path's 60 PoseStamped ~0.7 ms), so
+they are written straight to CDR bytes (:mod:`demos_ros.ros.cdr`), which ``Publisher.publish``
+sends as they are and ``rclpy.serialization.deserialize_message`` reads back.
 
 * :func:`body_frame_msgs`: the execution frame of B bodies (a
   :class:`~demos_ros.core.synthesis.synthesiser.SynthesisFrame`), one
   ``BodyFrame`` per body, with joints; the rotations are converted once for
-  all bodies.
+  all bodies (:func:`body_frame_fields`).
 * :func:`motion_msg`: the latent buffer S̈_T of one body as a ``Motion`` of
   kind LATENT (frame 0 is the execution frame), its θp decoded by the pose
-  prior, through :func:`demos_ros.ros.body_msgs.motion_to_msg`.
+  prior, through :func:`demos_ros.ros.body_msgs.motion_to_bytes`.
 * :func:`path_msg`: the planned route of one body (the pelvis positions of its
   latent buffer, heading along the route) as a ``nav_msgs/Path``.
 
@@ -19,8 +24,6 @@ from typing import Sequence
 import numpy as np
 import torch
 from builtin_interfaces.msg import Time
-from geometry_msgs.msg import PoseStamped
-from nav_msgs.msg import Path
 from std_msgs.msg import Header
 
 from demos_ros.core import rotations
@@ -30,11 +33,10 @@ from demos_ros.core.record import Motion, MotionKind, MotionRecord, phase_steps
 from demos_ros.core.synthesis.body_joints import BodyJoints
 from demos_ros.core.synthesis.latent import LatentMotion
 from demos_ros.core.synthesis.synthesiser import SynthesisFrame
-from demos_ros.msg import BodyFrame as BodyFrameMsg
-from demos_ros.msg import Motion as MotionMsg
-from demos_ros.ros.body_msgs import add_time, motion_to_msg
+from demos_ros.ros.body_msgs import motion_to_bytes
+from demos_ros.ros.cdr import BodyFrameFields, body_frame_bytes, path_bytes
 
-__all__ = ["phase_step", "body_frame_msgs", "motion_msg", "path_msg"]
+__all__ = ["phase_step", "body_frame_fields", "body_frame_msgs", "motion_msg", "path_msg"]
 
 
 def phase_step(phase: np.ndarray, prev_phase: np.ndarray, state: np.ndarray) -> np.ndarray:
@@ -49,12 +51,13 @@ def _set_pose(pose, t: np.ndarray, q_wxyz: np.ndarray) -> None:
     pose.orientation.x, pose.orientation.y, pose.orientation.z, pose.orientation.w = x, y, z, w
 
 
-def body_frame_msgs(frame: SynthesisFrame, body_model: BodyModel, omega: np.ndarray, stamp: Time,
-                    frame_id: str, body_ids: Sequence[str]) -> list[BodyFrameMsg]:
-    """One ``BodyFrame`` per body of ``frame``, stamped ``stamp``; ``omega`` (B,) its phase steps."""
-    B = len(body_ids)
+def body_frame_fields(frame: SynthesisFrame, body_model: BodyModel, omega: np.ndarray,
+                      stamp: Time) -> list[BodyFrameFields]:
+    """The BodyFrame fields of each body of ``frame`` (one frame each), stamped ``stamp``; ``omega`` (B,) its
+    phase steps.  The rotations are converted once for all bodies."""
+    B = len(frame.t)
     R = rotations.rot6d_to_matrix(np.asarray(frame.r6, np.float64))                 # (B, 3, 3)
-    q = rotations.matrix_to_quaternion(R)                                           # (B, 4) wxyz
+    q = rotations.matrix_to_quaternion(R)[:, [1, 2, 3, 0]]                          # (B, 4) xyzw
     aa = rotations.matrix_to_axis_angle(R).astype(np.float32)                       # (B, 3)
     r6 = rotations.matrix_to_rot6d(R).astype(np.float32)                            # (B, 6) orthonormal
     with torch.no_grad():
@@ -63,33 +66,29 @@ def body_frame_msgs(frame: SynthesisFrame, body_model: BodyModel, omega: np.ndar
     pca = pca.numpy()
     body_pose = np.asarray(frame.body_pose, np.float32).reshape(B, BODY_POSE_DIM)    # (B, 63)
     joints = np.asarray(frame.joints, np.float32).reshape(B, -1)                    # (B, 165)
-    betas = np.asarray(frame.betas, np.float32)
-    latent = np.asarray(frame.latent, np.float32)
-    msgs = []
-    for b, body_id in enumerate(body_ids):
-        m = BodyFrameMsg()
-        m.header.stamp, m.header.frame_id = stamp, frame_id
-        m.body_id = body_id
-        m.frame_index = int(frame.tick)
-        m.betas = betas[b]
-        _set_pose(m.root_pose, frame.t[b], q[b])
-        m.root_orient_6d = r6[b]
-        m.root_orient_axis_angle = aa[b]
-        m.body_pose_latent = latent[b, :BODY_LATENT_DIM]
-        m.body_pose = body_pose[b]
-        m.left_hand_pca, m.right_hand_pca = pca[b, 0], pca[b, 1]
-        m.left_hand_pose, m.right_hand_pose = hand[b, 0], hand[b, 1]
-        m.joints = joints[b].tolist()
-        m.state = int(frame.state[b])
-        m.phase = float(frame.phase[b])
-        m.phase_step = float(omega[b])
-        msgs.append(m)
-    return msgs
+    latent = np.asarray(frame.latent, np.float32)[:, :BODY_LATENT_DIM]
+    ns = np.array([stamp.sec * 10**9 + stamp.nanosec], np.int64)
+    one = lambda a, b: a[b:b + 1]                                                    # noqa: E731  (1, ...)
+    return [BodyFrameFields(stamp_ns=ns, frame_index=np.array([int(frame.tick)]), betas=frame.betas[b],
+                            t=one(np.asarray(frame.t, np.float64), b), q_xyzw=one(q, b), r6=one(r6, b),
+                            axis_angle=one(aa, b), latent=one(latent, b), body_pose=one(body_pose, b),
+                            hand_pca=one(pca, b), hand_pose=one(hand, b), joints=one(joints, b),
+                            state=np.array([int(frame.state[b])]), phase=np.array([float(frame.phase[b])]),
+                            phase_step=np.array([float(omega[b])])) for b in range(B)]
+
+
+def body_frame_msgs(frame: SynthesisFrame, body_model: BodyModel, omega: np.ndarray, stamp: Time,
+                    frame_id: str, body_ids: Sequence[str]) -> list[bytes]:
+    """One serialised ``BodyFrame`` per body of ``frame`` (:mod:`demos_ros.ros.cdr`), stamped ``stamp``;
+    ``omega`` (B,) its phase steps."""
+    return [body_frame_bytes(f, frame_id, body_id)
+            for f, body_id in zip(body_frame_fields(frame, body_model, omega, stamp), body_ids)]
 
 
 def motion_msg(latent: LatentMotion, b: int, betas: np.ndarray, goal_t: np.ndarray, joints_of: BodyJoints,
-               body_model: BodyModel, stamp: Time, frame_id: str, body_id: str, tick: int) -> MotionMsg:
-    """Body ``b``'s latent buffer S̈_T (K frames, frame 0 = the execution frame at ``stamp``)."""
+               body_model: BodyModel, stamp: Time, frame_id: str, body_id: str, tick: int) -> bytes:
+    """Body ``b``'s latent buffer S̈_T (K frames, frame 0 = the execution frame at ``stamp``), a serialised
+    ``Motion`` (:func:`~demos_ros.ros.body_msgs.motion_to_bytes`)."""
     K = latent.horizon
     pose = np.asarray(latent.pose[b], np.float32)                                   # (K, 56)
     rot = joints_of.rotations(pose)                                                 # (K, 55, 3, 3)
@@ -107,23 +106,19 @@ def motion_msg(latent: LatentMotion, b: int, betas: np.ndarray, goal_t: np.ndarr
     g = goal_t if np.isfinite(goal_t).all() else latent.t[b, -1]
     motion = Motion(frames=rec, goal_t=np.asarray(g), goal_r6=latent.r6[b, -1], goal_state=int(state[-1]),
                     kind=MotionKind.LATENT)
-    return motion_to_msg(motion, stamp, frame_id, body_id)
+    return motion_to_bytes(motion, stamp, frame_id, body_id)
 
 
-def path_msg(header: Header, route_t: np.ndarray, rate_hz: float = FPS) -> Path:
-    """``route_t`` (K, 3) pelvis positions as a Path; pose k stamped k / rate_hz after the header, facing along the route."""
-    K = len(route_t)
-    d = np.diff(route_t[:, :2], axis=0)                                             # (K-1, 2)
+def path_msg(header: Header, route_t: np.ndarray, rate_hz: float = FPS) -> bytes:
+    """``route_t`` (K, 3) pelvis positions as a serialised Path (:mod:`demos_ros.ros.cdr`); pose k stamped
+    k / rate_hz after the header, facing along the route."""
+    route = np.asarray(route_t, np.float64).reshape(-1, 3)
+    K = len(route)
+    d = np.diff(route[:, :2], axis=0)                                               # (K-1, 2)
     yaw = np.arctan2(d[:, 1], d[:, 0]) if K > 1 else np.zeros(0)
     yaw = np.concatenate([yaw, yaw[-1:] if K > 1 else [0.0]])                       # (K,)
-    path = Path(header=header)
-    poses = []
-    for k, (p, psi) in enumerate(zip(np.asarray(route_t, np.float64).tolist(), yaw.tolist())):
-        ps = PoseStamped()
-        ps.header.frame_id = header.frame_id
-        ps.header.stamp = add_time(header.stamp, k / rate_hz)
-        ps.pose.position.x, ps.pose.position.y, ps.pose.position.z = p
-        ps.pose.orientation.z, ps.pose.orientation.w = float(np.sin(psi / 2)), float(np.cos(psi / 2))
-        poses.append(ps)
-    path.poses = poses
-    return path
+    q = np.zeros((K, 4))
+    q[:, 2], q[:, 3] = np.sin(yaw / 2), np.cos(yaw / 2)                             # xyzw about z
+    t0 = header.stamp.sec * 10**9 + header.stamp.nanosec                            # ns
+    stamps = t0 + np.round(np.arange(K) / rate_hz * 1e9).astype(np.int64)           # (K,) pose k: k / rate_hz later
+    return path_bytes(header.stamp, header.frame_id, route, q, stamps)

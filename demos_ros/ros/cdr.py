@@ -1,0 +1,261 @@
+"""The node's large messages encoded straight to CDR bytes, so a tick builds no Point objects.
+
+Building a ``visualization_msgs/Marker`` with 3.7 k ``geometry_msgs/Point`` objects, or a
+``nav_msgs/Path`` of 60 ``PoseStamped``, costs milliseconds in Python, and as much again when
+rclpy converts them for the middleware.  ``Publisher.publish`` also takes the serialised
+message (``bytes``): this module writes those bytes from numpy arrays in one pass.
+
+The encoding is the one ``rclpy.serialization.serialize_message`` produces with rmw_fastrtps
+(plain CDR, little endian: the 4-byte encapsulation header ``00 01 00 00``, then every
+primitive aligned to its size, at most 8, counted from the end of that header; a string is its
+byte length + 1 as uint32, its UTF-8 bytes and a NUL; a sequence its length as uint32, then
+its elements).  The tests decode every message written here with
+``rclpy.serialization.deserialize_message`` and compare it with the same message built from
+Python objects.
+
+* :class:`CdrWriter`: the primitives, strings, numpy arrays and sequences;
+* :func:`write_header`, :func:`write_marker`: ``std_msgs/Header`` and ``visualization_msgs/Marker``
+  (a MarkerArray is a uint32 count and its markers: :func:`marker_array`);
+* :func:`path_bytes`: a ``nav_msgs/Path`` from (K, 3) positions and (K, 4) xyzw quaternions.
+"""
+from __future__ import annotations
+
+import struct
+from dataclasses import dataclass
+from typing import Callable, Optional, Sequence
+
+import numpy as np
+from builtin_interfaces.msg import Time
+
+__all__ = ["CdrWriter", "write_header", "write_marker", "marker_array", "path_bytes", "BodyFrameFields",
+           "write_body_frames", "body_frame_bytes", "motion_bytes", "ENCAPSULATION"]
+
+#: CDR, little endian (what rmw_fastrtps writes ahead of every message)
+ENCAPSULATION = b"\x00\x01\x00\x00"
+
+_PAD = b"\x00" * 8
+
+
+class CdrWriter:
+    """Appends little-endian CDR; :meth:`bytes` is the message with its encapsulation header."""
+
+    def __init__(self) -> None:
+        self._parts: list[bytes] = [ENCAPSULATION]
+        self._n = 0                                    # bytes written after the encapsulation header
+
+    def _align(self, size: int) -> None:
+        pad = -self._n % size
+        if pad:
+            self._parts.append(_PAD[:pad])
+            self._n += pad
+
+    def _raw(self, b: bytes) -> None:
+        self._parts.append(b)
+        self._n += len(b)
+
+    @property
+    def offset(self) -> int:
+        """Bytes written so far after the encapsulation header (what alignment counts from)."""
+        return self._n
+
+    def raw(self, b: bytes, align: int = 1) -> None:
+        """Bytes already in CDR (e.g. a structured numpy array's), after aligning to ``align``."""
+        self._align(align)
+        self._raw(b)
+
+    def pack(self, fmt: str, *values, align: int) -> None:
+        """``struct`` format ``fmt`` (little endian, no padding of its own) aligned to ``align``."""
+        self._align(align)
+        self._raw(struct.pack("<" + fmt, *values))
+
+    def uint32(self, v: int) -> None:
+        self.pack("I", v, align=4)
+
+    def string(self, s: str) -> None:
+        b = s.encode("utf-8")
+        self.uint32(len(b) + 1)
+        self._raw(b + b"\x00")
+
+    def array(self, a: np.ndarray, dtype: str) -> None:
+        """The elements of ``a`` as ``dtype`` (e.g. '<f8'), C order, aligned to its item size (nothing when empty)."""
+        a = np.ascontiguousarray(a, dtype=np.dtype(dtype))
+        if a.size:
+            self._align(min(a.itemsize, 8))
+            self._raw(a.tobytes())
+
+    def sequence(self, a: np.ndarray, dtype: str, per_element: int = 1) -> None:
+        """A sequence of len(a) // ``per_element`` elements of ``per_element`` ``dtype`` values each
+        (e.g. (N, 3) float64 as N geometry_msgs/Point: per_element 3)."""
+        a = np.asarray(a)
+        self.uint32(a.size // per_element)
+        self.array(a, dtype)
+
+    def bytes(self) -> bytes:
+        return b"".join(self._parts)
+
+
+def write_header(w: CdrWriter, stamp: Time, frame_id: str) -> None:
+    """std_msgs/Header: stamp (int32 sec, uint32 nanosec), frame_id."""
+    w.pack("iI", int(stamp.sec), int(stamp.nanosec), align=4)
+    w.string(frame_id)
+
+
+def write_marker(w: CdrWriter, stamp: Time, frame_id: str, ns: str, marker_id: int, kind: int, action: int,
+                 position: Sequence[float] = (0.0, 0.0, 0.0), orientation: Sequence[float] = (0.0, 0.0, 0.0, 1.0),
+                 scale: Sequence[float] = (0.0, 0.0, 0.0), color: Sequence[float] = (0.0, 0.0, 0.0, 0.0),
+                 points: Optional[np.ndarray] = None, text: str = "") -> None:
+    """visualization_msgs/Marker; ``orientation`` xyzw, ``color`` rgba, ``points`` (N, 3) or None;
+    lifetime 0 (forever), no per-point colours, texture, UVs or mesh file."""
+    write_header(w, stamp, frame_id)
+    w.string(ns)
+    w.pack("iii", int(marker_id), int(kind), int(action), align=4)
+    w.pack("10d", *(float(v) for v in (*position, *orientation, *scale)), align=8)   # pose, scale
+    w.pack("4f", *(float(v) for v in color), align=4)
+    w.pack("iI?", 0, 0, False, align=4)                                          # lifetime, frame_locked
+    w.sequence(np.zeros((0, 3)) if points is None else points, "<f8", per_element=3)
+    w.raw(_MARKER_MIDDLE, align=4)                                               # colors .. uv_coordinates
+    w.string(text)
+    w.raw(_MARKER_END, align=4)                                                  # mesh_resource .. the end
+
+
+def _constant(write: Callable[[CdrWriter], None]) -> bytes:
+    """The CDR that ``write`` appends from a 4-aligned offset: the same bytes wherever it starts
+    4-aligned, as long as it writes nothing 8-aligned."""
+    w = CdrWriter()
+    write(w)
+    return w.bytes()[len(ENCAPSULATION):]
+
+
+def _empty_marker_middle(w: CdrWriter) -> None:
+    """Marker.colors (none), texture_resource, texture (header, format, data) and uv_coordinates (none), empty."""
+    w.uint32(0)
+    w.string("")
+    w.pack("iI", 0, 0, align=4)
+    w.string("")
+    w.string("")
+    w.uint32(0)
+    w.uint32(0)
+
+
+def _empty_marker_end(w: CdrWriter) -> None:
+    """Marker.mesh_resource, mesh_file (filename, data) empty, mesh_use_embedded_materials false."""
+    w.string("")
+    w.string("")
+    w.uint32(0)
+    w.pack("?", False, align=1)
+
+
+_MARKER_MIDDLE = _constant(_empty_marker_middle)
+_MARKER_END = _constant(_empty_marker_end)
+
+
+def marker_array(count: int) -> CdrWriter:
+    """A writer for a visualization_msgs/MarkerArray of ``count`` markers (write them next)."""
+    w = CdrWriter()
+    w.uint32(count)
+    return w
+
+
+def _pose_stamped_dtype(frame_id: bytes) -> np.dtype:
+    """One geometry_msgs/PoseStamped starting 8-aligned: stamp, frame_id (length, bytes, NUL), padding, 7 float64."""
+    n = len(frame_id) + 1
+    pose_at = 12 + n + (-(12 + n) % 8)
+    return np.dtype({"names": ["sec", "nanosec", "length", "frame_id", "pose"],
+                     "formats": ["<i4", "<u4", "<u4", f"S{n}", ("<f8", 7)],
+                     "offsets": [0, 4, 8, 12, pose_at], "itemsize": pose_at + 56})
+
+
+def path_bytes(stamp: Time, frame_id: str, positions: np.ndarray, quaternions: np.ndarray,
+               pose_ns: np.ndarray) -> bytes:
+    """nav_msgs/Path of K PoseStamped: ``positions`` (K, 3), ``quaternions`` (K, 4) xyzw, each pose
+    stamped ``pose_ns`` (K,) int64 ns since the epoch.  A PoseStamped ends 8-aligned (its last
+    member is a float64), so every pose after the first has the same layout: they are one
+    structured numpy array."""
+    w = CdrWriter()
+    write_header(w, stamp, frame_id)
+    pose = np.concatenate([np.asarray(positions, np.float64).reshape(-1, 3),
+                           np.asarray(quaternions, np.float64).reshape(-1, 4)], 1)   # (K, 7)
+    ns = np.asarray(pose_ns, np.int64).reshape(-1)
+    w.uint32(len(pose))
+    first = 0
+    if len(pose) and w.offset % 8:                                   # the first pose starts 4 past an 8-boundary
+        w.pack("iI", int(ns[0] // 10**9), int(ns[0] % 10**9), align=4)
+        w.string(frame_id)
+        w.array(pose[0], "<f8")
+        first = 1
+    name = frame_id.encode("utf-8")
+    rows = np.zeros(len(pose) - first, _pose_stamped_dtype(name))
+    rows["sec"], rows["nanosec"] = ns[first:] // 10**9, ns[first:] % 10**9
+    rows["length"], rows["frame_id"], rows["pose"] = len(name) + 1, name, pose[first:]
+    w.raw(rows.tobytes())
+    return w.bytes()
+
+
+@dataclass(frozen=True)
+class BodyFrameFields:
+    """The fields of T ``demos_ros/BodyFrame`` messages of one body, as arrays (T frames)."""
+
+    stamp_ns: np.ndarray          # (T,) int64 ns since the epoch
+    frame_index: np.ndarray       # (T,) int
+    betas: np.ndarray             # (10,) β
+    t: np.ndarray                 # (T, 3) root position
+    q_xyzw: np.ndarray            # (T, 4) root orientation, ROS order
+    r6: np.ndarray                # (T, 6) the same rotation, 6-D
+    axis_angle: np.ndarray        # (T, 3)
+    latent: np.ndarray            # (T, 32) θp
+    body_pose: np.ndarray         # (T, 63)
+    hand_pca: np.ndarray          # (T, 2, 12) left, right
+    hand_pose: np.ndarray         # (T, 2, 45) left, right
+    joints: Optional[np.ndarray]  # (T, 165) or None (an empty sequence)
+    state: np.ndarray             # (T,) BodyFrame.STATE_*
+    phase: np.ndarray             # (T,)
+    phase_step: np.ndarray        # (T,) ω
+
+
+def write_body_frames(w: CdrWriter, f: BodyFrameFields, frame_id: str, body_id: str) -> None:
+    """T BodyFrame messages one after the other (a Motion's ``frames`` after their count, or one message)."""
+    T = len(f.stamp_ns)
+    ns = np.asarray(f.stamp_ns, np.int64)
+    pose = np.concatenate([np.asarray(f.t, np.float64).reshape(T, 3),
+                           np.asarray(f.q_xyzw, np.float64).reshape(T, 4)], 1)             # (T, 7)
+    floats = np.concatenate([np.asarray(a, np.float32).reshape(T, -1) for a in
+                             (f.r6, f.axis_angle, f.latent, f.body_pose, f.hand_pca[:, 0], f.hand_pca[:, 1],
+                              f.hand_pose[:, 0], f.hand_pose[:, 1])], 1)                    # (T, 218)
+    joints = np.zeros((T, 0), np.float32) if f.joints is None else np.asarray(f.joints, np.float32).reshape(T, -1)
+    betas = np.asarray(f.betas, np.float32).reshape(10)
+    for i in range(T):
+        write_header(w, _time(int(ns[i])), frame_id)
+        w.string(body_id)
+        w.uint32(int(f.frame_index[i]))
+        w.array(betas, "<f4")
+        w.array(pose[i], "<f8")
+        w.array(floats[i], "<f4")
+        w.sequence(joints[i], "<f4")
+        w.pack("B", int(f.state[i]), align=1)
+        w.pack("ff", float(f.phase[i]), float(f.phase_step[i]), align=4)
+
+
+def body_frame_bytes(f: BodyFrameFields, frame_id: str, body_id: str) -> bytes:
+    """One serialised BodyFrame (``f`` holds one frame)."""
+    w = CdrWriter()
+    write_body_frames(w, f, frame_id, body_id)
+    return w.bytes()
+
+
+def motion_bytes(stamp: Time, frame_id: str, body_id: str, kind: int, frame_rate: float, f: BodyFrameFields,
+                 goal_t: np.ndarray, goal_q_xyzw: np.ndarray, goal_state: int) -> bytes:
+    """A serialised ``demos_ros/Motion`` of the T frames in ``f``."""
+    w = CdrWriter()
+    write_header(w, stamp, frame_id)
+    w.string(body_id)
+    w.pack("B", int(kind), align=1)
+    w.pack("f", float(frame_rate), align=4)
+    w.uint32(len(f.stamp_ns))
+    write_body_frames(w, f, frame_id, body_id)
+    w.array(np.concatenate([np.asarray(goal_t, np.float64).reshape(3), np.asarray(goal_q_xyzw, np.float64)]), "<f8")
+    w.pack("B", int(goal_state), align=1)
+    return w.bytes()
+
+
+def _time(ns: int) -> Time:
+    return Time(sec=ns // 10**9, nanosec=ns % 10**9)
