@@ -1,7 +1,7 @@
 """Benchmark of the synthesis node as it runs: separate processes over DDS, large clouds at 10 Hz.
 
     .venv/bin/python bench/node.py [--minutes 1] [--bodies 1 4 8] [--points 300000] [--rate 10]
-                                   [--weights DIR] [--warmup 5] [--json PATH]
+                                   [--weights DIR] [--warmup 5] [--param NAME:=VALUE] [--json PATH]
 
 For every body count a ``synthesis_node`` process (the shipped weights unless ``--weights``)
 and a cloud publisher process run side by side; this process subscribes like a consumer would.
@@ -130,6 +130,8 @@ def run_one(bodies: int, a: argparse.Namespace, cloud_file: Path, start_pose, en
                  "-p", "body_spacing:=0.6", "-p", f"max_cloud_points:={max(a.points, 1000)}"]
     if a.weights:
         node_args += ["-p", f"weights_dir:={a.weights}"]
+    for p in a.param:
+        node_args += ["-p", p]
     node = start(node_args, env, logs / f"node_{bodies}.log")
     pub = start([sys.executable, str(Path(__file__).resolve()), "--publish", str(cloud_file), "--rate", str(a.rate),
                  "--ns", ns], env, logs / f"publisher_{bodies}.log")
@@ -221,6 +223,8 @@ def main() -> int:
     ap.add_argument("--rate", type=float, default=10.0, help="clouds per second")
     ap.add_argument("--warmup", type=float, default=5.0, help="s after the first body before measuring")
     ap.add_argument("--weights", default="", help="networks directory (default: the shipped weights)")
+    ap.add_argument("--param", action="append", default=[], metavar="NAME:=VALUE",
+                    help="another synthesis_node parameter, e.g. ingest_nice:=19 (repeatable)")
     ap.add_argument("--json", type=Path, default=None)
     ap.add_argument("--publish", default=None, help=argparse.SUPPRESS)     # child: the cloud publisher
     ap.add_argument("--ns", default="", help=argparse.SUPPRESS)
@@ -246,7 +250,7 @@ def main() -> int:
             runs.append(run_one(bodies, a, tmp / "cloud.npy", start_pose, env, tmp))
             print(table(runs[-1:]), flush=True)
     print("\n" + table(runs))
-    emit_json({"benchmark": "node", "runs": runs}, a.json)
+    emit_json({"benchmark": "node", "node_parameters": a.param, "runs": runs}, a.json)
     return 0
 
 
