@@ -18,7 +18,11 @@ DDS profile.  After ``--warmup`` s, for ``--minutes`` it records
   ``cloud_to_tick_ms_*``; the perception of that tick is built from it) and the node's
   preparation time (receipt to ready, in its worker thread);
 * the node's resident memory (VmRSS) every second: growth = the last tenth of the run against
-  the first tenth.
+  the first tenth;
+* to tell a stall from a long tick: the longest tick (diagnostics ``tick_ms_max``, from the tenth
+  second on: the first windows hold the warm-up's ticks), the node's
+  garbage-collector passes and their longest pause (``gc_pause_ms_max``), and the five longest
+  periods between two bodies.
 
 Every process runs with ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST and ROS_DOMAIN_ID (when set,
 else a random one).  The machine's load average is printed with each run: on a shared machine
@@ -193,6 +197,10 @@ def run_one(bodies: int, a: argparse.Namespace, cloud_file: Path, start_pose, en
             "cloud_prepare_ms_median": float(np.median(num("cloud_prepare_ms"))) if diags else None,
             "clouds": {k: int(last.get(f"clouds_{k}", 0)) for k in ("received", "superseded", "prepared", "rejected")},
             "step_failures": int(last.get("step_failures", 0)),
+            "tick_ms_max": float(num("tick_ms_max")[10:].max()) if len(num("tick_ms_max")) > 10 else None,
+            "gc": {"collections": int(last.get("gc_collections", 0)),
+                   "pause_ms_max": float(last.get("gc_pause_ms_max", "nan"))},
+            "largest_periods_ms": sorted((float(v) for v in period * 1e3), reverse=True)[:5],
             "rss_mb": {"start": float(r[:tenth].mean()), "end": float(r[-tenth:].mean()),
                        "growth_pct": float(100 * (r[-tenth:].mean() / r[:tenth].mean() - 1))} if len(r) else {},
             "load_average": [load0, os.getloadavg()[0]]}
@@ -212,6 +220,10 @@ def table(runs: list[dict]) -> str:
                     f"| {c['received']} / {c['superseded']} / {c['prepared']} "
                     f"| {rs['start']:.0f} → {rs['end']:.0f} ({rs['growth_pct']:+.1f} %) "
                     f"| {r['load_average'][0]:.1f}–{r['load_average'][1]:.1f} |")
+    for r in runs:                                       # a stall (long period, short ticks) or a long tick?
+        rows.append(f"{r['bodies']} bodies: longest tick {r['tick_ms_max'] or 0:.0f} ms, {r['gc']['collections']} "
+                    f"garbage-collector passes (longest {r['gc']['pause_ms_max']:.1f} ms), longest periods "
+                    + ", ".join(f"{p:.0f}" for p in r["largest_periods_ms"]) + " ms")
     return "\n".join(rows)
 
 

@@ -28,6 +28,8 @@ synthesis:
                                # at 1.4-1.6 m/s); the stance-foot corrections after it may add a few cm (joint_speed.py)
     scene_ticks: 3             # ticks over which update_scene prepares a new cloud on the tick thread (1: at once);
                                # 3 = a 10 Hz cloud at 30 Hz ticks, in use at the third tick (bench/tick.py)
+    prefetch_inputs: true      # the next hypothesis' inputs (perception) computed at the end of the tick before, used
+                               # when scene, bodies and goals are unchanged: the same motion, a smaller hypothesis tick
   blend:
     nu: 4.0                    # ν of the time-variant blending weight α^ν (paper 4)
   route:

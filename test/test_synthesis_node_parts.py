@@ -206,3 +206,22 @@ def test_a_child_process_prepares_the_same_scene_and_sends_back_its_errors():
         assert prep(cloud, centre).points == want.points          # still serving after an error
     finally:
         prep.close()
+
+
+def test_garbage_collector_passes_are_timed_until_closed():
+    import gc
+
+    from demos_ros.ros.synthesis_diagnostics import GcPauses
+    pauses = GcPauses()
+    try:
+        junk = [[i] for i in range(100_000)]                 # something for a full pass to walk
+        gc.collect()
+        v = pauses.values()
+        assert int(v["gc_collections"]) >= 1 and float(v["gc_pause_ms_max"]) > 0.0
+        assert float(v["gc_pause_ms_total"]) >= float(v["gc_pause_ms_max"])
+        del junk
+    finally:
+        pauses.close()
+    n = pauses.collections
+    gc.collect()
+    assert pauses.collections == n                            # closed: no longer called

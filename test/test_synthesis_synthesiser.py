@@ -166,6 +166,38 @@ def test_hypothesis_every_n_ticks_executes_the_buffer_in_between(parts):
         SynthesisConfig.from_config(loop={"hypothesis_every": 0})
 
 
+def test_prefetched_inputs_move_the_perception_to_the_tick_before_and_change_no_motion(parts, monkeypatch):
+    import demos_ros.core.synthesis.synthesiser as synthesiser_module
+    nets, body, cloud = parts
+    runs, real = {}, synthesiser_module.tick_inputs
+    for prefetch in (False, True):
+        cfg = SynthesisConfig()
+        cfg = dataclasses.replace(cfg, loop=dataclasses.replace(cfg.loop, hypothesis_every=4, prefetch_inputs=prefetch))
+        s = Synthesiser(nets, body, cfg, seed=0)
+        s.reset(np.asarray([START]), cloud)
+        s.set_goal([(2.0, -1.0)])
+        calls = []
+        monkeypatch.setattr(synthesiser_module, "tick_inputs",
+                            lambda *a, **k: calls.append(s._tick) or real(*a, **k))
+        frames = []
+        for k in range(14):
+            if k == 8:
+                s.update_scene(cloud + np.float32(0.001))         # a new scene before the hypothesis of tick 8
+            if k == 10:
+                s.set_goal([(0.0, 1.8)])                          # a new goal: hypothesised at once, at tick 10
+            frames.append(s.step())
+        runs[prefetch] = frames, calls
+    for a, b in zip(runs[False][0], runs[True][0]):              # the same motion, to the bit
+        np.testing.assert_array_equal(a.joints, b.joints)
+        np.testing.assert_array_equal(a.body_pose, b.body_pose)
+        assert a.events == b.events
+    assert runs[False][1] == [0, 4, 8, 10]                        # perception on each hypothesis tick
+    # with prefetching: at tick 3 for 4, at 7 for 8 but made on the scene replaced before 8 (so 8 computes its own),
+    # the new goal's tick 10 computes its own (not foreseen), 13 for 14; tick 0 has no tick before it
+    assert runs[True][1] == [0, 3, 7, 8, 10, 13]
+    monkeypatch.undo()
+
+
 def test_a_goal_refused_behind_a_closed_door_is_accepted_once_the_door_opens(parts):
     from synthesis_scenes import wall_cloud
     nets, body, _ = parts

@@ -19,9 +19,16 @@ the cloud in).  Level WARN while waiting for a cloud, when the cloud is older th
 ``cloud_timeout_s`` or the rate is below 95 % of the target.  Keys of ``<node>: <body id>``:
 ``state``, ``goal_status`` (NONE, ACTIVE, REACHED, REFUSED), ``goal`` and ``position`` ("x y z"),
 ``goals_reached``, ``goals_refused``, ``last_event``.
+
+:class:`GcPauses` times the Python garbage collector's passes in the node's process (a pass
+stops every thread): ``gc_collections``, ``gc_pause_ms_max`` (the longest) and
+``gc_pause_ms_total``, counted since the node froze its start-up heap, go into
+``<node>: synthesis``, so that a stalled timer can be told from a collection.
 """
 from __future__ import annotations
 
+import gc
+import time
 from collections import deque
 from dataclasses import dataclass, field
 from typing import Mapping, Optional, Sequence
@@ -33,7 +40,7 @@ from std_msgs.msg import Header
 from demos_ros.core.constants import AnchorState
 from demos_ros.core.synthesis.synthesiser import SynthesisFrame
 
-__all__ = ["TickStats", "BodyReport", "NodeReport", "diagnostics_msg"]
+__all__ = ["TickStats", "GcPauses", "BodyReport", "NodeReport", "diagnostics_msg"]
 
 
 class TickStats:
@@ -71,6 +78,36 @@ class TickStats:
             return {"p50": 0.0, "p99": 0.0, "max": 0.0}
         d = np.asarray(self._durations) * 1e3
         return {"p50": float(np.percentile(d, 50)), "p99": float(np.percentile(d, 99)), "max": float(d.max())}
+
+
+class GcPauses:
+    """The garbage collector's passes timed through ``gc.callbacks`` until :meth:`close`."""
+
+    def __init__(self) -> None:
+        self.collections, self.max_s, self.total_s = 0, 0.0, 0.0
+        self._t0 = 0.0
+        gc.callbacks.append(self._on_gc)
+
+    def _on_gc(self, phase: str, info: dict) -> None:
+        if phase == "start":
+            self._t0 = time.perf_counter()
+            return
+        dt = time.perf_counter() - self._t0
+        self.collections += 1
+        self.total_s += dt
+        self.max_s = max(self.max_s, dt)
+
+    def reset(self) -> None:
+        """Start counting again (after a deliberate full collection, e.g. before ``gc.freeze``)."""
+        self.collections, self.max_s, self.total_s = 0, 0.0, 0.0
+
+    def values(self) -> dict[str, str]:
+        return {"gc_collections": str(self.collections), "gc_pause_ms_max": f"{self.max_s * 1e3:.2f}",
+                "gc_pause_ms_total": f"{self.total_s * 1e3:.1f}"}
+
+    def close(self) -> None:
+        if self._on_gc in gc.callbacks:
+            gc.callbacks.remove(self._on_gc)
 
 
 @dataclass

@@ -82,7 +82,7 @@ from demos_ros.ros.log_throttle import CauseThrottle
 from demos_ros.ros.pointcloud2 import create_cloud
 from demos_ros.ros.scene_process import ScenePreparer
 from demos_ros.ros.spinning import fatal_on, run
-from demos_ros.ros.synthesis_diagnostics import BodyReport, NodeReport, TickStats, diagnostics_msg
+from demos_ros.ros.synthesis_diagnostics import BodyReport, GcPauses, NodeReport, TickStats, diagnostics_msg
 from demos_ros.ros.synthesis_msgs import body_frame_msgs, motion_msg, path_msg, phase_step
 from demos_ros.ros.synthesis_settings import (NODE_NAME, SettingsError, SynthesisSettings, check_change,
                                               declare_settings, read_frames, source_frame_names, start_poses)
@@ -141,6 +141,7 @@ class SynthesisNode(Node):
         self._bodies = [BodyReport() for _ in self._ids]
         self._counts = {"step_failures": 0, "goals_received": 0, "goals_ignored": 0}
         self._stats = TickStats(self._rate_hz)
+        self._gc = GcPauses()
         self._cloud_to_tick: deque[float] = deque(maxlen=100)  # s from a cloud's stamp to the tick that uses it
         self._every = {k: _Every() for k in ("motion", "path", "mesh", "points", "diagnostics")}
         self._turn = {"motion": -1, "mesh": -1}          # the body whose motion / mesh went out last
@@ -215,6 +216,7 @@ class SynthesisNode(Node):
         return self.get_clock().now().nanoseconds * 1e-9
 
     def destroy_node(self) -> None:
+        self._gc.close()
         self._ingest.close()
         if self._preparer is not None:
             self._preparer.close()
@@ -288,6 +290,7 @@ class SynthesisNode(Node):
             if first:
                 self._restart(start_poses(self._start, len(self._ids), self._spacing), keep_goals=False)
                 _freeze_heap()                            # the first reset built the bodies' long-lived state
+                self._gc.reset()                          # that full collection was ours
                 self.get_logger().info(f"first cloud ({fresh.received_points} points, frame "
                                        f"'{fresh.frame_id or self._frames.world_frame}'): bodies placed at "
                                        f"{start_poses(self._start, len(self._ids), self._spacing)}")
@@ -421,10 +424,10 @@ class SynthesisNode(Node):
         ing = self._ingest
         counts = {"clouds_received": ing.received, "clouds_superseded": ing.superseded,
                   "clouds_rejected": ing.rejected, "clouds_prepared": ing.prepared, **self._counts}
-        extra = {}
+        extra = self._gc.values()
         if self._cloud is not None:
             lag = np.asarray(self._cloud_to_tick) * 1e3 if self._cloud_to_tick else np.zeros(1)
-            extra = {"cloud_points": str(self._cloud.prepared.points),
+            extra |= {"cloud_points": str(self._cloud.prepared.points),
                      "cloud_prepare_ms": f"{self._cloud.prepare_s * 1e3:.1f}", "cloud_frame": self._cloud.frame_id,
                      "cloud_to_tick_ms_p50": f"{np.percentile(lag, 50):.1f}",
                      "cloud_to_tick_ms_p99": f"{np.percentile(lag, 99):.1f}"}

@@ -22,7 +22,9 @@ One tick T with ``method = "demos"``:
    perceived scene around each body (SAP, BEP, nearest points) and the goal -- a floor goal
    nearer than ``goal.approach_distance`` shown that far ahead on the line to it
    (:func:`~demos_ros.core.synthesis.goals.approach_goal`; the networks trained on the motion
-   before Step 9 stopped 0.6-0.7 m short of it otherwise);
+   before Step 9 stopped 0.6-0.7 m short of it otherwise); with ``loop.prefetch_inputs`` they
+   were made at the end of the tick before, and are used when scene, bodies and goals are still
+   the same (else made again: the motion is the same either way);
 3. RouteNet and PoseNet hypothesise Ŝ_T (K = 60 future frames, z^p ~ N(0, I) from the
    synthesiser's seeded generator), mapped back to the world; beyond the paper, RouteNet's
    route is slowed to ``loop.max_speed`` and, with ``loop.route_to_goal``, kept from running
@@ -198,6 +200,11 @@ def prepare_scene_stages(cloud: np.ndarray, centre: np.ndarray, cfg: SynthesisCo
     return PreparedScene(scene, graph, len(pts))
 
 
+def _key(cur: BodyState, goal_t: np.ndarray, goal_r: np.ndarray) -> tuple[np.ndarray, ...]:
+    """What the networks' inputs are made from, besides the scene."""
+    return cur.t, cur.r6, cur.betas, cur.latent, cur.hand, cur.phase, goal_t, goal_r
+
+
 def floor_under(cloud: np.ndarray, xy: np.ndarray) -> np.ndarray:
     """(B,) floor height under each xy: the 2nd percentile of the cloud's z within 1 m (B is small)."""
     out = np.empty(len(xy))
@@ -226,6 +233,7 @@ class Synthesiser:
         self._hypothesis: Optional[LatentMotion] = None
         self._bodies: Optional[BodyState] = None
         self._preparing: Optional[StageRunner] = None      # the newest cloud, prepared a slice per tick
+        self._prefetched = None                            # (scene, key, tick_inputs) of the next hypothesis
 
     # ------------------------------------------------------------------ inspection
     @property
@@ -263,7 +271,7 @@ class Synthesiser:
         self._generator = torch.Generator().manual_seed(self.seed)
         self._rng = np.random.default_rng(self.seed)
         self._tick, self._t0 = 0, float(stamp)
-        self._latent = self._hypothesis = None
+        self._latent = self._hypothesis = self._prefetched = None
         self._joints_prev = None
         self._plan_age = 0
         self._exec_index, self._new_goal = 0, False
@@ -471,6 +479,46 @@ class Synthesiser:
             self._accept(b, goal, goal.yaw)
             self._events.append(f"body {b}: sampled goal ({goal.t[0]:.2f}, {goal.t[1]:.2f}) {goal.state.name}")
 
+    def _net_goals(self, cur: BodyState) -> tuple[np.ndarray, np.ndarray]:
+        """(B, 3) goal positions and (B, 6) goal rotations the networks see for the current bodies
+        (no goal: stay; a near floor goal shown ``goal.approach_distance`` ahead)."""
+        goal_t = np.where(np.isnan(self._goal_t), cur.t, self._goal_t)                 # no goal: stay
+        active = np.array([s == GoalStatus.ACTIVE for s in self._goal_status])
+        goal_t = approach_goal(cur.t, goal_t, active & self._goal_floor, self.cfg.goal.approach_distance)
+        goal_r = np.where(np.isnan(self._goal_t[:, :1]), cur.r6, self._goal_r)
+        return goal_t, goal_r
+
+    def _inputs(self, cur: BodyState, goal_t: np.ndarray, goal_r: np.ndarray):
+        """tick_inputs of the current scene: the prefetched ones when they were made from the same
+        scene, bodies and goals (:meth:`_prefetch_inputs`), else computed now."""
+        pre, self._prefetched = self._prefetched, None
+        if pre is not None and pre[0] is self._scene and all(
+                np.array_equal(a, b) for a, b in zip(pre[1], _key(cur, goal_t, goal_r))):
+            return pre[2]
+        return tick_inputs(self._scene, cur, goal_t, goal_r, num_points=self.nets.num_points)
+
+    def _prefetch_inputs(self, timings: dict) -> None:
+        """At the end of a tick: the inputs of the next tick's hypothesis, when it will hypothesise
+        (``loop.prefetch_inputs``).  A new scene, goal or body before then makes :meth:`_inputs`
+        compute them again, so the motion is the same either way."""
+        if not self.cfg.loop.prefetch_inputs or self._hold_next():
+            return
+        if self._preparing is not None and self._preparing.age + 1 >= self._preparing.ticks:
+            return                                          # the next tick swaps a new scene in first
+        t = time.perf_counter()
+        cur = self._current()
+        goal_t, goal_r = self._net_goals(cur)
+        key = tuple(np.array(a, copy=True) for a in _key(cur, goal_t, goal_r))
+        self._prefetched = (self._scene, key, tick_inputs(self._scene, cur, goal_t, goal_r,
+                                                          num_points=self.nets.num_points))
+        timings["perception"] += time.perf_counter() - t
+
+    def _hold_next(self) -> bool:
+        """Whether the next tick executes the buffer's next frame instead of hypothesising."""
+        return {"concat": self._latent is not None and self._exec_index < self.nets.route.horizon - 1,
+                "demos": self._latent is not None and self._exec_index < self.cfg.loop.hypothesis_every - 1
+                and not self._new_goal}.get(self.method, False)
+
     def _replan(self, cur: BodyState) -> None:
         for b in range(self.batch):
             if self._goal_status[b] != GoalStatus.ACTIVE:
@@ -494,7 +542,7 @@ class Synthesiser:
     def _hypothesise(self, cur: BodyState, goal_t: np.ndarray, goal_r: np.ndarray, timings: dict) -> LatentMotion:
         """Ŝ_T in the world: RouteNet's route and PoseNet's poses for the current bodies and goals."""
         t0 = time.perf_counter()
-        x, frame = tick_inputs(self._scene, cur, goal_t, goal_r, num_points=self.nets.num_points)
+        x, frame = self._inputs(cur, goal_t, goal_r)
         t1 = time.perf_counter()
         lp = self.cfg.loop
         status = np.array([int(s) for s in self._goal_status])
@@ -533,20 +581,14 @@ class Synthesiser:
             t = time.perf_counter()
             self._sample_goals(cur, need)
             timings["networks"] += time.perf_counter() - t
-        goal_t = np.where(np.isnan(self._goal_t), cur.t, self._goal_t)                 # no goal: stay
-        active = np.array([s == GoalStatus.ACTIVE for s in self._goal_status])
-        goal_t = approach_goal(cur.t, goal_t, active & self._goal_floor, self.cfg.goal.approach_distance)
-        goal_r = np.where(np.isnan(self._goal_t[:, :1]), cur.r6, self._goal_r)
+        goal_t, goal_r = self._net_goals(cur)
         if self.method == "demos" and replan:
             t = time.perf_counter()
             self._replan(cur)
             timings["astar"] += time.perf_counter() - t
         self._plan_age = 1 if replan else self._plan_age + 1
 
-        hold = {"concat": self._latent is not None and self._exec_index < self.nets.route.horizon - 1,
-                "demos": self._latent is not None and self._exec_index < lp.hypothesis_every - 1
-                and not self._new_goal}.get(self.method, False)
-        if hold:
+        if self._hold_next():
             latent = self._latent.shifted(1)                                            # execute the next frame
             self._exec_index += 1
         else:
@@ -611,6 +653,7 @@ class Synthesiser:
                                                       self._ball_height, lp.max_joint_step)
             timings["blending"] += time.perf_counter() - t
         self._check_goals(e.t)
+        self._prefetch_inputs(timings)
         events, self._events = self._events, []
         frame = SynthesisFrame(tick=self._tick, stamp=self._t0 + self._tick / lp.rate_hz,
                                t=e.t.copy(), r6=e.r6.copy(), latent=e.pose[:, :32].copy(), hand=e.pose[:, 32:].copy(),
