@@ -98,7 +98,7 @@ def record_fields(frames: MotionRecord, stamp: Time) -> BodyFrameFields:
     q = rotations.matrix_to_quaternion(R)                              # (T, 4) wxyz
     t0 = stamp.sec * _NSEC + stamp.nanosec
     return BodyFrameFields(
-        stamp_ns=t0 + np.array([int(round(i / frames.fps * _NSEC)) for i in range(T)], np.int64),
+        stamp_ns=t0 + np.round(np.arange(T) / frames.fps * _NSEC).astype(np.int64),
         frame_index=frames.frame_indices(), betas=frames.betas, t=frames.t, q_xyzw=q[:, [1, 2, 3, 0]],
         r6=rotations.matrix_to_rot6d(R).astype(np.float32),           # (T, 6) orthonormalised
         axis_angle=rotations.matrix_to_axis_angle(R).astype(np.float32),

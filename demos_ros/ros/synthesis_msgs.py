@@ -1,9 +1,10 @@
 """One synthesiser tick -> ``BodyFrame``, ``Motion`` and ``nav_msgs/Path`` messages, serialised.
 
 The node publishes these every tick or at a few Hz per body; as message objects they cost
-milliseconds in Python (a Motion's 60 BodyFrames ~6 ms, a Path's 60 PoseStamped ~0.7 ms), so
-they are written straight to CDR bytes (:mod:`demos_ros.ros.cdr`), which ``Publisher.publish``
-sends as they are and ``rclpy.serialization.deserialize_message`` reads back.
+milliseconds in Python (a Motion's 60 BodyFrames 2.6 ms, a Path's 60 PoseStamped ≈ 0.6 ms, built
+and serialised: ``bench/messages.py``), so they are written straight to CDR bytes
+(:mod:`demos_ros.ros.cdr`), which ``Publisher.publish`` sends as they are and
+``rclpy.serialization.deserialize_message`` reads back.
 
 * :func:`body_frame_msgs`: the execution frame of B bodies (a
   :class:`~demos_ros.core.synthesis.synthesiser.SynthesisFrame`), one

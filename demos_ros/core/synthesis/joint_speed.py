@@ -99,10 +99,10 @@ def limit_offset_step(joints: np.ndarray, prev_joints: Optional[np.ndarray], off
     if limit is None or prev_joints is None:
         return offset
     d = joints - prev_joints                                                    # (B, J, 3)
-    L = np.maximum(float(limit), np.linalg.norm(d, axis=-1).max(axis=1))        # (B,) never worse than now
+    dd = np.sum(d * d, axis=-1)                                                 # (B, J)
+    L = np.maximum(float(limit), np.sqrt(dd.max(axis=1)))                      # (B,) never worse than now
     oo = np.sum(offset * offset, axis=-1)                                       # (B,)
     do = np.einsum("bjc,bc->bj", d, offset)                                     # (B, J)
-    dd = np.sum(d * d, axis=-1)                                                 # (B, J)
     disc = np.maximum(do * do - oo[:, None] * (dd - L[:, None] ** 2), 0.0)      # >= 0: c = 0 is inside
     upper = (-do + np.sqrt(disc)) / np.maximum(oo[:, None], 1e-18)              # (B, J) upper root
     c = np.clip(upper.min(axis=1), 0.0, 1.0)

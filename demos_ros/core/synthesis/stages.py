@@ -51,6 +51,11 @@ class StageRunner:
             self.done += 1
         return False, None
 
+    @property
+    def finishes_next(self) -> bool:
+        """Whether the next :meth:`advance` runs the job to its end."""
+        return self.age + 1 >= self.ticks
+
     def close(self) -> None:
         """Drop the job (a newer one supersedes it)."""
         self.stages.close()

@@ -503,7 +503,7 @@ class Synthesiser:
         compute them again, so the motion is the same either way."""
         if not self.cfg.loop.prefetch_inputs or self._hold_next():
             return
-        if self._preparing is not None and self._preparing.age + 1 >= self._preparing.ticks:
+        if self._preparing is not None and self._preparing.finishes_next:
             return                                          # the next tick swaps a new scene in first
         t = time.perf_counter()
         cur = self._current()
