@@ -212,27 +212,83 @@ class BodyFrameFields:
     phase_step: np.ndarray        # (T,) ω
 
 
+#: float32 values between root_pose and joints: 6-D, axis-angle, latent, body pose, 2 × 12 PCA, 2 × 45 hand pose
+_FLOATS = 6 + 3 + 32 + 63 + 2 * 12 + 2 * 45
+
+
+def _body_frame_dtype(phase: int, frame_id: bytes, body_id: bytes, n_joints: int) -> np.dtype:
+    """One demos_ros/BodyFrame as a structured dtype, for a message starting ``phase`` (0 or 4)
+    bytes past an 8-byte boundary: every field of a BodyFrame has a fixed size once the two
+    strings and the joints' count are known; only the padding before the float64 root pose
+    depends on where the message starts."""
+    names, formats, offsets = [], [], []
+    at = 0
+
+    def field(name: str, fmt, size: int, align: int) -> None:
+        nonlocal at
+        at += -(phase + at) % align
+        names.append(name), formats.append(fmt), offsets.append(at)
+        at += size
+
+    field("sec", "<i4", 4, 4)
+    field("nanosec", "<u4", 4, 4)
+    field("frame_id_length", "<u4", 4, 4)
+    field("frame_id", f"S{len(frame_id) + 1}", len(frame_id) + 1, 1)
+    field("body_id_length", "<u4", 4, 4)
+    field("body_id", f"S{len(body_id) + 1}", len(body_id) + 1, 1)
+    field("frame_index", "<u4", 4, 4)
+    field("betas", ("<f4", 10), 40, 4)
+    field("pose", ("<f8", 7), 56, 8)                                  # root_pose: position, xyzw
+    field("floats", ("<f4", _FLOATS), 4 * _FLOATS, 4)                # r6 … right_hand_pose
+    field("joints_length", "<u4", 4, 4)
+    if n_joints:
+        field("joints", ("<f4", n_joints), 4 * n_joints, 4)
+    field("state", "u1", 1, 1)
+    field("phase", "<f4", 4, 4)
+    field("phase_step", "<f4", 4, 4)
+    return np.dtype({"names": names, "formats": formats, "offsets": offsets, "itemsize": at})
+
+
 def write_body_frames(w: CdrWriter, f: BodyFrameFields, frame_id: str, body_id: str) -> None:
-    """T BodyFrame messages one after the other (a Motion's ``frames`` after their count, or one message)."""
+    """T BodyFrame messages one after the other (a Motion's ``frames`` after their count, or one message).
+
+    A BodyFrame ends with a float32, so each starts 0 or 4 bytes past an 8-byte boundary: the
+    T frames are filled into one structured array per start (:func:`_body_frame_dtype`, no loop
+    over fields), and each frame's bytes are taken from the array of its start."""
     T = len(f.stamp_ns)
-    ns = np.asarray(f.stamp_ns, np.int64)
-    pose = np.concatenate([np.asarray(f.t, np.float64).reshape(T, 3),
-                           np.asarray(f.q_xyzw, np.float64).reshape(T, 4)], 1)             # (T, 7)
-    floats = np.concatenate([np.asarray(a, np.float32).reshape(T, -1) for a in
-                             (f.r6, f.axis_angle, f.latent, f.body_pose, f.hand_pca[:, 0], f.hand_pca[:, 1],
-                              f.hand_pose[:, 0], f.hand_pose[:, 1])], 1)                    # (T, 218)
-    joints = np.zeros((T, 0), np.float32) if f.joints is None else np.asarray(f.joints, np.float32).reshape(T, -1)
-    betas = np.asarray(f.betas, np.float32).reshape(10)
-    for i in range(T):
-        write_header(w, _time(int(ns[i])), frame_id)
-        w.string(body_id)
-        w.uint32(int(f.frame_index[i]))
-        w.array(betas, "<f4")
-        w.array(pose[i], "<f8")
-        w.array(floats[i], "<f4")
-        w.sequence(joints[i], "<f4")
-        w.pack("B", int(f.state[i]), align=1)
-        w.pack("ff", float(f.phase[i]), float(f.phase_step[i]), align=4)
+    w.raw(b"", align=4)                                              # a BodyFrame starts 4-aligned
+    ns = np.asarray(f.stamp_ns, np.int64).reshape(T)
+    fid, bid = frame_id.encode("utf-8"), body_id.encode("utf-8")
+    joints = None if f.joints is None else np.asarray(f.joints, np.float32).reshape(T, -1)
+    n_joints = 0 if joints is None else joints.shape[1]
+    layouts = {}
+    for phase in (0, 4):
+        rows = np.zeros(T, _body_frame_dtype(phase, fid, bid, n_joints))
+        rows["sec"], rows["nanosec"] = ns // 10**9, ns % 10**9
+        rows["frame_id_length"], rows["frame_id"] = len(fid) + 1, fid
+        rows["body_id_length"], rows["body_id"] = len(bid) + 1, bid
+        rows["frame_index"] = np.asarray(f.frame_index).reshape(T)
+        rows["betas"] = np.asarray(f.betas, np.float32).reshape(10)
+        rows["pose"][:, :3] = np.asarray(f.t, np.float64).reshape(T, 3)
+        rows["pose"][:, 3:] = np.asarray(f.q_xyzw, np.float64).reshape(T, 4)
+        col = 0
+        for a in (f.r6, f.axis_angle, f.latent, f.body_pose, f.hand_pca[:, 0], f.hand_pca[:, 1],
+                  f.hand_pose[:, 0], f.hand_pose[:, 1]):
+            a = np.asarray(a, np.float32).reshape(T, -1)
+            rows["floats"][:, col:col + a.shape[1]] = a
+            col += a.shape[1]
+        rows["joints_length"] = n_joints
+        if n_joints:
+            rows["joints"] = joints
+        rows["state"] = np.asarray(f.state).reshape(T)
+        rows["phase"] = np.asarray(f.phase, np.float32).reshape(T)
+        rows["phase_step"] = np.asarray(f.phase_step, np.float32).reshape(T)
+        layouts[phase] = (rows.tobytes(), rows.dtype.itemsize)
+    at = w.offset
+    for i in range(T):                                               # T slices of two byte strings
+        data, size = layouts[at % 8]
+        w.raw(data[i * size:(i + 1) * size])
+        at += size
 
 
 def body_frame_bytes(f: BodyFrameFields, frame_id: str, body_id: str) -> bytes:
