@@ -22,7 +22,13 @@ DDS profile.  After ``--warmup`` s, for ``--minutes`` it records
 * to tell a stall from a long tick: the longest tick (diagnostics ``tick_ms_max``, from the tenth
   second on: the first windows hold the warm-up's ticks), the node's
   garbage-collector passes and their longest pause (``gc_pause_ms_max``), and the five longest
-  periods between two bodies.
+  periods between two bodies;
+* to tell a stall of the node from one of the machine: a probe process that does nothing but
+  sleep 1 ms and read the clock records every wake-up later than ``PROBE_LATE_MS``, with the CPU
+  time the hypervisor stole meanwhile (``/proc/stat`` steal, all CPUs); a long period
+  (> 1.5 nominal) during which the probe was late too, with at least half of its lateness stolen,
+  is a stall of the machine (the hypervisor did not run it).  The steal over the whole run is
+  printed beside it.
 
 Every process runs with ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST and ROS_DOMAIN_ID (when set,
 else a random one).  The machine's load average is printed with each run: on a shared machine
@@ -49,6 +55,8 @@ from _report import emit_json  # noqa: E402  (bench/_report.py)
 
 PROFILE = REPO / "config" / "ros" / "fastdds_shm.xml"
 FPS = 30.0
+#: A probe wake-up this much later than its 1 ms sleep is late (ms).
+PROBE_LATE_MS = 20.0
 
 
 def scene_cloud(points: int, seed: int = 0) -> tuple[np.ndarray, tuple[float, float, float]]:
@@ -96,6 +104,43 @@ def publish(cloud_file: str, rate: float, ns: str) -> None:
             pass
 
 
+# ------------------------------------------------------------------ the stall probe process
+def steal_s() -> float:
+    """CPU seconds stolen by the hypervisor since boot, all CPUs (``/proc/stat``)."""
+    with open("/proc/stat") as f:
+        fields = f.readline().split()
+    return int(fields[8]) / os.sysconf("SC_CLK_TCK") if len(fields) > 8 else float("nan")
+
+
+def probe(out_file: str) -> None:
+    """Sleep 1 ms at a time until SIGINT; write (wall time, lateness s, CPU s stolen by the
+    hypervisor meanwhile) of every late wake-up to ``out_file``."""
+    late: list[tuple[float, float, float]] = []
+    stop_flag = [False]
+    signal.signal(signal.SIGINT, lambda *_: stop_flag.__setitem__(0, True))
+    prev, stolen = time.monotonic(), steal_s()
+    while not stop_flag[0]:
+        time.sleep(0.001)
+        now, stolen_now = time.monotonic(), steal_s()
+        if now - prev > PROBE_LATE_MS * 1e-3:
+            late.append((time.time(), now - prev, stolen_now - stolen))
+        prev, stolen = now, stolen_now
+    np.save(out_file, np.asarray(late, np.float64).reshape(-1, 3))
+
+
+def machine_stalls(stamps: np.ndarray, late: np.ndarray) -> tuple[int, int, int]:
+    """(long periods, of them those during which the probe woke up late as well, of those the ones
+    where the hypervisor stole at least half the probe's lateness: the machine did not run)."""
+    period = np.diff(stamps)
+    long = np.flatnonzero(period > 1.5 / FPS)
+    if not len(late):
+        return len(long), 0, 0
+    wake, gap, stolen = late[:, 0], late[:, 1], late[:, 2]
+    during = [(wake > stamps[i]) & (wake - gap < stamps[i + 1]) for i in long]
+    return (len(long), sum(bool(d.any()) for d in during),
+            sum(bool(np.any(d & (stolen >= 0.5 * gap))) for d in during))
+
+
 # ------------------------------------------------------------------ the observer (this process)
 def rss_mb(pid: int) -> float:
     for line in Path(f"/proc/{pid}/status").read_text().splitlines():
@@ -139,6 +184,9 @@ def run_one(bodies: int, a: argparse.Namespace, cloud_file: Path, start_pose, en
     node = start(node_args, env, logs / f"node_{bodies}.log")
     pub = start([sys.executable, str(Path(__file__).resolve()), "--publish", str(cloud_file), "--rate", str(a.rate),
                  "--ns", ns], env, logs / f"publisher_{bodies}.log")
+    probe_file = logs / f"probe_{bodies}.npy"
+    prb = start([sys.executable, str(Path(__file__).resolve()), "--probe", str(probe_file)], env,
+                logs / f"probe_{bodies}.log")
     stamps, diags, rss = [], [], []
     load0 = os.getloadavg()[0]
     try:
@@ -166,6 +214,7 @@ def run_one(bodies: int, a: argparse.Namespace, cloud_file: Path, start_pose, en
             while time.monotonic() < end:
                 rclpy.spin_once(obs, timeout_sec=0.05)
             measuring[0] = True
+            steal0, measure_start = steal_s(), time.time()
             end = time.monotonic() + 60.0 * a.minutes
             next_rss = time.monotonic()
             while time.monotonic() < end and node.poll() is None:
@@ -173,11 +222,16 @@ def run_one(bodies: int, a: argparse.Namespace, cloud_file: Path, start_pose, en
                     rss.append(rss_mb(node.pid))
                     next_rss += 1.0
                 rclpy.spin_once(obs, timeout_sec=0.01)
+            steal = steal_s() - steal0
             obs.destroy_node()
     finally:
         stop(pub)
         stop(node)
+        stop(prb)
+    late = np.load(probe_file) if probe_file.exists() else np.zeros((0, 3))
+    late = late[late[:, 0] >= measure_start] if len(late) else late
     s = np.asarray(stamps)
+    long_periods, with_late, stolen = machine_stalls(s, late)
     period = np.diff(s)                                                                 # (n-1,) s
     err = np.abs(period - 1.0 / FPS) * 1e3
     missed = int(np.sum(np.maximum(np.round(period * FPS) - 1, 0)[period > 1.5 / FPS]))
@@ -201,6 +255,10 @@ def run_one(bodies: int, a: argparse.Namespace, cloud_file: Path, start_pose, en
             "gc": {"collections": int(last.get("gc_collections", 0)),
                    "pause_ms_max": float(last.get("gc_pause_ms_max", "nan"))},
             "largest_periods_ms": sorted((float(v) for v in period * 1e3), reverse=True)[:5],
+            "stalls": {"long_periods": long_periods, "with_probe_late": with_late, "with_steal": stolen,
+                       "probe_late": int(len(late)), "probe_late_ms_max": float(late[:, 1].max() * 1e3) if len(late) else 0.0,
+                       "probe_late_ms_total": float(late[:, 1].sum() * 1e3),
+                       "stolen_during_probe_late_ms": float(late[:, 2].sum() * 1e3), "steal_s": float(steal)},
             "rss_mb": {"start": float(r[:tenth].mean()), "end": float(r[-tenth:].mean()),
                        "growth_pct": float(100 * (r[-tenth:].mean() / r[:tenth].mean() - 1))} if len(r) else {},
             "load_average": [load0, os.getloadavg()[0]]}
@@ -223,7 +281,13 @@ def table(runs: list[dict]) -> str:
     for r in runs:                                       # a stall (long period, short ticks) or a long tick?
         rows.append(f"{r['bodies']} bodies: longest tick {r['tick_ms_max'] or 0:.0f} ms, {r['gc']['collections']} "
                     f"garbage-collector passes (longest {r['gc']['pause_ms_max']:.1f} ms), longest periods "
-                    + ", ".join(f"{p:.0f}" for p in r["largest_periods_ms"]) + " ms")
+                    + ", ".join(f"{p:.0f}" for p in r["largest_periods_ms"]) + " ms; "
+                    f"{r['stalls']['long_periods']} periods over 1.5 nominal, {r['stalls']['with_probe_late']} of them "
+                    f"while the idle probe was late too, {r['stalls']['with_steal']} while the hypervisor stole the "
+                    f"CPU ({r['stalls']['probe_late']} late wake-ups, longest "
+                    f"{r['stalls']['probe_late_ms_max']:.0f} ms, {r['stalls']['probe_late_ms_total']:.0f} ms in all, "
+                    f"{r['stalls']['stolen_during_probe_late_ms']:.0f} CPU ms stolen by the hypervisor meanwhile); "
+                    f"hypervisor steal over the run {r['stalls']['steal_s']:.2f} CPU s")
     return "\n".join(rows)
 
 
@@ -240,7 +304,11 @@ def main() -> int:
     ap.add_argument("--json", type=Path, default=None)
     ap.add_argument("--publish", default=None, help=argparse.SUPPRESS)     # child: the cloud publisher
     ap.add_argument("--ns", default="", help=argparse.SUPPRESS)
+    ap.add_argument("--probe", default=None, help=argparse.SUPPRESS)       # child: the stall probe
     a = ap.parse_args()
+    if a.probe:
+        probe(a.probe)
+        return 0
     if a.publish:
         publish(a.publish, a.rate, a.ns)
         return 0

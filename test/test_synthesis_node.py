@@ -103,7 +103,7 @@ def test_shipped_weights_stream_30_hz_walk_to_a_goal_reset_and_move_camera_cloud
 def test_two_bodies_have_their_own_goal_topics(tiny_weights):
     ns = namespace("synthesis_node_two")
     proc = start_node(ns, "-p", f"weights_dir:={tiny_weights}", "-p", "bodies:=['alice', 'bob']",
-                      "-p", "start:=[-1.5, 0.0, 0.0, -1.5, -1.5, 0.0]")
+                      "-p", "start:=[-1.5, 0.0, 0.0, -1.5, -1.5, 0.0]", "-p", "realtime_priority:=10")
     try:
         with rclpy.init():
             obs = Observer(ns, bodies=("alice", "bob"))
@@ -112,6 +112,11 @@ def test_two_bodies_have_their_own_goal_topics(tiny_weights):
             obs.spin_for(2.5, every=cloud)
             for body in ("alice", "bob"):
                 assert obs.bodies_received_in(2.0, body) >= MIN_IN_2S, (body, proc.log())
+            # the timer thread at SCHED_FIFO 10 where the user may (root, CAP_SYS_NICE, rtprio), else a warning
+            policy = obs.last_diag("synthesis")["scheduling"]
+            assert policy == "SCHED_FIFO 10" or (
+                policy == "SCHED_OTHER" and "cannot run the timer thread at SCHED_FIFO priority 10" in proc.log()), \
+                (policy, proc.log())
             obs.goal_pubs["bob"].publish(pose("map", 0.0, -1.5))
             obs.spin_until(lambda: "goal (0.00, -1.50) accepted" in proc.log(100000), 10.0, proc, every=cloud)
             obs.spin_for(1.5, every=cloud)

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
+import os
 import threading
 import time
 from pathlib import Path
@@ -28,6 +29,7 @@ from demos_ros.ros.body_msgs import msgs_to_frames
 from demos_ros.ros.cloud_ingest import CloudIngest
 from demos_ros.ros.frames import FrameError, FrameMap, parse_transform
 from demos_ros.ros.pointcloud2 import create_cloud
+from demos_ros.ros.realtime import RealtimeError, policy_text, use_fifo
 from demos_ros.ros.scene_process import ScenePreparer
 from demos_ros.ros.synthesis_diagnostics import TickStats
 from demos_ros.ros.synthesis_msgs import body_frame_msgs, path_msg, phase_step
@@ -225,3 +227,41 @@ def test_garbage_collector_passes_are_timed_until_closed():
     n = pauses.collections
     gc.collect()
     assert pauses.collections == n                            # closed: no longer called
+
+
+def _in_a_thread(fn):
+    """``fn()``'s result or exception, run in a thread of its own (its scheduling dies with it)."""
+    out = {}
+
+    def run():
+        try:
+            out["value"] = fn()
+        except Exception as exc:  # noqa: BLE001 - handed back to the test
+            out["error"] = exc
+    t = threading.Thread(target=run)
+    t.start()
+    t.join()
+    return out
+
+
+def test_realtime_priority_sets_the_calling_thread_only_or_says_how_to_allow_it(monkeypatch):
+    def fifo():
+        use_fifo(7)
+        return policy_text()
+    before = policy_text()
+    out = _in_a_thread(fifo)
+    if "value" in out:                                       # allowed here (root, CAP_SYS_NICE or an rtprio limit)
+        assert out["value"] == "SCHED_FIFO 7"
+    else:
+        assert isinstance(out["error"], RealtimeError) and "rtprio" in str(out["error"])
+    assert policy_text() == before                           # the other threads keep their policy
+    use_fifo(0)                                              # 0: nothing changes
+    assert policy_text() == before
+    assert isinstance(_in_a_thread(lambda: use_fifo(1000)).get("error"), RealtimeError)
+
+    def refuse(*_):
+        raise PermissionError(1, "Operation not permitted")
+    monkeypatch.setattr(os, "sched_setscheduler", refuse)
+    err = _in_a_thread(lambda: use_fifo(50))["error"]
+    assert isinstance(err, RealtimeError)
+    assert "SCHED_FIFO priority 50 (Operation not permitted)" in str(err) and "CAP_SYS_NICE" in str(err)

@@ -26,6 +26,7 @@
     max_cloud_points: 1000000   # larger clouds are thinned by a stride before they are prepared
     ingest_nice: 5              # niceness added to the cloud preparation (Linux): the ticks win; read-only
     ingest_process: true        # prepare clouds in a child process (off the node's GIL and core); false: a thread; read-only
+    realtime_priority: 0        # SCHED_FIFO priority (1-99) of the timer thread (needs CAP_SYS_NICE or rtprio); 0 = normal; read-only
     # Static transforms of source frames (no tf2 here; see demos_ros/ros/frames.py), one per
     # frame: the pose of the frame in world_frame, [x, y, z, qx, qy, qz, qw] (the numbers of
     # tf2_ros static_transform_publisher). E.g. a y-down, z-forward camera 1.2 m up looking along +x:

@@ -80,6 +80,7 @@ from demos_ros.ros.cloud_ingest import CloudIngest, IngestedCloud
 from demos_ros.ros.frames import FrameError, FrameMap
 from demos_ros.ros.log_throttle import CauseThrottle
 from demos_ros.ros.pointcloud2 import create_cloud
+from demos_ros.ros.realtime import RealtimeError, policy_text, use_fifo
 from demos_ros.ros.scene_process import ScenePreparer
 from demos_ros.ros.spinning import fatal_on, run
 from demos_ros.ros.synthesis_diagnostics import BodyReport, GcPauses, NodeReport, TickStats, diagnostics_msg
@@ -177,6 +178,13 @@ class SynthesisNode(Node):
             f"({settings.method}, networks '{synth.nets.name}') at {self._rate_hz:g} Hz in '{frames.world_frame}' "
             f"from clouds on '{self._cloud_sub.topic_name}'"
             + (f"; static transforms for {frames.source_frames}" if frames.source_frames else ""))
+        try:                                      # last: the threads and the process started above stay normal
+            use_fifo(st.realtime_priority)
+        except RealtimeError as exc:
+            self.get_logger().warning(f"{exc}; the ticks run at the normal policy")
+        self._policy = policy_text()
+        if st.realtime_priority > 0 and self._policy.startswith("SCHED_FIFO"):
+            self.get_logger().info(f"the timer thread runs at {self._policy}")
         _freeze_heap()
 
 
@@ -424,7 +432,7 @@ class SynthesisNode(Node):
         ing = self._ingest
         counts = {"clouds_received": ing.received, "clouds_superseded": ing.superseded,
                   "clouds_rejected": ing.rejected, "clouds_prepared": ing.prepared, **self._counts}
-        extra = self._gc.values()
+        extra = self._gc.values() | {"scheduling": self._policy}
         if self._cloud is not None:
             lag = np.asarray(self._cloud_to_tick) * 1e3 if self._cloud_to_tick else np.zeros(1)
             extra |= {"cloud_points": str(self._cloud.prepared.points),

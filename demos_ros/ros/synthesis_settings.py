@@ -57,6 +57,7 @@ class SynthesisSettings:
     max_cloud_points: int = 1_000_000                 # larger clouds are thinned by a stride
     ingest_nice: int = 5                              # niceness added to the cloud preparation
     ingest_process: bool = True                       # prepare clouds in a child process (else a thread)
+    realtime_priority: int = 0                        # SCHED_FIFO priority of the timer thread; 0 = normal
 
 
 def _f(lo: float, hi: float) -> list[FloatingPointRange]:
@@ -102,6 +103,9 @@ DESCRIPTIONS: Mapping[str, tuple] = {
                     "the ticks win; 0 = the timer's priority", True, None, _i(0, 19)),
     "ingest_process": ("prepare clouds in a child process (off the node's GIL and core); false: in a thread of "
                        "the node", True, None, None),
+    "realtime_priority": ("SCHED_FIFO priority (1-99) of the thread that runs the timer, so that other "
+                          "processes cannot delay a tick (needs CAP_SYS_NICE or an rtprio limit; else a "
+                          "warning and the normal policy); 0 = the normal policy", True, None, _i(0, 99)),
 }
 
 
