@@ -24,7 +24,9 @@ DDS profile.  After ``--warmup`` s, for ``--minutes`` it records
   garbage-collector passes and their longest pause (``gc_pause_ms_max``), and the five longest
   periods between two bodies;
 * to tell a stall of the node from one of the machine: a probe process that does nothing but
-  sleep 1 ms and read the clock records every wake-up later than ``PROBE_LATE_MS``, with the CPU
+  sleep 1 ms and read the clock (at ``SCHED_FIFO`` ``PROBE_PRIORITY`` where allowed, so that no
+  process, the node at its ``realtime_priority`` included, delays it) records every wake-up
+  later than ``PROBE_LATE_MS`` (the times are printed), with the CPU
   time the hypervisor stole meanwhile (``/proc/stat`` steal, all CPUs); a long period
   (> 1.5 nominal) during which the probe was late too, with at least half of its lateness stolen,
   is a stall of the machine (the hypervisor did not run it).  The steal over the whole run is
@@ -57,6 +59,10 @@ PROFILE = REPO / "config" / "ros" / "fastdds_shm.xml"
 FPS = 30.0
 #: A probe wake-up this much later than its 1 ms sleep is late (ms).
 PROBE_LATE_MS = 20.0
+#: SCHED_FIFO priority of the probe where allowed (above any ``realtime_priority`` given to the node).
+PROBE_PRIORITY = 90
+#: After a late wake-up the probe waits this long (s) before reading the steal it booked meanwhile.
+STEAL_LAG_S = 0.03
 
 
 def scene_cloud(points: int, seed: int = 0) -> tuple[np.ndarray, tuple[float, float, float]]:
@@ -117,14 +123,22 @@ def probe(out_file: str) -> None:
     hypervisor meanwhile) of every late wake-up to ``out_file``."""
     late: list[tuple[float, float, float]] = []
     stop_flag = [False]
+    try:                                                  # above the node's timer: only the machine can delay it
+        os.sched_setscheduler(0, os.SCHED_FIFO, os.sched_param(PROBE_PRIORITY))
+    except (AttributeError, PermissionError):
+        pass
+    Path(out_file + ".policy").write_text(str(os.sched_getscheduler(0) == getattr(os, "SCHED_FIFO", -1)))
     signal.signal(signal.SIGINT, lambda *_: stop_flag.__setitem__(0, True))
     prev, stolen = time.monotonic(), steal_s()
     while not stop_flag[0]:
         time.sleep(0.001)
-        now, stolen_now = time.monotonic(), steal_s()
+        now = time.monotonic()
         if now - prev > PROBE_LATE_MS * 1e-3:
-            late.append((time.time(), now - prev, stolen_now - stolen))
-        prev, stolen = now, stolen_now
+            wall = time.time()
+            time.sleep(STEAL_LAG_S)                       # the guest books steal at its next timer tick
+            late.append((wall, now - prev, steal_s() - stolen))
+            now = time.monotonic()
+        prev, stolen = now, steal_s()
     np.save(out_file, np.asarray(late, np.float64).reshape(-1, 3))
 
 
@@ -230,6 +244,8 @@ def run_one(bodies: int, a: argparse.Namespace, cloud_file: Path, start_pose, en
         stop(prb)
     late = np.load(probe_file) if probe_file.exists() else np.zeros((0, 3))
     late = late[late[:, 0] >= measure_start] if len(late) else late
+    policy_file = Path(str(probe_file) + ".policy")
+    probe_fifo = policy_file.exists() and policy_file.read_text() == "True"
     s = np.asarray(stamps)
     long_periods, with_late, stolen = machine_stalls(s, late)
     period = np.diff(s)                                                                 # (n-1,) s
@@ -258,7 +274,10 @@ def run_one(bodies: int, a: argparse.Namespace, cloud_file: Path, start_pose, en
             "stalls": {"long_periods": long_periods, "with_probe_late": with_late, "with_steal": stolen,
                        "probe_late": int(len(late)), "probe_late_ms_max": float(late[:, 1].max() * 1e3) if len(late) else 0.0,
                        "probe_late_ms_total": float(late[:, 1].sum() * 1e3),
-                       "stolen_during_probe_late_ms": float(late[:, 2].sum() * 1e3), "steal_s": float(steal)},
+                       "stolen_during_probe_late_ms": float(late[:, 2].sum() * 1e3), "steal_s": float(steal),
+                       "probe_fifo": probe_fifo,
+                       "probe_late_at": [[float(w - measure_start), float(g * 1e3), float(st * 1e3)]
+                                         for w, g, st in late]},
             "rss_mb": {"start": float(r[:tenth].mean()), "end": float(r[-tenth:].mean()),
                        "growth_pct": float(100 * (r[-tenth:].mean() / r[:tenth].mean() - 1))} if len(r) else {},
             "load_average": [load0, os.getloadavg()[0]]}
@@ -288,6 +307,11 @@ def table(runs: list[dict]) -> str:
                     f"{r['stalls']['probe_late_ms_max']:.0f} ms, {r['stalls']['probe_late_ms_total']:.0f} ms in all, "
                     f"{r['stalls']['stolen_during_probe_late_ms']:.0f} CPU ms stolen by the hypervisor meanwhile); "
                     f"hypervisor steal over the run {r['stalls']['steal_s']:.2f} CPU s")
+        st = r["stalls"]
+        rows.append(f"{r['bodies']} bodies: the probe (" + ("SCHED_FIFO " + str(PROBE_PRIORITY) if st["probe_fifo"]
+                    else "normal policy") + ") late at " + (", ".join(
+                        f"{t:.1f} s ({g:.0f} ms, {sl:.0f} stolen)" for t, g, sl in st["probe_late_at"][:12]) or "no time")
+                    + (" …" if len(st["probe_late_at"]) > 12 else ""))
     return "\n".join(rows)
 
 

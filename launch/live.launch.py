@@ -2,6 +2,7 @@
 
     ros2 launch demos_ros live.launch.py cloud:=/camera/depth/points
     ros2 launch demos_ros live.launch.py cloud:=/lidar/points rviz:=false
+    ros2 launch demos_ros live.launch.py realtime_priority:=50   # the ticks at SCHED_FIFO 50 (needs rtprio)
 
 ``synthesis_node`` reads the scene cloud on ``cloud`` (any QoS), goals on
 ``/goal_pose`` (RViz "2D Goal Pose") and body placements on ``/initialpose``
@@ -35,13 +36,17 @@ def generate_launch_description():
     synthesis_node = Node(
         package="demos_ros", executable="synthesis_node", name="synthesis_node", output="screen",
         parameters=[PathJoinSubstitution([share, "config", "ros", "synthesis_node.yaml"]),
-                    {"use_sim_time": ParameterValue(LaunchConfiguration("use_sim_time"), value_type=bool)}],
+                    {"use_sim_time": ParameterValue(LaunchConfiguration("use_sim_time"), value_type=bool),
+                     "realtime_priority": ParameterValue(LaunchConfiguration("realtime_priority"), value_type=int)}],
         remappings=[("cloud", cloud)],
     )
     return LaunchDescription([
         DeclareLaunchArgument("cloud", default_value="/cloud", description="PointCloud2 topic of the scene"),
         DeclareLaunchArgument("use_sim_time", default_value="false",
                               description="run the 30 Hz timer on /clock instead of the wall clock"),
+        DeclareLaunchArgument("realtime_priority", default_value="0",
+                              description="SCHED_FIFO priority (1-99) of the node's timer thread, so other processes "
+                                          "cannot delay a tick (needs CAP_SYS_NICE or an rtprio limit); 0 = normal"),
         DeclareLaunchArgument("rviz", default_value="true",
                               description="start RViz 2 with config/rviz/synthesis.rviz "
                                           "(skipped with a message when rviz2 is not installed)"),

@@ -5,6 +5,8 @@ from __future__ import annotations
 import dataclasses
 import math
 import os
+import subprocess
+import sys
 import threading
 import time
 from pathlib import Path
@@ -252,6 +254,12 @@ def test_realtime_priority_sets_the_calling_thread_only_or_says_how_to_allow_it(
     out = _in_a_thread(fifo)
     if "value" in out:                                       # allowed here (root, CAP_SYS_NICE or an rtprio limit)
         assert out["value"] == "SCHED_FIFO 7"
+
+        def child_policy():
+            use_fifo(7)
+            return subprocess.run([sys.executable, "-c", "import os; print(os.sched_getscheduler(0))"],
+                                  capture_output=True, text=True, check=True).stdout.strip()
+        assert _in_a_thread(child_policy)["value"] == str(os.SCHED_OTHER)   # what it starts runs normally
     else:
         assert isinstance(out["error"], RealtimeError) and "rtprio" in str(out["error"])
     assert policy_text() == before                           # the other threads keep their policy

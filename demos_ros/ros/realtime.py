@@ -5,7 +5,8 @@ other processes (the cloud publisher, the node's own cloud preparation, a record
 ``SCHED_FIFO`` priority the thread that runs the timer preempts every normal thread the moment
 it wakes.  Only the calling thread changes: threads and processes started before (the DDS
 threads, the cloud worker, the preparation process) keep the normal policy, so the cloud
-preparation cannot take the timer's core.  It needs ``CAP_SYS_NICE`` or an ``rtprio`` limit
+preparation cannot take the timer's core, and a process it starts later gets the normal policy
+(``SCHED_RESET_ON_FORK``).  It needs ``CAP_SYS_NICE`` or an ``rtprio`` limit
 (``ulimit -r``); without either the node says so and runs at the normal policy.
 """
 from __future__ import annotations
@@ -29,7 +30,8 @@ def use_fifo(priority: int) -> None:
     if priority > top:
         raise RealtimeError(f"SCHED_FIFO priorities go up to {top}, got {priority}")
     try:
-        os.sched_setscheduler(0, os.SCHED_FIFO, os.sched_param(priority))
+        # SCHED_RESET_ON_FORK: a process the thread starts (a subprocess, a launch) gets the normal policy
+        os.sched_setscheduler(0, os.SCHED_FIFO | getattr(os, "SCHED_RESET_ON_FORK", 0), os.sched_param(priority))
     except PermissionError as exc:
         raise RealtimeError(
             f"cannot run the timer thread at SCHED_FIFO priority {priority} ({exc.strerror}): allow it with an "
@@ -41,7 +43,7 @@ def policy_text() -> str:
     """The calling thread's policy, e.g. 'SCHED_FIFO 50' or 'SCHED_OTHER'."""
     if not hasattr(os, "sched_getscheduler"):
         return "unknown"
-    policy = os.sched_getscheduler(0)
+    policy = os.sched_getscheduler(0) & ~getattr(os, "SCHED_RESET_ON_FORK", 0)
     if policy == os.SCHED_FIFO:
         return f"SCHED_FIFO {os.sched_getparam(0).sched_priority}"
     return {os.SCHED_OTHER: "SCHED_OTHER", getattr(os, "SCHED_RR", -1): "SCHED_RR",
