@@ -20,6 +20,7 @@ Python objects.
 """
 from __future__ import annotations
 
+import functools
 import struct
 from dataclasses import dataclass
 from typing import Callable, Optional, Sequence
@@ -216,6 +217,7 @@ class BodyFrameFields:
 _FLOATS = 6 + 3 + 32 + 63 + 2 * 12 + 2 * 45
 
 
+@functools.lru_cache(maxsize=64)
 def _body_frame_dtype(phase: int, frame_id: bytes, body_id: bytes, n_joints: int) -> np.dtype:
     """One demos_ros/BodyFrame as a structured dtype, for a message starting ``phase`` (0 or 4)
     bytes past an 8-byte boundary: every field of a BodyFrame has a fixed size once the two
@@ -261,8 +263,12 @@ def write_body_frames(w: CdrWriter, f: BodyFrameFields, frame_id: str, body_id: 
     fid, bid = frame_id.encode("utf-8"), body_id.encode("utf-8")
     joints = None if f.joints is None else np.asarray(f.joints, np.float32).reshape(T, -1)
     n_joints = 0 if joints is None else joints.shape[1]
+    sizes = {ph: _body_frame_dtype(ph, fid, bid, n_joints).itemsize for ph in (0, 4)}
+    starts = [w.offset]                                              # each frame's offset
+    for _ in range(T - 1):
+        starts.append(starts[-1] + sizes[starts[-1] % 8])
     layouts = {}
-    for phase in (0, 4):
+    for phase in sorted({a % 8 for a in starts}):                    # the layouts the T frames need
         rows = np.zeros(T, _body_frame_dtype(phase, fid, bid, n_joints))
         rows["sec"], rows["nanosec"] = ns // 10**9, ns % 10**9
         rows["frame_id_length"], rows["frame_id"] = len(fid) + 1, fid
@@ -283,12 +289,13 @@ def write_body_frames(w: CdrWriter, f: BodyFrameFields, frame_id: str, body_id: 
         rows["state"] = np.asarray(f.state).reshape(T)
         rows["phase"] = np.asarray(f.phase, np.float32).reshape(T)
         rows["phase_step"] = np.asarray(f.phase_step, np.float32).reshape(T)
-        layouts[phase] = (rows.tobytes(), rows.dtype.itemsize)
-    at = w.offset
-    for i in range(T):                                               # T slices of two byte strings
-        data, size = layouts[at % 8]
-        w.raw(data[i * size:(i + 1) * size])
-        at += size
+        layouts[phase] = rows.tobytes()
+    if len(layouts) == 1:                                            # every frame starts alike: one block
+        w.raw(layouts[starts[0] % 8])
+        return
+    for i, at in enumerate(starts):                                  # T slices of two byte strings
+        size = sizes[at % 8]
+        w.raw(layouts[at % 8][i * size:(i + 1) * size])
 
 
 def body_frame_bytes(f: BodyFrameFields, frame_id: str, body_id: str) -> bytes:
