@@ -28,9 +28,9 @@ DDS profile.  After ``--warmup`` s, for ``--minutes`` it records
   process, the node at its ``realtime_priority`` included, delays it) records every wake-up
   later than ``PROBE_LATE_MS`` (the times are printed), with the CPU
   time the hypervisor stole meanwhile (``/proc/stat`` steal, all CPUs); a long period
-  (> 1.5 nominal) during which the probe was late too, with at least half of its lateness stolen,
-  is a stall of the machine (the hypervisor did not run it).  The steal over the whole run is
-  printed beside it.
+  (> 1.5 nominal) during which the probe was late too is a stall of the machine, and those in
+  which at least half of the probe's lateness was booked as steal are counted apart (a pause of
+  the whole virtual machine may book none).  The steal over the whole run is printed beside it.
 
 Every process runs with ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST and ROS_DOMAIN_ID (when set,
 else a random one).  The machine's load average is printed with each run: on a shared machine

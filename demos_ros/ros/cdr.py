@@ -229,7 +229,9 @@ def _body_frame_dtype(phase: int, frame_id: bytes, body_id: bytes, n_joints: int
     def field(name: str, fmt, size: int, align: int) -> None:
         nonlocal at
         at += -(phase + at) % align
-        names.append(name), formats.append(fmt), offsets.append(at)
+        names.append(name)
+        formats.append(fmt)
+        offsets.append(at)
         at += size
 
     field("sec", "<i4", 4, 4)
