@@ -28,7 +28,7 @@ from demos_ros.core.constants import BODY_POSE_DIM, FPS, NUM_BODY_JOINTS, NUM_HA
 from demos_ros.core.record import Motion, MotionRecord, RecordError
 from demos_ros.msg import BodyFrame as BodyFrameMsg
 from demos_ros.msg import Motion as MotionMsg
-from demos_ros.ros.cdr import BodyFrameFields, motion_bytes
+from demos_ros.ros.cdr import BodyFrameFields, motion_bytes, stamp_ns
 
 _NSEC = 1_000_000_000
 
@@ -96,9 +96,8 @@ def record_fields(frames: MotionRecord, stamp: Time) -> BodyFrameFields:
     T = len(frames)
     R = frames.root_matrix()                                           # (T, 3, 3)
     q = rotations.matrix_to_quaternion(R)                              # (T, 4) wxyz
-    t0 = stamp.sec * _NSEC + stamp.nanosec
     return BodyFrameFields(
-        stamp_ns=t0 + np.round(np.arange(T) / frames.fps * _NSEC).astype(np.int64),
+        stamp_ns=stamp_ns(stamp) + np.round(np.arange(T) / frames.fps * _NSEC).astype(np.int64),
         frame_index=frames.frame_indices(), betas=frames.betas, t=frames.t, q_xyzw=q[:, [1, 2, 3, 0]],
         r6=rotations.matrix_to_rot6d(R).astype(np.float32),           # (T, 6) orthonormalised
         axis_angle=rotations.matrix_to_axis_angle(R).astype(np.float32),

@@ -29,7 +29,7 @@ import numpy as np
 from builtin_interfaces.msg import Time
 
 __all__ = ["CdrWriter", "write_header", "write_marker", "marker_array", "path_bytes", "BodyFrameFields",
-           "write_body_frames", "body_frame_bytes", "motion_bytes", "ENCAPSULATION"]
+           "write_body_frames", "body_frame_bytes", "motion_bytes", "stamp_ns", "ENCAPSULATION"]
 
 #: CDR, little endian (what rmw_fastrtps writes ahead of every message)
 ENCAPSULATION = b"\x00\x01\x00\x00"
@@ -157,38 +157,87 @@ def marker_array(count: int) -> CdrWriter:
     return w
 
 
-def _pose_stamped_dtype(frame_id: bytes) -> np.dtype:
-    """One geometry_msgs/PoseStamped starting 8-aligned: stamp, frame_id (length, bytes, NUL), padding, 7 float64."""
-    n = len(frame_id) + 1
-    pose_at = 12 + n + (-(12 + n) % 8)
-    return np.dtype({"names": ["sec", "nanosec", "length", "frame_id", "pose"],
-                     "formats": ["<i4", "<u4", "<u4", f"S{n}", ("<f8", 7)],
-                     "offsets": [0, 4, 8, 12, pose_at], "itemsize": pose_at + 56})
+def stamp_ns(stamp: Time) -> int:
+    """A builtin_interfaces/Time as int ns since the epoch."""
+    return int(stamp.sec) * 10**9 + int(stamp.nanosec)
+
+
+def _record_dtype(phase: int, fields: Sequence[tuple[str, object, int, int]]) -> np.dtype:
+    """A message of fixed-size ``fields`` (name, numpy format, bytes, CDR alignment) as a structured
+    dtype, for a message starting ``phase`` bytes past an 8-byte boundary (the padding before an
+    8-aligned member depends on it)."""
+    names, formats, offsets = [], [], []
+    at = 0
+    for name, fmt, size, align in fields:
+        at += -(phase + at) % align
+        names.append(name)
+        formats.append(fmt)
+        offsets.append(at)
+        at += size
+    return np.dtype({"names": names, "formats": formats, "offsets": offsets, "itemsize": at})
+
+
+def _write_records(w: CdrWriter, n: int, dtype_of: Callable[[int], np.dtype],
+                   fill: Callable[[np.ndarray], None]) -> None:
+    """``n`` messages of one kind one after the other (a sequence's elements), starting 4-aligned.
+
+    Each starts 0 or 4 bytes past an 8-byte boundary, which fixes its layout
+    (``dtype_of(phase)``): the n messages are filled (``fill(rows)``) into one structured array per
+    start the sequence needs, and each run of messages with the same start is copied from its
+    array as one block (a Path: its first pose, then the rest; BodyFrames: one or two runs)."""
+    if n == 0:
+        return
+    w.raw(b"", align=4)
+    sizes = {phase: dtype_of(phase).itemsize for phase in (0, 4)}
+    starts = [w.offset]                                              # each message's offset
+    for _ in range(n - 1):
+        starts.append(starts[-1] + sizes[starts[-1] % 8])
+    layouts = {}
+    for phase in sorted({at % 8 for at in starts}):
+        rows = np.zeros(n, dtype_of(phase))
+        fill(rows)
+        layouts[phase] = rows.tobytes()
+    phases = np.asarray(starts) % 8
+    edges = np.concatenate([[0], np.flatnonzero(np.diff(phases)) + 1, [n]])
+    for i, j in zip(edges[:-1], edges[1:]):                          # each run of messages with one start: a block
+        size = sizes[int(phases[i])]
+        w.raw(layouts[int(phases[i])][i * size:j * size])
+
+
+def _stamp_fields(frame_id: bytes) -> list[tuple[str, object, int, int]]:
+    """std_msgs/Header: stamp and frame_id (length, bytes, NUL)."""
+    return [("sec", "<i4", 4, 4), ("nanosec", "<u4", 4, 4), ("frame_id_length", "<u4", 4, 4),
+            ("frame_id", f"S{len(frame_id) + 1}", len(frame_id) + 1, 1)]
+
+
+@functools.lru_cache(maxsize=64)
+def _pose_stamped_dtype(phase: int, frame_id: bytes) -> np.dtype:
+    """One geometry_msgs/PoseStamped: header, 7 float64 (position, xyzw)."""
+    return _record_dtype(phase, _stamp_fields(frame_id) + [("pose", ("<f8", 7), 56, 8)])
+
+
+def _fill_stamps(rows: np.ndarray, ns: np.ndarray, frame_id: bytes) -> None:
+    rows["sec"], rows["nanosec"] = ns // 10**9, ns % 10**9
+    rows["frame_id_length"], rows["frame_id"] = len(frame_id) + 1, frame_id
 
 
 def path_bytes(stamp: Time, frame_id: str, positions: np.ndarray, quaternions: np.ndarray,
                pose_ns: np.ndarray) -> bytes:
     """nav_msgs/Path of K PoseStamped: ``positions`` (K, 3), ``quaternions`` (K, 4) xyzw, each pose
-    stamped ``pose_ns`` (K,) int64 ns since the epoch.  A PoseStamped ends 8-aligned (its last
-    member is a float64), so every pose after the first has the same layout: they are one
-    structured numpy array."""
+    stamped ``pose_ns`` (K,) int64 ns since the epoch (the poses as structured arrays:
+    :func:`_write_records`)."""
     w = CdrWriter()
     write_header(w, stamp, frame_id)
     pose = np.concatenate([np.asarray(positions, np.float64).reshape(-1, 3),
                            np.asarray(quaternions, np.float64).reshape(-1, 4)], 1)   # (K, 7)
     ns = np.asarray(pose_ns, np.int64).reshape(-1)
-    w.uint32(len(pose))
-    first = 0
-    if len(pose) and w.offset % 8:                                   # the first pose starts 4 past an 8-boundary
-        w.pack("iI", int(ns[0] // 10**9), int(ns[0] % 10**9), align=4)
-        w.string(frame_id)
-        w.array(pose[0], "<f8")
-        first = 1
     name = frame_id.encode("utf-8")
-    rows = np.zeros(len(pose) - first, _pose_stamped_dtype(name))
-    rows["sec"], rows["nanosec"] = ns[first:] // 10**9, ns[first:] % 10**9
-    rows["length"], rows["frame_id"], rows["pose"] = len(name) + 1, name, pose[first:]
-    w.raw(rows.tobytes())
+    w.uint32(len(pose))
+
+    def fill(rows: np.ndarray) -> None:
+        _fill_stamps(rows, ns, name)
+        rows["pose"] = pose
+    _write_records(w, len(pose), lambda phase: _pose_stamped_dtype(phase, name), fill)
     return w.bytes()
 
 
@@ -219,61 +268,29 @@ _FLOATS = 6 + 3 + 32 + 63 + 2 * 12 + 2 * 45
 
 @functools.lru_cache(maxsize=64)
 def _body_frame_dtype(phase: int, frame_id: bytes, body_id: bytes, n_joints: int) -> np.dtype:
-    """One demos_ros/BodyFrame as a structured dtype, for a message starting ``phase`` (0 or 4)
-    bytes past an 8-byte boundary: every field of a BodyFrame has a fixed size once the two
-    strings and the joints' count are known; only the padding before the float64 root pose
-    depends on where the message starts."""
-    names, formats, offsets = [], [], []
-    at = 0
-
-    def field(name: str, fmt, size: int, align: int) -> None:
-        nonlocal at
-        at += -(phase + at) % align
-        names.append(name)
-        formats.append(fmt)
-        offsets.append(at)
-        at += size
-
-    field("sec", "<i4", 4, 4)
-    field("nanosec", "<u4", 4, 4)
-    field("frame_id_length", "<u4", 4, 4)
-    field("frame_id", f"S{len(frame_id) + 1}", len(frame_id) + 1, 1)
-    field("body_id_length", "<u4", 4, 4)
-    field("body_id", f"S{len(body_id) + 1}", len(body_id) + 1, 1)
-    field("frame_index", "<u4", 4, 4)
-    field("betas", ("<f4", 10), 40, 4)
-    field("pose", ("<f8", 7), 56, 8)                                  # root_pose: position, xyzw
-    field("floats", ("<f4", _FLOATS), 4 * _FLOATS, 4)                # r6 … right_hand_pose
-    field("joints_length", "<u4", 4, 4)
-    if n_joints:
-        field("joints", ("<f4", n_joints), 4 * n_joints, 4)
-    field("state", "u1", 1, 1)
-    field("phase", "<f4", 4, 4)
-    field("phase_step", "<f4", 4, 4)
-    return np.dtype({"names": names, "formats": formats, "offsets": offsets, "itemsize": at})
+    """One demos_ros/BodyFrame: every field has a fixed size once the two strings and the joints'
+    count are known."""
+    return _record_dtype(phase, _stamp_fields(frame_id) + [
+        ("body_id_length", "<u4", 4, 4), ("body_id", f"S{len(body_id) + 1}", len(body_id) + 1, 1),
+        ("frame_index", "<u4", 4, 4), ("betas", ("<f4", 10), 40, 4),
+        ("pose", ("<f8", 7), 56, 8),                                 # root_pose: position, xyzw
+        ("floats", ("<f4", _FLOATS), 4 * _FLOATS, 4),                # r6 … right_hand_pose
+        ("joints_length", "<u4", 4, 4)]
+        + ([("joints", ("<f4", n_joints), 4 * n_joints, 4)] if n_joints else [])
+        + [("state", "u1", 1, 1), ("phase", "<f4", 4, 4), ("phase_step", "<f4", 4, 4)])
 
 
 def write_body_frames(w: CdrWriter, f: BodyFrameFields, frame_id: str, body_id: str) -> None:
-    """T BodyFrame messages one after the other (a Motion's ``frames`` after their count, or one message).
-
-    A BodyFrame ends with a float32, so each starts 0 or 4 bytes past an 8-byte boundary: the
-    T frames are filled into one structured array per start (:func:`_body_frame_dtype`, no loop
-    over fields), and each frame's bytes are taken from the array of its start."""
+    """T BodyFrame messages one after the other (a Motion's ``frames`` after their count, or one
+    message), written as structured arrays (:func:`_write_records`), not field by field."""
     T = len(f.stamp_ns)
-    w.raw(b"", align=4)                                              # a BodyFrame starts 4-aligned
     ns = np.asarray(f.stamp_ns, np.int64).reshape(T)
     fid, bid = frame_id.encode("utf-8"), body_id.encode("utf-8")
     joints = None if f.joints is None else np.asarray(f.joints, np.float32).reshape(T, -1)
     n_joints = 0 if joints is None else joints.shape[1]
-    sizes = {ph: _body_frame_dtype(ph, fid, bid, n_joints).itemsize for ph in (0, 4)}
-    starts = [w.offset]                                              # each frame's offset
-    for _ in range(T - 1):
-        starts.append(starts[-1] + sizes[starts[-1] % 8])
-    layouts = {}
-    for phase in sorted({a % 8 for a in starts}):                    # the layouts the T frames need
-        rows = np.zeros(T, _body_frame_dtype(phase, fid, bid, n_joints))
-        rows["sec"], rows["nanosec"] = ns // 10**9, ns % 10**9
-        rows["frame_id_length"], rows["frame_id"] = len(fid) + 1, fid
+
+    def fill(rows: np.ndarray) -> None:
+        _fill_stamps(rows, ns, fid)
         rows["body_id_length"], rows["body_id"] = len(bid) + 1, bid
         rows["frame_index"] = np.asarray(f.frame_index).reshape(T)
         rows["betas"] = np.asarray(f.betas, np.float32).reshape(10)
@@ -291,13 +308,7 @@ def write_body_frames(w: CdrWriter, f: BodyFrameFields, frame_id: str, body_id: 
         rows["state"] = np.asarray(f.state).reshape(T)
         rows["phase"] = np.asarray(f.phase, np.float32).reshape(T)
         rows["phase_step"] = np.asarray(f.phase_step, np.float32).reshape(T)
-        layouts[phase] = rows.tobytes()
-    if len(layouts) == 1:                                            # every frame starts alike: one block
-        w.raw(layouts[starts[0] % 8])
-        return
-    for i, at in enumerate(starts):                                  # T slices of two byte strings
-        size = sizes[at % 8]
-        w.raw(layouts[at % 8][i * size:(i + 1) * size])
+    _write_records(w, T, lambda phase: _body_frame_dtype(phase, fid, bid, n_joints), fill)
 
 
 def body_frame_bytes(f: BodyFrameFields, frame_id: str, body_id: str) -> bytes:
@@ -320,7 +331,3 @@ def motion_bytes(stamp: Time, frame_id: str, body_id: str, kind: int, frame_rate
     w.array(np.concatenate([np.asarray(goal_t, np.float64).reshape(3), np.asarray(goal_q_xyzw, np.float64)]), "<f8")
     w.pack("B", int(goal_state), align=1)
     return w.bytes()
-
-
-def _time(ns: int) -> Time:
-    return Time(sec=ns // 10**9, nanosec=ns % 10**9)

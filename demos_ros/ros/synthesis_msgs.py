@@ -35,7 +35,7 @@ from demos_ros.core.synthesis.body_joints import BodyJoints
 from demos_ros.core.synthesis.latent import LatentMotion
 from demos_ros.core.synthesis.synthesiser import SynthesisFrame
 from demos_ros.ros.body_msgs import motion_to_bytes
-from demos_ros.ros.cdr import BodyFrameFields, body_frame_bytes, path_bytes
+from demos_ros.ros.cdr import BodyFrameFields, body_frame_bytes, path_bytes, stamp_ns
 
 __all__ = ["phase_step", "body_frame_fields", "body_frame_msgs", "motion_msg", "path_msg"]
 
@@ -44,12 +44,6 @@ def phase_step(phase: np.ndarray, prev_phase: np.ndarray, state: np.ndarray) -> 
     """(B,) ω: the phase advance since the previous tick on locomotion frames, 0 elsewhere."""
     loco = np.asarray(state) == AnchorState.LOCOMOTION
     return np.where(loco, np.mod(np.asarray(phase, np.float64) - prev_phase, 1.0), 0.0).astype(np.float32)
-
-
-def _set_pose(pose, t: np.ndarray, q_wxyz: np.ndarray) -> None:
-    pose.position.x, pose.position.y, pose.position.z = (float(v) for v in t)
-    w, x, y, z = (float(v) for v in q_wxyz)
-    pose.orientation.x, pose.orientation.y, pose.orientation.z, pose.orientation.w = x, y, z, w
 
 
 def body_frame_fields(frame: SynthesisFrame, body_model: BodyModel, omega: np.ndarray,
@@ -68,7 +62,7 @@ def body_frame_fields(frame: SynthesisFrame, body_model: BodyModel, omega: np.nd
     body_pose = np.asarray(frame.body_pose, np.float32).reshape(B, BODY_POSE_DIM)    # (B, 63)
     joints = np.asarray(frame.joints, np.float32).reshape(B, -1)                    # (B, 165)
     latent = np.asarray(frame.latent, np.float32)[:, :BODY_LATENT_DIM]
-    ns = np.array([stamp.sec * 10**9 + stamp.nanosec], np.int64)
+    ns = np.array([stamp_ns(stamp)], np.int64)
     one = lambda a, b: a[b:b + 1]                                                    # noqa: E731  (1, ...)
     return [BodyFrameFields(stamp_ns=ns, frame_index=np.array([int(frame.tick)]), betas=frame.betas[b],
                             t=one(np.asarray(frame.t, np.float64), b), q_xyzw=one(q, b), r6=one(r6, b),
@@ -120,6 +114,5 @@ def path_msg(header: Header, route_t: np.ndarray, rate_hz: float = FPS) -> bytes
     yaw = np.concatenate([yaw, yaw[-1:] if K > 1 else [0.0]])                       # (K,)
     q = np.zeros((K, 4))
     q[:, 2], q[:, 3] = np.sin(yaw / 2), np.cos(yaw / 2)                             # xyzw about z
-    t0 = header.stamp.sec * 10**9 + header.stamp.nanosec                            # ns
-    stamps = t0 + np.round(np.arange(K) / rate_hz * 1e9).astype(np.int64)           # (K,) pose k: k / rate_hz later
+    stamps = stamp_ns(header.stamp) + np.round(np.arange(K) / rate_hz * 1e9).astype(np.int64)   # (K,) k / rate_hz later
     return path_bytes(header.stamp, header.frame_id, route, q, stamps)
