@@ -36,6 +36,7 @@
   <exec_depend>rviz2</exec_depend>
   <exec_depend>python3-numpy</exec_depend>
   <exec_depend>python3-scipy</exec_depend>
+  <exec_depend>python3-numba</exec_depend>
   <exec_depend>python3-yaml</exec_depend>
   <!-- torch, smplx, open3d (and rosbags/mcap for the tests) come from PyPI:
        pip install -r requirements-core.txt (pinned versions); `make setup` does it. -->

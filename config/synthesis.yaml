@@ -28,6 +28,8 @@ synthesis:
                                # at 1.4-1.6 m/s); the stance-foot corrections after it may add a few cm (joint_speed.py)
     scene_ticks: 3             # ticks over which update_scene prepares a new cloud on the tick thread (1: at once);
                                # 3 = a 10 Hz cloud at 30 Hz ticks, in use at the third tick (bench/tick.py)
+    scene_around_hypotheses: true  # a tick expected to hypothesise carries no slice of the staged cloud (the others
+                               # take its share; in use by the third tick): a hypothesis tick 12 ms, not 16 (bench/tick.py)
     prefetch_inputs: true      # the next hypothesis' inputs (perception) computed at the end of the tick before, used
                                # when scene, bodies and goals are unchanged: the same motion, a smaller hypothesis tick
   blend:

@@ -157,3 +157,51 @@ def test_stage_runner_spreads_the_stages_evenly_and_ends_at_the_last_tick():
     assert drain(job([])) == "result"
     stages = prepare_scene_stages(furnished_cloud()[::3], np.array([-1.5, 0.0, 0.9]), SynthesisConfig())
     assert sum(1 for _ in stages) == PREPARE_STAGES        # its yields: the checks' + PREPARE_STAGES - 1 between stages
+
+
+def test_stage_runner_leaves_its_busy_ticks_out_and_ends_at_the_last_free_one():
+    def job(log):
+        for k in range(8):                                  # 9 stages
+            log.append(k)
+            yield
+        log.append("end")
+        return "result"
+
+    for busy, want in (({2}, [5, 5, 9]), ({3}, [5, 9]), ({1}, [0, 5, 9]), ({1, 2, 3}, [3, 6, 9])):
+        log, seen = [], []
+        runner = StageRunner(job(log), 9, ticks=3, busy=frozenset(busy))
+        while True:
+            done, result = runner.advance()
+            seen.append(len(log))
+            if done:
+                break
+        assert result == "result" and seen == want, (busy, seen)
+
+
+def test_a_hypothesis_tick_carries_no_slice_of_a_staged_cloud(parts):
+    """With loop.scene_around_hypotheses the tick that hypothesises (every 3rd here) runs no stage;
+    the other ticks of the cloud's window take its share and the scene in use is the one-shot one."""
+    cfg = dataclasses.replace(SynthesisConfig(), loop=LoopConfig(scene_ticks=3, hypothesis_every=3,
+                                                                 scene_around_hypotheses=True))
+    s = _started(parts, cfg)                                # tick 0 hypothesised
+    moved = _with_obstacle(parts[2], -0.5)
+    checked = set()
+    for lead in range(3):                                   # the hypothesis at the 1st, 2nd or 3rd tick of the window
+        while s._hypothesis_ticks(3) != {3 - lead}:
+            s.step()
+        centre = s._current().t[0].copy()
+        s.update_scene(moved if lead % 2 == 0 else parts[2], 0.1)
+        want = prepare_scene(moved if lead % 2 == 0 else parts[2], centre, s.cfg)
+        for k in range(1, 4):
+            runner = s._preparing
+            before = runner.done
+            f = s.step()
+            hyp = f.timings["networks"] > 0
+            assert hyp == (k == 3 - lead)
+            assert (runner.done == before) == hyp or not s.preparing     # no stage on the hypothesis tick
+            if not s.preparing:
+                assert not hyp and k == (2 if lead == 0 else 3)
+                break
+        assert not s.preparing and _same_scene(s._scene, s.graph, want)
+        checked.add(lead)
+    assert checked == {0, 1, 2}

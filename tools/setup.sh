@@ -84,7 +84,7 @@ cmake --install "$build" >"$build.install.log" 2>&1 || { tail -50 "$build.instal
 
 "$venv/bin/python" - <<'EOF'
 import importlib
-for name in ("rclpy", "demos_ros.msg", "sensor_msgs.msg", "torch", "smplx", "open3d", "scipy", "rosbags"):
+for name in ("rclpy", "demos_ros.msg", "sensor_msgs.msg", "torch", "smplx", "open3d", "scipy", "numba", "rosbags"):
     importlib.import_module(name)
 from ament_index_python.packages import get_package_share_directory
 get_package_share_directory("demos_ros")

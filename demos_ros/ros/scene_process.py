@@ -20,6 +20,7 @@ from typing import Optional
 
 import numpy as np
 
+from demos_ros.core import point_kernels
 from demos_ros.core.synthesis.config import SynthesisConfig
 from demos_ros.core.synthesis.synthesiser import PreparedScene, prepare_scene
 
@@ -35,6 +36,7 @@ def _serve(conn, cfg: SynthesisConfig, nice: int) -> None:
     signal.signal(signal.SIGINT, signal.SIG_IGN)     # Ctrl-C reaches the process group: the parent stops us
     if nice > 0:
         os.nice(nice)
+    point_kernels.warm_up()                          # compiled (or loaded from its cache) before the first cloud
     while True:
         try:
             job = conn.recv()

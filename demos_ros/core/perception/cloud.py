@@ -25,6 +25,7 @@ from typing import NamedTuple
 
 import numpy as np
 
+from demos_ros.core import point_kernels
 from demos_ros.core.perception.config import PerceptionConfig
 
 
@@ -68,18 +69,6 @@ def check_coordinate_range(bounds: tuple[tuple[float, float], ...], max_coordina
                 "cloud to a local frame or raise PerceptionConfig.max_coordinate")
 
 
-_ARANGE = np.arange(0, dtype=np.int32)
-
-
-def _arange32(n: int) -> np.ndarray:
-    """Read-only 0..n-1 int32 (cached: ingest runs for every cloud message)."""
-    global _ARANGE
-    if _ARANGE.shape[0] < n:
-        _ARANGE = np.arange(max(n, 2 * _ARANGE.shape[0]), dtype=np.int32)
-        _ARANGE.flags.writeable = False
-    return _ARANGE[:n]
-
-
 def voxel_downsample_indices(
     x: np.ndarray,
     y: np.ndarray,
@@ -99,9 +88,9 @@ def voxel_downsample_indices(
     The rule makes down-sampling nest: for voxel sizes v and m v (m a power
     of two, so that the float32 inverses are exact multiples) the points kept
     at m v from the points kept at v are those kept at m v from all points
-    (:func:`nests`).  Uses a dense occupancy grid over the bounding box when
-    it has at most ``dense_max_cells`` cells (one scatter and one gather, no
-    sort), else a sort of voxel keys; the keys are exact for every finite
+    (:func:`nests`).  Uses a dense occupancy bit grid over the bounding box when
+    it has at most ``dense_max_cells`` cells (one compiled backward pass,
+    ``point_kernels.voxel_last``, no sort), else a sort of voxel keys; the keys are exact for every finite
     float32 cloud.  ``bounds`` ((xmin, xmax), (ymin, ymax), (zmin, zmax))
     saves a pass when known.  Returns (N',) int32 indices in increasing
     (input) order.
@@ -131,25 +120,14 @@ def voxel_downsample_indices(
         dims.append(int(kmax) - int(kmin) + 1)  # exact: Python ints
     ny, nx, nz = dims
     n_cells = ny * nx * nz
+    if n_cells <= dense_max_cells and max(dims) <= 2**24 and n_cells < 2**31:
+        # one backward pass over the points with a bit per voxel (the first met is the last point)
+        return point_kernels.voxel_last(x, y, z, inv, np.array(lo, np.float32), np.array(dims, np.int64))
     keys = []  # (N,) float32 floor(a * inv), whole numbers, per axis y, x, z
     for a in (y, x, z):
         k = a * inv
         np.floor(k, out=k)
         keys.append(k)
-    if n_cells <= dense_max_cells and max(dims) <= 2**24 and n_cells < 2**31:
-        lin = None
-        for k, kmin, n in zip(keys, lo, dims):
-            k -= np.float32(kmin)  # exact: a whole number in [0, n) with n <= 2**24
-            ki = k.astype(np.int32)
-            if lin is None:
-                lin = ki
-            else:
-                lin *= np.int32(n)
-                lin += ki  # (N,) int32 linear voxel key, < n_cells
-        ids = _arange32(N)
-        rep = np.empty(n_cells, np.int32)  # only cells named in lin are read back
-        rep[lin] = ids  # sequential assignment: the last point of each voxel stays
-        return np.flatnonzero(rep[lin] == ids).astype(np.int32)  # (N',) the voxels' last points, input order
     key_abs_max = max(max(abs(kmin), abs(kmin + n)) for kmin, n in zip(lo, dims))
     if n_cells < 2**63 and key_abs_max < 2**62:
         lin64 = None
@@ -234,13 +212,7 @@ def build_grid_index(
     np.minimum(cy, ncy - 1, out=cy)
     cid = cy * np.int32(ncx)
     cid += cx  # (N,) cell id, row-major
-    n_cells = ncx * ncy
-    # stable argsort of <= 16-bit keys is a radix sort in numpy: O(N)
-    key = cid.astype(np.uint16) if n_cells <= 65536 else cid
-    order = np.argsort(key, kind="stable")
-    counts = np.bincount(cid, minlength=n_cells)
-    start = np.zeros(n_cells + 1, np.int64)
-    np.cumsum(counts, out=start[1:])
+    order, start = point_kernels.grid_order(cid, ncx * ncy)  # a counting sort: stable, O(N + cells)
     return GridIndex(x0, y0, cell, ncx, ncy, start), order
 
 
@@ -315,13 +287,13 @@ class SceneCloud:
         self.n_finite = x.shape[0]
         if cfg.voxel_size > 0 and x.shape[0]:
             idx = voxel_downsample_indices(x, y, z, cfg.voxel_size, cfg.voxel_dense_max_cells, bounds)
-            x, y, z = x[idx], y[idx], z[idx]
+            x, y, z = point_kernels.gather_xyz(x, y, z, idx)
         (n,) = x.shape
         if n:
             area = max(float(x.max()) - float(x.min()), 1e-3) * max(float(y.max()) - float(y.min()), 1e-3)
             cell = cfg.index_cell_size or choose_index_cell(n, area, cfg.K2)
             self.index, order = build_grid_index(x, y, cell)
-            x, y, z = x[order], y[order], z[order]
+            x, y, z = point_kernels.gather_xyz(x, y, z, order)
             # initial block half-width (cells) expected to hold K2 points
             density = n / area
             r_k2 = math.sqrt(min(cfg.K2, n) / (math.pi * density))

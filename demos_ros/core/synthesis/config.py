@@ -56,6 +56,9 @@ class LoopConfig:
     # pose back towards the previous frame's (joint_speed.py, beyond the paper; None: no limit)
     scene_ticks: int = 1             # ticks over which update_scene's cloud is prepared on the tick thread (beyond the
     # paper; 1: at once in update_scene); the n-th tick after the cloud uses it, the previous scene until then
+    scene_around_hypotheses: bool = False  # with scene_ticks > 1: the slices go to the ticks that are not expected
+    # to hypothesise (the buffer's cadence at the cloud's arrival), so a hypothesis tick carries no slice; the cloud
+    # is then in use by the n-th tick, earlier when the last of them hypothesises (beyond the paper)
     prefetch_inputs: bool = False    # the networks' inputs of the next tick's hypothesis computed at the end of the
     # tick before, and used when its scene, bodies and goals are still the same (else computed again): the same
     # motion, the perception moved off the hypothesis tick (beyond the paper)

@@ -103,6 +103,7 @@ import numpy as np
 from scipy.sparse import coo_matrix
 from scipy.sparse.csgraph import connected_components
 
+from demos_ros.core import point_kernels
 from demos_ros.core.polyline import arc_lengths, resample
 from demos_ros.core.synthesis.stages import drain
 
@@ -248,29 +249,6 @@ def _edges(nodes: np.ndarray, height: np.ndarray, step: float, no_corner_cut: bo
     return out
 
 
-def _cell_index(a: np.ndarray, lo: float, c: float, n: int) -> np.ndarray:
-    """(N,) int32 floor((a - lo) / c) in float64 for the points' coordinates ``a`` (N,), clipped
-    to [-1, n] (so that -1 and n mark points outside [0, n) cells)."""
-    u = np.subtract(a, lo, dtype=np.float64)                                 # (N,) exact float32 -> float64
-    u /= c
-    np.floor(u, out=u)
-    np.clip(u, -1.0, float(n), out=u)
-    return u.astype(np.int32)
-
-
-def _bin_points(pts: np.ndarray, origin: np.ndarray, c: float, H: int, W: int, keep: np.ndarray):
-    """Flat cells i W + j (N',) intp and z (N',) of the points (N, 3) inside the H x W grid at
-    ``origin`` with ``keep`` (N,) set: cell i = floor((x - x0) / c) computed in float64, z in the
-    points' dtype (in-place passes over the points, no (N,) float64 product kept)."""
-    i = _cell_index(pts[:, 0], float(origin[0]), c, H)                        # (N,) in [-1, H]
-    j = _cell_index(pts[:, 1], float(origin[1]), c, W)
-    keep &= i.view(np.uint32) < np.uint32(H)                                  # -1 wraps to 2**32 - 1
-    keep &= j.view(np.uint32) < np.uint32(W)
-    i *= np.int32(W)
-    i += j                                                                    # (N,) flat cell, < H W <= 4e6
-    return i[keep].astype(np.intp), pts[:, 2][keep]                          # intp: what bincount reads
-
-
 def _label(edges: np.ndarray, nodes: np.ndarray) -> np.ndarray:
     """(H, W) int32 connected-component id of every node (-1 elsewhere), ids 0.. by first cell."""
     _, H, W = edges.shape
@@ -357,7 +335,7 @@ class ElevationGraph:
     @classmethod
     def build(cls, points: np.ndarray, center, z_floor: float,
               cfg: ElevationGraphConfig = ElevationGraphConfig(), bounds=None) -> "ElevationGraph":
-        """Graph of ``points`` (N, 3) around ``center`` (x, y[, z]) for a body whose floor is at
+        """Graph of ``points`` (N, 3) (or a tuple of their (N,) x, y, z columns) around ``center`` (x, y[, z]) for a body whose floor is at
         ``z_floor`` (e.g. the pelvis height minus GoalConfig.standing_pelvis while standing);
         ``bounds`` ((x_min, y_min), (x_max, y_max)) replaces the window.  Non-finite points are
         dropped.  7-13 ms for 83-143 k points (module docstring)."""
@@ -371,11 +349,19 @@ class ElevationGraph:
         blocked boxes -- and returns the graph (``StopIteration.value``;
         :func:`~demos_ros.core.synthesis.stages.drain` runs it through).  :meth:`build` runs this
         code, so a caller that advances it a stage per tick gets the same graph."""
-        pts = np.asarray(points)
-        if pts.ndim != 2 or pts.shape[1] != 3:
-            raise ElevationGraphError(f"points must be an (N, 3) array, got shape {pts.shape}")
-        if pts.dtype not in (np.float32, np.float64):
-            pts = pts.astype(np.float64)
+        if isinstance(points, tuple) and len(points) == 3:                   # (x, y, z) columns
+            cols = tuple(np.asarray(a) for a in points)
+            if not all(a.ndim == 1 and len(a) == len(cols[0]) for a in cols):
+                raise ElevationGraphError(f"points given as (x, y, z) need three (N,) arrays, got shapes "
+                                          f"{[a.shape for a in cols]}")
+        else:
+            pts = np.asarray(points)
+            if pts.ndim != 2 or pts.shape[1] != 3:
+                raise ElevationGraphError(f"points must be an (N, 3) array, got shape {pts.shape}")
+            cols = tuple(pts[:, k] for k in range(3))
+        dt = np.result_type(*cols)
+        dt = dt if dt in (np.float32, np.float64) else np.dtype(np.float64)
+        x, y, z = (np.ascontiguousarray(a, dtype=dt) for a in cols)          # (N,) each, one dtype
         ctr = np.asarray(center, dtype=np.float64).ravel()
         if ctr.size not in (2, 3) or not np.isfinite(ctr[:2]).all():
             raise ElevationGraphError(f"center must be a finite (x, y) or (x, y, z), got {center}")
@@ -387,18 +373,18 @@ class ElevationGraph:
         yield                                                                 # stage 1: the checks
 
         # --- per-point binning: top surface below max_height
-        if not np.isfinite(pts).all():
-            pts = pts[np.isfinite(pts).all(axis=1)]                           # (N, 3)
-        keep = pts[:, 2] <= z_floor + cfg.max_height                          # (N,), narrowed to the grid
-        flat, zk = _bin_points(pts, origin, c, H, W, keep)                    # (N',), (N',)
+        finite = np.isfinite(x) & np.isfinite(y) & np.isfinite(z) if not (
+            np.isfinite(x.sum()) and np.isfinite(y.sum()) and np.isfinite(z.sum())) else None
+        if finite is not None:                                                # the sums can also overflow
+            x, y, z = x[finite], y[finite], z[finite]
+        # cells, tops and top-surface counts in one compiled pass (point_kernels.bin_tops): the points
+        # with z <= z_floor + max_height (compared in the points' dtype), flat cell -1 for the others
+        flat, top, count, top_count = point_kernels.bin_tops(
+            x, y, z, float(origin[0]), float(origin[1]), c, H, W, dt.type(z_floor + cfg.max_height), cfg.top_band)
         yield                                                                 # stage 2: the points' cells
-        top = np.full(H * W, -np.inf, dtype=zk.dtype)
-        np.maximum.at(top, flat, zk)                                          # same dtypes: numpy's fast path
         top = top.astype(np.float64)                                          # exact: the points' own values
-        count = np.bincount(flat, minlength=H * W).astype(np.int32).reshape(H, W)
-        band = top - cfg.top_band                                             # (H W,) lowest z on the top surface
-        on_top = zk >= band[flat]                                             # (N',) on the cell's top surface
-        top_count = np.bincount(flat[on_top], minlength=H * W).reshape(H, W).astype(np.float64)
+        count = count.reshape(H, W)
+        top_count = top_count.reshape(H, W).astype(np.float64)
         most = np.max(np.stack([_shift(top_count, int(di), int(dj), 0.0) for di, dj in _MOVES] + [top_count]), 0)
         coverage = top_count / np.maximum(most, 1.0)                           # (H, W) in [0, 1]
         height = np.where(count > 0, top.reshape(H, W), np.nan)              # (H, W)
@@ -439,7 +425,7 @@ class ElevationGraph:
                 near_unknown |= _shift(~known, int(di), int(dj), False)
             blocked = blocked | (floor & near_unknown & (coverage < cfg.min_coverage))
         yield                                                                 # stage 4: holes, classes, regions
-        box = _blocked_boxes(pts, keep, flat, zk, blocked, origin, z_floor, cfg)    # (4, H, W)
+        box = _blocked_boxes((x, y, z), flat, blocked, origin, z_floor, cfg)  # (4, H, W)
         yield                                                                 # stage 5: the blocked boxes
         clearance = _box_clearance(box, cfg.body_radius, c)                   # (H, W) m
         walkable = floor & ~blocked & (clearance >= cfg.body_radius - 1e-9)
@@ -510,29 +496,23 @@ class ElevationGraph:
         return bits.ravel().tolist(), (_MOVES[:, 0] * self.shape[1] + _MOVES[:, 1]).tolist()
 
 
-def _blocked_boxes(pts: np.ndarray, keep: np.ndarray, flat: np.ndarray, zk: np.ndarray, blocked: np.ndarray,
-                   origin: np.ndarray, z_floor: float, cfg: ElevationGraphConfig) -> np.ndarray:
-    """(4, H, W) (x_lo, y_lo, x_hi, y_hi) in cell units of the obstacle points (|z - z_floor| > step)
-    of each blocked cell, from the points ``pts`` (N, 3) binned (``keep`` (N,)) in cells ``flat`` (N',)
-    with z ``zk`` (N',);
-    the whole cell (0, 0, 1, 1) where a blocked cell has none (unknown ground, a filled hole, where the
-    scan ends); (inf, inf, -inf, -inf) on free cells.  A 0.75 m table top covering 0.1 m of a cell
-    blocks that 0.1 m: the floor beside it in the same cell keeps its clearance."""
+def _blocked_boxes(xyz: tuple, flat: np.ndarray, blocked: np.ndarray, origin: np.ndarray, z_floor: float,
+                   cfg: ElevationGraphConfig) -> np.ndarray:
+    """(4, H, W) (x_lo, y_lo, x_hi, y_hi) in cell units of the obstacle points (|z - z_floor| > step,
+    compared in the points' dtype) of each blocked cell, from the points ``xyz`` ((N,) x, y, z) binned in
+    cells ``flat`` (N,) (-1: not binned); the whole cell (0, 0, 1, 1) where a blocked cell has none
+    (unknown ground, a filled hole, where the scan ends); (inf, inf, -inf, -inf) on free cells.  A
+    0.75 m table top covering 0.1 m of a cell blocks that 0.1 m: the floor beside it in the same cell
+    keeps its clearance."""
     H, W = blocked.shape
     c = cfg.cell
-    obst = (zk > z_floor + cfg.step) | (zk < z_floor - cfg.step)               # (N',) off the floor band
-    obst &= blocked.ravel()[flat]
-    f = flat[obst]                                                             # (M,)
-    rows = np.flatnonzero(keep)[obst]                                          # (M,) rows of pts
-    # the extent of the raw coordinates per cell, then the cell units of the extremes only: u(x) =
-    # (x - x0) / c in float64 rounds monotonically in x, so the extreme u is the u of the extreme x,
-    # and u - floor(u) is the same for the cell's points as binned (one whole number per cell)
-    ext = np.empty((4, H * W), dtype=pts.dtype)                               # x_lo, y_lo, x_hi, y_hi
-    ext[:2], ext[2:] = np.inf, -np.inf
-    for a in range(2):
-        xa = pts[rows, a]                                                      # (M,) the points' dtype
-        np.minimum.at(ext[a], f, xa)                                           # same dtypes: numpy's fast path
-        np.maximum.at(ext[2 + a], f, xa)
+    dt = xyz[0].dtype.type
+    # the extent of the raw coordinates per cell (one compiled pass), then the cell units of the
+    # extremes only: u(x) = (x - x0) / c in float64 rounds monotonically in x, so the extreme u is the
+    # u of the extreme x, and u - floor(u) is the same for the cell's points as binned (one whole
+    # number per cell)
+    ext = point_kernels.cell_extents(*xyz, flat, blocked.ravel(), dt(z_floor - cfg.step), dt(z_floor + cfg.step),
+                                     H * W)                                  # (4, H W) the points' dtype
     box = ext.astype(np.float64)                                               # (4, H W), exact
     seen = np.isfinite(box[0])                                                 # cells with obstacle points
     u = box[:, seen]                                                           # (4, S)

@@ -29,21 +29,34 @@ def drain(stages: Generator) -> Any:
 @dataclass
 class StageRunner:
     """A generator of ``total`` stages (from now: ``total`` - 1 yields, then it returns)
-    advanced over ``ticks`` ticks: at the k-th :meth:`advance` (k = 1, 2, ...) the first
-    ceil(k total / ticks) stages have run, and at the ``ticks``-th it runs to its end, whatever
-    ``total`` said.  Deterministic: a slice is a number of stages, not a time budget."""
+    advanced over ``ticks`` ticks, its stages spread evenly over the ``free`` ones among them.
+
+    ``busy`` names the advances (1-based) that should run no stage (ticks expected to be heavy
+    for another reason); the others are free.  With f free advances, the r-th free one ends with
+    the first ceil(r total / f) stages run and a busy one runs none; the last free advance, and
+    the ``ticks``-th whatever ``busy`` says, run it to its end, whatever ``total`` said.  With no
+    busy advance: at the k-th advance the first ceil(k total / ticks) stages have run.
+    Deterministic: a slice is a number of stages, not a time budget."""
 
     stages: Generator
     total: int                   # stages the generator runs: its yields from now + 1
     ticks: int                   # advances over which they are spread (>= 1)
+    busy: frozenset = frozenset()   # advances (1..ticks) that run no stage unless the job is due
     done: int = 0                # stages run so far (that yielded)
     age: int = 0                 # advances so far
+
+    def _free(self) -> list[int]:
+        free = [k for k in range(1, self.ticks + 1) if k not in self.busy]
+        return free or list(range(1, self.ticks + 1))
 
     def advance(self) -> tuple[bool, Any]:
         """Run this tick's slice: ``(True, result)`` once the generator has returned, else ``(False, None)``."""
         self.age += 1
-        want = min(self.total, -(-self.age * self.total // self.ticks))        # ceil(age total / ticks)
-        while self.done < want or self.age >= self.ticks:
+        free = self._free()
+        rank = sum(1 for k in free if k <= self.age)                               # free advances so far
+        last = self.age >= self.ticks or self.age >= free[-1]
+        want = min(self.total, -(-rank * self.total // len(free)))                # ceil(rank total / f)
+        while self.done < want or last:
             try:
                 next(self.stages)
             except StopIteration as finished:
@@ -54,7 +67,7 @@ class StageRunner:
     @property
     def finishes_next(self) -> bool:
         """Whether the next :meth:`advance` runs the job to its end."""
-        return self.age + 1 >= self.ticks
+        return self.age + 1 >= min(self.ticks, self._free()[-1])
 
     def close(self) -> None:
         """Drop the job (a newer one supersedes it)."""

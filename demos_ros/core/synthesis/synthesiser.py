@@ -80,7 +80,7 @@ from typing import Optional, Sequence
 import numpy as np
 import torch
 
-from demos_ros.core import rotations
+from demos_ros.core import point_kernels, rotations
 from demos_ros.core.body.model import BodyModel
 from demos_ros.core.constants import NUM_BETAS, NUM_STATES, AnchorState
 from demos_ros.core.nets.bundle import Networks
@@ -179,25 +179,29 @@ def prepare_scene_stages(cloud: np.ndarray, centre: np.ndarray, cfg: SynthesisCo
     pts = np.asarray(cloud, np.float32)
     if pts.ndim != 2 or pts.shape[1] != 3 or len(pts) == 0:
         raise SynthesisError(f"update_scene: the cloud must be a non-empty (N, 3) array, got shape {pts.shape}")
-    if not np.isfinite(pts).all():                               # one flat pass; the row test and copy cost ~10 ms
-        pts = pts[np.isfinite(pts).all(1)]
-    if len(pts) == 0:
+    x, y, z, finite = point_kernels.split_xyz(pts)           # one pass: three columns, and the finiteness
+    if not finite:
+        keep = np.isfinite(x) & np.isfinite(y) & np.isfinite(z)
+        x, y, z = x[keep], y[keep], z[keep]
+    if len(x) == 0:
         raise SynthesisError("update_scene: the cloud has no finite point; send a cloud with x, y, z set")
     centre = np.asarray(centre, np.float64).reshape(3)
     if not np.isfinite(centre).all():
         raise SynthesisError(f"prepare_scene: the graph centre must be finite, got {centre.tolist()}")
     yield                                                        # the checks
-    scene = yield from TickScene.from_points_stages(pts, cfg.perception, crop_voxel=cfg.loop.crop_voxel)
+    scene = yield from TickScene.from_points_stages((x, y, z), cfg.perception, crop_voxel=cfg.loop.crop_voxel)
     yield                                                        # 1-3: crop voxel pass, perception cloud, crop index
-    sub = pts[:: max(1, len(pts) // 20000)]                      # ≤ 20 k points for the percentiles (ms, not 10s of ms)
-    z_floor = float(floor_under(sub, centre[None, :2])[0])
+    step = max(1, len(x) // 20000)                               # ≤ 20 k points for the percentiles (ms, not 10s of ms)
+    sx, sy = x[::step], y[::step]
+    z_floor = float(floor_under(np.stack([sx, sy, z[::step]], 1), centre[None, :2])[0])
     half = cfg.graph.half_size                                   # the scanned extent, at most half_size around body 0
-    lo = np.maximum(np.percentile(sub[:, :2], 0.1, axis=0) - 0.5, centre[:2] - half)
-    hi = np.minimum(np.percentile(sub[:, :2], 99.9, axis=0) + 0.5, centre[:2] + half)
+    (x_lo, x_hi), (y_lo, y_hi) = np.percentile(sx, (0.1, 99.9)), np.percentile(sy, (0.1, 99.9))
+    lo = np.maximum(np.array([x_lo, y_lo]) - 0.5, centre[:2] - half)
+    hi = np.minimum(np.array([x_hi, y_hi]) + 0.5, centre[:2] + half)
     bounds = (lo, np.maximum(hi, lo + cfg.graph.cell))
     # 4-9: floor and checks, cells, tops, classes, blocked boxes, the rest (1-3, 4-6, 7-9: about equal)
-    graph = yield from ElevationGraph.build_stages(pts, centre, z_floor, cfg.graph, bounds=bounds)
-    return PreparedScene(scene, graph, len(pts))
+    graph = yield from ElevationGraph.build_stages((x, y, z), centre, z_floor, cfg.graph, bounds=bounds)
+    return PreparedScene(scene, graph, len(x))
 
 
 def _key(cur: BodyState, goal_t: np.ndarray, goal_r: np.ndarray) -> tuple[np.ndarray, ...]:
@@ -227,6 +231,7 @@ class Synthesiser:
         self._tick_nets = TracedTick(nets.route, nets.pose)                  # eager or traced (loop.net_fast_path)
         if cfg.loop.flush_denormal:
             torch.set_flush_denormal(True)
+        point_kernels.warm_up()                          # the cloud kernels compiled (or loaded) before the first cloud
         self._scene: Optional[TickScene] = None
         self._graph: Optional[ElevationGraph] = None
         self._latent: Optional[LatentMotion] = None
@@ -351,7 +356,10 @@ class Synthesiser:
         left, so with clouds more often than every n ticks a scene (the newest) is still swapped in
         every n ticks, at the cost of larger slices.  The cloud is checked here (a bad one raises
         :class:`SynthesisError` now); the result equals :func:`prepare_scene`'s.  With n = 1 it is
-        :meth:`prepare_scene` then :meth:`use_scene`, at once."""
+        :meth:`prepare_scene` then :meth:`use_scene`, at once.  With ``loop.scene_around_hypotheses``
+        the ticks expected to hypothesise run no slice (:class:`StageRunner` ``busy``): the others
+        take their share, and the cloud is in use by the n-th tick (earlier when the last ones
+        hypothesise)."""
         if self._bodies is None:
             raise SynthesisError("update_scene before reset: call reset(starts, cloud) first")
         n = self.cfg.loop.scene_ticks
@@ -363,7 +371,21 @@ class Synthesiser:
         if self._preparing is not None:                         # latest wins, by the superseded one's deadline
             n = max(1, self._preparing.ticks - self._preparing.age)
         self._drop_preparation()
-        self._preparing = StageRunner(stages, PREPARE_STAGES, n)
+        busy = self._hypothesis_ticks(n) if self.cfg.loop.scene_around_hypotheses else frozenset()
+        self._preparing = StageRunner(stages, PREPARE_STAGES, n, busy)
+
+    def _hypothesis_ticks(self, n: int) -> frozenset:
+        """Which of the next ``n`` ticks (1-based) will hypothesise, from the buffer's cadence as
+        it is now (:meth:`_hold_next`; a goal or a divergence before then can add one)."""
+        every = {"concat": self.nets.route.horizon, "demos": self.cfg.loop.hypothesis_every}.get(self.method, 1)
+        started, e, out = self._latent is not None, self._exec_index, set()
+        for k in range(1, n + 1):
+            if not started or e >= every - 1 or (k == 1 and self.method == "demos" and self._new_goal):
+                out.add(k)
+                started, e = True, 0
+            else:
+                e += 1
+        return frozenset(out)
 
     def _advance_preparation(self, timings: dict) -> None:
         """This tick's slice of the cloud in preparation; swapped in when complete."""

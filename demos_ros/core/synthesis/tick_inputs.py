@@ -23,7 +23,7 @@ from typing import Optional
 import numpy as np
 import torch
 
-from demos_ros.core import rotations
+from demos_ros.core import point_kernels, rotations
 from demos_ros.core.constants import BODY_LATENT_DIM, HAND_PCA_DIM, NUM_BETAS
 from demos_ros.core.dataset.torch_dataset import nearest_points
 from demos_ros.core.nets.inputs import BodyFrame, NetInputs, network_inputs
@@ -87,16 +87,19 @@ class TickScene:
     @classmethod
     def from_points_stages(cls, points: np.ndarray, cfg: PerceptionConfig = PerceptionConfig(),
                            crop_voxel: float = 0.05):
-        """:meth:`from_points` as a generator of :data:`SCENE_STAGES` stages (it yields None after
+        """:meth:`from_points` (``points`` (N, 3), or its (x, y, z) columns) as a generator of :data:`SCENE_STAGES` stages (it yields None after
         the crop voxel pass and after the perception cloud, and returns the TickScene): the same
         code, so advancing it a stage per tick gives the same scene."""
-        x, y, z = as_soa(points=points)                                  # (N,) float32 each, one copy
+        if isinstance(points, tuple):                                    # (x, y, z) columns: no copy
+            x, y, z = as_soa(x=points[0], y=points[1], z=points[2])      # (N,) float32 each
+        else:
+            x, y, z = as_soa(points=points)                              # one copy of an (N, 3) cloud
         crop = (x, y, z)
         if crop_voxel > 0 and len(x):
             bounds = tuple((float(a.min()), float(a.max())) for a in (x, y, z))
             idx = voxel_downsample_indices(x, y, z, crop_voxel, bounds=bounds)   # (N',) input order
             check_coordinate_range(bounds, cfg.max_coordinate)
-            crop = (x[idx], y[idx], z[idx])
+            crop = point_kernels.gather_xyz(x, y, z, idx)
         yield                                       # stage 1: the crop voxel pass over the N points
         source = (x, y, z)
         if crop_voxel > 0 and cfg.voxel_size > 0 and nests(crop_voxel, cfg.voxel_size):
