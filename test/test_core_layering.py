@@ -1,6 +1,6 @@
 """The core's floors: a module imports only from its own floor or the floors below.
 
-The map (README "Layout"): constants, config, rotations, polyline, point_kernels, record ->
+The map (README "Layout"): constants, config, rotations, polyline, point_kernels, grid_kernels, record ->
 body, perception, states -> world -> procedural -> dataset -> render ->
 nets, train, eval -> synthesis; ``demos_ros.ros`` sits on top and nothing in
 the core imports it.  Function-level imports of project modules are the usual
@@ -15,7 +15,7 @@ import pytest
 CORE = Path(__file__).resolve().parents[1] / "demos_ros" / "core"
 
 FLOORS = [
-    {"constants", "config", "rotations", "polyline", "point_kernels", "record"},
+    {"constants", "config", "rotations", "polyline", "point_kernels", "grid_kernels", "record"},
     {"body", "perception", "states", "frames"},
     {"world"},
     {"procedural"},

@@ -159,7 +159,7 @@ def test_stage_runner_spreads_the_stages_evenly_and_ends_at_the_last_tick():
     assert sum(1 for _ in stages) == PREPARE_STAGES        # its yields: the checks' + PREPARE_STAGES - 1 between stages
 
 
-def test_stage_runner_leaves_its_busy_ticks_out_and_ends_at_the_last_free_one():
+def test_stage_runner_spreads_the_stages_by_share_and_ends_at_the_last_tick_with_one():
     def job(log):
         for k in range(8):                                  # 9 stages
             log.append(k)
@@ -167,20 +167,22 @@ def test_stage_runner_leaves_its_busy_ticks_out_and_ends_at_the_last_free_one():
         log.append("end")
         return "result"
 
-    for busy, want in (({2}, [5, 5, 9]), ({3}, [5, 9]), ({1}, [0, 5, 9]), ({1, 2, 3}, [3, 6, 9])):
+    for shares, want in (((1, 0, 1), [5, 5, 9]), ((1, 1, 0), [5, 9]), ((0, 1, 1), [0, 5, 9]), ((), [3, 6, 9]),
+                         ((0.5, 0, 1), [3, 3, 9]), ((1, 0.5, 0), [6, 9]), ((0, 0, 0), [3, 6, 9])):
         log, seen = [], []
-        runner = StageRunner(job(log), 9, ticks=3, busy=frozenset(busy))
+        runner = StageRunner(job(log), 9, ticks=3, shares=shares)
         while True:
             done, result = runner.advance()
             seen.append(len(log))
             if done:
                 break
-        assert result == "result" and seen == want, (busy, seen)
+        assert result == "result" and seen == want, (shares, seen)
 
 
 def test_a_hypothesis_tick_carries_no_slice_of_a_staged_cloud(parts):
-    """With loop.scene_around_hypotheses the tick that hypothesises (every 3rd here) runs no stage;
-    the other ticks of the cloud's window take its share and the scene in use is the one-shot one."""
+    """With loop.scene_around_hypotheses the tick that hypothesises (every 3rd here) runs no stage
+    and the tick before it half a share; the other ticks of the cloud's window take the rest and
+    the scene in use is the one-shot one."""
     cfg = dataclasses.replace(SynthesisConfig(), loop=LoopConfig(scene_ticks=3, hypothesis_every=3,
                                                                  scene_around_hypotheses=True))
     s = _started(parts, cfg)                                # tick 0 hypothesised

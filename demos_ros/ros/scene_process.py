@@ -20,7 +20,7 @@ from typing import Optional
 
 import numpy as np
 
-from demos_ros.core import point_kernels
+from demos_ros.core import grid_kernels, point_kernels
 from demos_ros.core.synthesis.config import SynthesisConfig
 from demos_ros.core.synthesis.synthesiser import PreparedScene, prepare_scene
 
@@ -36,7 +36,8 @@ def _serve(conn, cfg: SynthesisConfig, nice: int) -> None:
     signal.signal(signal.SIGINT, signal.SIG_IGN)     # Ctrl-C reaches the process group: the parent stops us
     if nice > 0:
         os.nice(nice)
-    point_kernels.warm_up()                          # compiled (or loaded from its cache) before the first cloud
+    point_kernels.warm_up()                          # compiled (or loaded from their cache) before the first cloud
+    grid_kernels.warm_up()
     while True:
         try:
             job = conn.recv()

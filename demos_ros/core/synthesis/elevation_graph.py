@@ -59,7 +59,7 @@ height z_floor under the body, which the caller knows from the pelvis.
   cells are FLOOR, so an edge steps at most a kerb between flat regions;
   a 0.3 m edge joins floor to a seat, never two floor cells);
   diagonal moves need both orthogonal neighbours walkable (no corner
-  cutting).  Connected components once per graph (scipy.sparse.csgraph).
+  cutting).  Connected components once per graph (``grid_kernels.label_grid``).
 
 Routes (:func:`plan`): the start is snapped to the nearest walkable cell
 within ``snap_radius``.  A FLOOR goal is kept where it is clear by
@@ -100,10 +100,8 @@ from functools import cached_property, lru_cache
 from typing import Optional
 
 import numpy as np
-from scipy.sparse import coo_matrix
-from scipy.sparse.csgraph import connected_components
 
-from demos_ros.core import point_kernels
+from demos_ros.core import grid_kernels, point_kernels
 from demos_ros.core.polyline import arc_lengths, resample
 from demos_ros.core.synthesis.stages import drain
 
@@ -249,25 +247,13 @@ def _edges(nodes: np.ndarray, height: np.ndarray, step: float, no_corner_cut: bo
     return out
 
 
+_UNDIRECTED = np.array([0, 2, 4, 5])    # one move of each opposite pair: the edges of an undirected grid graph
+
+
 def _label(edges: np.ndarray, nodes: np.ndarray) -> np.ndarray:
-    """(H, W) int32 connected-component id of every node (-1 elsewhere), ids 0.. by first cell."""
-    _, H, W = edges.shape
-    src, dst = [], []
-    for k in (0, 2, 4, 5):                                  # one direction of each undirected edge
-        s = np.flatnonzero(edges[k])
-        src.append(s)
-        dst.append(s + _MOVES[k, 0] * W + _MOVES[k, 1])
-    src, dst = np.concatenate(src), np.concatenate(dst)
-    adj = coo_matrix((np.ones(len(src), dtype=np.int8), (src, dst)), shape=(H * W, H * W)).tocsr()
-    _, lab = connected_components(adj, directed=False)
-    flat = nodes.ravel()
-    # renumber the components holding nodes 0..R-1 in order of their first cell
-    ids, first = np.unique(lab[flat], return_index=True)
-    order = np.argsort(np.flatnonzero(flat)[first])
-    remap = np.full(lab.max() + 1, -1, dtype=np.int32)
-    remap[ids[order]] = np.arange(len(ids), dtype=np.int32)
-    out = np.where(flat, remap[lab], -1).astype(np.int32)
-    return out.reshape(H, W)
+    """(H, W) int32 connected-component id of every node (-1 elsewhere), ids 0.. by first cell
+    (``grid_kernels.label_grid`` over the moves (1, 0), (0, 1), (1, 1), (1, -1), both ways)."""
+    return grid_kernels.label_grid(edges, nodes, _MOVES, _UNDIRECTED)
 
 
 def _window(center: np.ndarray, cfg: ElevationGraphConfig, bounds) -> tuple[np.ndarray, tuple[int, int]]:

@@ -11,6 +11,7 @@ Both run the same code in the same order, so the result is the same.
 """
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 from typing import Any, Generator
 
@@ -29,33 +30,39 @@ def drain(stages: Generator) -> Any:
 @dataclass
 class StageRunner:
     """A generator of ``total`` stages (from now: ``total`` - 1 yields, then it returns)
-    advanced over ``ticks`` ticks, its stages spread evenly over the ``free`` ones among them.
+    advanced over ``ticks`` ticks, its stages spread over them in proportion to ``shares``.
 
-    ``busy`` names the advances (1-based) that should run no stage (ticks expected to be heavy
-    for another reason); the others are free.  With f free advances, the r-th free one ends with
-    the first ceil(r total / f) stages run and a busy one runs none; the last free advance, and
-    the ``ticks``-th whatever ``busy`` says, run it to its end, whatever ``total`` said.  With no
-    busy advance: at the k-th advance the first ceil(k total / ticks) stages have run.
-    Deterministic: a slice is a number of stages, not a time budget."""
+    ``shares`` (one number >= 0 per advance, default all 1) weighs how much of the job each
+    tick may take: a tick that is heavy for another reason gets less, 0 for none.  The k-th
+    advance ends with the first ceil(total S_k / S) stages run (S_k the sum of the first k
+    shares, S of all); the last advance with a share, and the ``ticks``-th whatever the shares
+    say, run it to its end, whatever ``total`` said.  Equal shares: at the k-th advance the
+    first ceil(k total / ticks) stages have run.  Deterministic: a slice is a number of stages,
+    not a time budget."""
 
     stages: Generator
     total: int                   # stages the generator runs: its yields from now + 1
     ticks: int                   # advances over which they are spread (>= 1)
-    busy: frozenset = frozenset()   # advances (1..ticks) that run no stage unless the job is due
+    shares: tuple = ()           # per advance (1..ticks), how much of the job it may take; () = all 1
     done: int = 0                # stages run so far (that yielded)
     age: int = 0                 # advances so far
 
-    def _free(self) -> list[int]:
-        free = [k for k in range(1, self.ticks + 1) if k not in self.busy]
-        return free or list(range(1, self.ticks + 1))
+    def _weights(self) -> list[float]:
+        w = [float(x) for x in self.shares][:self.ticks] if self.shares else []
+        w += [1.0] * (self.ticks - len(w))
+        return w if sum(w) > 0 else [1.0] * self.ticks
+
+    def _last(self) -> int:
+        """The advance (1-based) that runs the job to its end: the last one with a share."""
+        w = self._weights()
+        return max(k + 1 for k, x in enumerate(w) if x > 0)
 
     def advance(self) -> tuple[bool, Any]:
         """Run this tick's slice: ``(True, result)`` once the generator has returned, else ``(False, None)``."""
         self.age += 1
-        free = self._free()
-        rank = sum(1 for k in free if k <= self.age)                               # free advances so far
-        last = self.age >= self.ticks or self.age >= free[-1]
-        want = min(self.total, -(-rank * self.total // len(free)))                # ceil(rank total / f)
+        w = self._weights()
+        last = self.age >= min(self.ticks, self._last())
+        want = min(self.total, math.ceil(self.total * sum(w[:self.age]) / sum(w) - 1e-9))
         while self.done < want or last:
             try:
                 next(self.stages)
@@ -67,7 +74,7 @@ class StageRunner:
     @property
     def finishes_next(self) -> bool:
         """Whether the next :meth:`advance` runs the job to its end."""
-        return self.age + 1 >= min(self.ticks, self._free()[-1])
+        return self.age + 1 >= min(self.ticks, self._last())
 
     def close(self) -> None:
         """Drop the job (a newer one supersedes it)."""

@@ -80,7 +80,7 @@ from typing import Optional, Sequence
 import numpy as np
 import torch
 
-from demos_ros.core import point_kernels, rotations
+from demos_ros.core import grid_kernels, point_kernels, rotations
 from demos_ros.core.body.model import BodyModel
 from demos_ros.core.constants import NUM_BETAS, NUM_STATES, AnchorState
 from demos_ros.core.nets.bundle import Networks
@@ -193,7 +193,7 @@ def prepare_scene_stages(cloud: np.ndarray, centre: np.ndarray, cfg: SynthesisCo
     yield                                                        # 1-3: crop voxel pass, perception cloud, crop index
     step = max(1, len(x) // 20000)                               # ≤ 20 k points for the percentiles (ms, not 10s of ms)
     sx, sy = x[::step], y[::step]
-    z_floor = float(floor_under(np.stack([sx, sy, z[::step]], 1), centre[None, :2])[0])
+    z_floor = float(floor_under((sx, sy, z[::step]), centre[None, :2])[0])
     half = cfg.graph.half_size                                   # the scanned extent, at most half_size around body 0
     (x_lo, x_hi), (y_lo, y_hi) = np.percentile(sx, (0.1, 99.9)), np.percentile(sy, (0.1, 99.9))
     lo = np.maximum(np.array([x_lo, y_lo]) - 0.5, centre[:2] - half)
@@ -209,12 +209,14 @@ def _key(cur: BodyState, goal_t: np.ndarray, goal_r: np.ndarray) -> tuple[np.nda
     return cur.t, cur.r6, cur.betas, cur.latent, cur.hand, cur.phase, goal_t, goal_r
 
 
-def floor_under(cloud: np.ndarray, xy: np.ndarray) -> np.ndarray:
-    """(B,) floor height under each xy: the 2nd percentile of the cloud's z within 1 m (B is small)."""
+def floor_under(cloud, xy: np.ndarray) -> np.ndarray:
+    """(B,) floor height under each xy: the 2nd percentile of the cloud's z within 1 m (B is small).
+    ``cloud`` (N, 3), or its (x, y, z) columns (faster: contiguous)."""
+    x, y, z = cloud if isinstance(cloud, tuple) else (cloud[:, 0], cloud[:, 1], cloud[:, 2])
     out = np.empty(len(xy))
-    for b, p in enumerate(xy):
-        near = cloud[np.sum((cloud[:, :2] - p) ** 2, 1) < 1.0, 2]
-        out[b] = np.percentile(near if len(near) else cloud[:, 2], 2)
+    for b, p in enumerate(np.asarray(xy, np.float64)):
+        near = z[(x - p[0]) ** 2 + (y - p[1]) ** 2 < 1.0]                   # float64 squares, as a row sum of two
+        out[b] = np.percentile(near if len(near) else z, 2)
     return out
 
 
@@ -231,7 +233,8 @@ class Synthesiser:
         self._tick_nets = TracedTick(nets.route, nets.pose)                  # eager or traced (loop.net_fast_path)
         if cfg.loop.flush_denormal:
             torch.set_flush_denormal(True)
-        point_kernels.warm_up()                          # the cloud kernels compiled (or loaded) before the first cloud
+        point_kernels.warm_up()                          # the cloud and grid kernels compiled (or loaded) before
+        grid_kernels.warm_up()                           # the first cloud
         self._scene: Optional[TickScene] = None
         self._graph: Optional[ElevationGraph] = None
         self._latent: Optional[LatentMotion] = None
@@ -357,9 +360,9 @@ class Synthesiser:
         every n ticks, at the cost of larger slices.  The cloud is checked here (a bad one raises
         :class:`SynthesisError` now); the result equals :func:`prepare_scene`'s.  With n = 1 it is
         :meth:`prepare_scene` then :meth:`use_scene`, at once.  With ``loop.scene_around_hypotheses``
-        the ticks expected to hypothesise run no slice (:class:`StageRunner` ``busy``): the others
-        take their share, and the cloud is in use by the n-th tick (earlier when the last ones
-        hypothesise)."""
+        a tick expected to hypothesise runs no slice and the tick before it half a share
+        (:meth:`_slice_shares`): the others take the rest, and the cloud is in use by the n-th
+        tick (earlier when the last ones hypothesise)."""
         if self._bodies is None:
             raise SynthesisError("update_scene before reset: call reset(starts, cloud) first")
         n = self.cfg.loop.scene_ticks
@@ -371,8 +374,17 @@ class Synthesiser:
         if self._preparing is not None:                         # latest wins, by the superseded one's deadline
             n = max(1, self._preparing.ticks - self._preparing.age)
         self._drop_preparation()
-        busy = self._hypothesis_ticks(n) if self.cfg.loop.scene_around_hypotheses else frozenset()
-        self._preparing = StageRunner(stages, PREPARE_STAGES, n, busy)
+        self._preparing = StageRunner(stages, PREPARE_STAGES, n, self._slice_shares(n))
+
+    def _slice_shares(self, n: int) -> tuple:
+        """How much of a staged cloud each of the next ``n`` ticks takes (``StageRunner.shares``):
+        with ``loop.scene_around_hypotheses`` none on a tick expected to hypothesise, half on the
+        tick before one when it prefetches the hypothesis' inputs, else 1."""
+        if not self.cfg.loop.scene_around_hypotheses:
+            return ()
+        hyp = self._hypothesis_ticks(n + 1)
+        before = self.cfg.loop.prefetch_inputs
+        return tuple(0.0 if k in hyp else 0.5 if before and k + 1 in hyp else 1.0 for k in range(1, n + 1))
 
     def _hypothesis_ticks(self, n: int) -> frozenset:
         """Which of the next ``n`` ticks (1-based) will hypothesise, from the buffer's cadence as
