@@ -17,6 +17,6 @@ perception:
   bep_empty_depth: 2.0        # m, D of empty BEV bins (elevation C0 - 2.0)
   # density and index (once per cloud)
   voxel_size: 0.1             # m voxel down-sampling; 0 disables (see config.py for why 0.1)
-  voxel_dense_max_cells: 8000000
+  voxel_dense_max_cells: 268435456   # above this many voxel cells a sort replaces the bit grid (2**28 cells: 32 MB)
   index_cell_size: null       # m, k-nearest grid cell; null = automatic
   max_coordinate: 100000.0    # m, clouds with a coordinate beyond +-this are rejected (byte order / offset errors)

@@ -74,7 +74,7 @@ def voxel_downsample_indices(
     y: np.ndarray,
     z: np.ndarray,
     voxel_size: float,
-    dense_max_cells: int = 8_000_000,
+    dense_max_cells: int = 2**28,
     bounds: tuple[tuple[float, float], ...] | None = None,
 ) -> np.ndarray:
     """Indices of one point per occupied voxel of edge ``voxel_size``.
@@ -145,7 +145,7 @@ def voxel_downsample_indices(
     return np.sort(order[last].astype(np.int32))
 
 
-def voxel_downsample(points: np.ndarray, voxel_size: float, dense_max_cells: int = 8_000_000) -> np.ndarray:
+def voxel_downsample(points: np.ndarray, voxel_size: float, dense_max_cells: int = 2**28) -> np.ndarray:
     """One point per occupied voxel of an (N, 3) cloud, in input order: float32 (N', 3).
 
     The voxels and the kept points are those of :func:`voxel_downsample_indices`;

@@ -77,9 +77,10 @@ class PerceptionConfig:
     #: voxel sweep).  The kept point of a voxel may sit up to one voxel below
     #: a surface's top at its border (box edges), never inside a top face.
     voxel_size: float = 0.1
-    #: Above this many dense voxel cells, down-sampling uses a sort instead of
-    #: a dense grid (keeps memory bounded for very large scenes).
-    voxel_dense_max_cells: int = 8_000_000
+    #: Above this many voxel cells over the cloud's bounding box, down-sampling
+    #: uses a sort instead of a dense bit grid (one bit per cell: 2**28 cells
+    #: are 32 MB; keeps memory bounded for very large scenes).
+    voxel_dense_max_cells: int = 2**28
     #: Edge (m) of the 2-D (x, y) grid that indexes the cloud for k-nearest
     #: queries; None picks about a third of the expected K2 radius.
     index_cell_size: Optional[float] = None

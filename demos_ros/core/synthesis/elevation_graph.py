@@ -76,19 +76,14 @@ the straight last step onto it crosses only FLOOR, SEAT or BED cells; the
 route ends with that step.  Problems raise :class:`Unreachable`, whose
 ``kind`` and message say why.
 
-Costs (1 thread, OMP_NUM_THREADS=1, a 2-core host shared with other work;
-medians): :meth:`ElevationGraph.build` on a 300 k-point scan of procedural
-room 0 (7.7 x 7.3 m, 12.2 x 12.2 m window = 61 x 61 cells) 12 ms, of which
-~8 ms is the per-point binning (356 k points: 17 ms), measured before the
-kerb regions and the obstacle boxes; with them, on the default scans of
-procedural rooms 0 and 1 (83 k and 143 k points, 45 x 43 and 43 x 63 cells)
-7-10 and 9-13 ms against 3.5-5 and 5-7.5 ms without (the boxes' per-point
-pass ~2.5 ms, the kerb regions ~1 ms); on the 300 k-point room of bench/tick.py (default window, 121 x 121
-cells) 27 -> 21 ms of thread CPU (load average ~3.5) once the blocked boxes came from each
-cell's extreme coordinates instead of every obstacle point's cell units; :func:`plan` 0.4 ms
-for a typical route in that room, 1.1 ms for the longest (6.8 m; A* 0.4 ms,
-the rest shortcutting and resampling); :func:`approachable` 0.3 ms with
-reach 0.6 m, 1.2 ms with bed_reach 1.0 m.
+Costs (1 thread, OMP_NUM_THREADS=1, a 2-core host; medians of bench/tick.py's stage profile):
+:meth:`ElevationGraph.build` on the 300 k-point room of bench/tick.py (default window clipped
+to the scan, 42 x 40 cells) 4-5 ms of thread CPU, the per-point passes compiled
+(``point_kernels.bin_tops`` and ``cell_extents``, ≈ 1.3 and 0.9 ms) and the labelling too
+(``grid_kernels.label_grid``); 21 ms when those were numpy (binning, ``ufunc.at`` scatters)
+and scipy (a sparse matrix per labelling); :func:`plan` 0.4 ms for a typical route in that
+room, 1.1 ms for the longest (6.8 m; A* 0.4 ms, the rest shortcutting and resampling);
+:func:`approachable` 0.3 ms with reach 0.6 m, 1.2 ms with bed_reach 1.0 m.
 """
 from __future__ import annotations
 
@@ -324,7 +319,7 @@ class ElevationGraph:
         """Graph of ``points`` (N, 3) (or a tuple of their (N,) x, y, z columns) around ``center`` (x, y[, z]) for a body whose floor is at
         ``z_floor`` (e.g. the pelvis height minus GoalConfig.standing_pelvis while standing);
         ``bounds`` ((x_min, y_min), (x_max, y_max)) replaces the window.  Non-finite points are
-        dropped.  7-13 ms for 83-143 k points (module docstring)."""
+        dropped.  ≈ 5 ms for 300 k points (module docstring)."""
         return drain(cls.build_stages(points, center, z_floor, cfg, bounds))
 
     @classmethod

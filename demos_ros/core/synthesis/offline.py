@@ -131,9 +131,10 @@ def synthesise(source: SceneSource, nets: Networks, body_model: BodyModel, cfg: 
     reached_at = None
     for k in range(ticks):
         t = k / cfg.loop.rate_hz
+        cloud = source.cloud_at(t) if k and k % cloud_every == 0 else None    # the sensor's part: not timed
         start = time.perf_counter()
-        if k and k % cloud_every == 0:
-            synth.update_scene(source.cloud_at(t), t)
+        if cloud is not None:
+            synth.update_scene(cloud, t)
         g = source.goal_at(t)
         if g is not None and g != goal:
             goal = g
