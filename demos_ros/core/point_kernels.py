@@ -7,7 +7,8 @@ no fast-math), so the results are equal bit for bit; ``test/test_point_kernels.p
 each one against that numpy composition.  Callers (``perception.cloud``,
 ``synthesis.elevation_graph``) keep the arrays' meaning; the kernels only make them.
 
-* :func:`split_xyz` -- an (N, 3) cloud as three contiguous columns, and whether it is finite: ``synthesis.synthesiser.prepare_scene_stages``.
+* :func:`split_xyz` -- an (N, 3) cloud as three contiguous columns, and whether it is finite:
+  ``synthesis.synthesiser.prepare_scene_stages``.
 * :func:`voxel_last` -- one point per occupied voxel (the last one), from a bit per voxel:
   ``perception.cloud.voxel_downsample_indices``.
 * :func:`gather_xyz` -- the three columns at a set of indices, in one loop.
@@ -18,9 +19,10 @@ each one against that numpy composition.  Callers (``perception.cloud``,
 * :func:`cell_extents` -- per cell the x / y extent of the points off the floor band in blocked
   cells: ``elevation_graph._blocked_boxes``.
 
-Compiled on first use and cached next to this file (``cache=True``; about 1-3 s per kernel
-once per installation, 10-50 ms to load afterwards); ``warm_up`` compiles or loads them all,
-e.g. before a node's timer starts.  Costs: ``bench/tick.py`` (its stage profile).
+Compiled on first use and cached next to this file (``cache=True``; ≈ 3.5 s for all of them
+once per installation, a fraction of a second to load afterwards; ``NUMBA_CACHE_DIR`` moves the
+cache); ``warm_up`` compiles or loads them all, e.g. before a node's timer starts.  Costs:
+``bench/tick.py`` (its stage profile: a 300 k-point cloud prepared in ≈ 10 ms, 28 ms in numpy).
 """
 from __future__ import annotations
 
