@@ -3,7 +3,7 @@
 * :func:`label_grid` -- connected components of a grid graph whose edges are given per cell
   and move, numbered by their first cell in row-major order: what
   ``scipy.sparse.csgraph.connected_components`` and a renumbering gave, without building a
-  sparse matrix (0.6 ms of scipy per labelling on a 40 x 40 grid, against microseconds).
+  sparse matrix (about half a millisecond of scipy per labelling on a 40 x 40 grid, three per graph).
 
 Compiled on first use and cached (``cache=True``), like :mod:`demos_ros.core.point_kernels`;
 ``warm_up`` compiles or loads it.
@@ -41,13 +41,9 @@ def label_grid(edges, nodes, moves, undirected):
             ui, uj = u // W, u % W
             for m in undirected:
                 di, dj = moves[m, 0], moves[m, 1]
-                for sign in (1, -1):
-                    if sign == 1:                                  # u -> u + move, the edge at u
-                        vi, vj, ok = ui + di, uj + dj, edges[m, ui, uj]
-                    else:                                          # u -> u - move, the edge at u - move
-                        vi, vj = ui - di, uj - dj
-                        ok = 0 <= vi < H and 0 <= vj < W and edges[m, vi, vj]
-                    if ok and 0 <= vi < H and 0 <= vj < W and lab[vi, vj] < 0:
+                # to u + move along the edge at u, to u - move along the edge at u - move
+                for vi, vj, ei, ej in ((ui + di, uj + dj, ui, uj), (ui - di, uj - dj, ui - di, uj - dj)):
+                    if 0 <= vi < H and 0 <= vj < W and edges[m, ei, ej] and lab[vi, vj] < 0:
                         lab[vi, vj] = nxt
                         queue[tail] = vi * W + vj
                         tail += 1

@@ -21,7 +21,6 @@ import torch
 
 from demos_ros.core import rotations
 from demos_ros.core.body import chain_kernels
-from demos_ros.core.body.chain_kernels import posed_joints
 from demos_ros.core.body.model import R_WORLD_FROM_SMPLX, BodyModel, PosePrior
 from demos_ros.core.body.skinning import SkinningTables, full_rotations
 from demos_ros.core.constants import BODY_LATENT_DIM, NUM_BODY_JOINTS, NUM_HAND_JOINTS, NUM_HAND_PCA
@@ -70,8 +69,8 @@ class BodyJoints:
         hands = np.einsum("bhp,hpk->bhk", P[:, BODY_LATENT_DIM:].reshape(B, 2, NUM_HAND_PCA), self._hand_pca)
         rest = self._rest_joints(np.asarray(betas, np.float64))                                 # (B, 55, 3)
         A = np.asarray(rotations.rot6d_to_matrix(np.asarray(r6, np.float64))) @ R_WORLD_FROM_SMPLX   # (B, 3, 3)
-        world, body_pose = posed_joints(body.numpy().astype(np.float64), hands.reshape(B, 2 * NUM_HAND_JOINTS, 3),
-                                        rest, self._parents, A, np.asarray(t, np.float64))
+        world, body_pose = chain_kernels.posed_joints(body.numpy().astype(np.float64), hands.reshape(B, 2 * NUM_HAND_JOINTS, 3),
+                                                      rest, self._parents, A, np.asarray(t, np.float64))
         return world, body_pose.astype(np.float32)
 
     @cached_property

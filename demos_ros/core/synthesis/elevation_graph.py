@@ -316,10 +316,10 @@ class ElevationGraph:
     @classmethod
     def build(cls, points: np.ndarray, center, z_floor: float,
               cfg: ElevationGraphConfig = ElevationGraphConfig(), bounds=None) -> "ElevationGraph":
-        """Graph of ``points`` (N, 3) (or a tuple of their (N,) x, y, z columns) around ``center`` (x, y[, z]) for a body whose floor is at
-        ``z_floor`` (e.g. the pelvis height minus GoalConfig.standing_pelvis while standing);
-        ``bounds`` ((x_min, y_min), (x_max, y_max)) replaces the window.  Non-finite points are
-        dropped.  ≈ 5 ms for 300 k points (module docstring)."""
+        """Graph of ``points`` (N, 3) (or a tuple of their (N,) x, y, z columns) around ``center``
+        (x, y[, z]) for a body whose floor is at ``z_floor`` (e.g. the pelvis height minus
+        GoalConfig.standing_pelvis while standing); ``bounds`` ((x_min, y_min), (x_max, y_max))
+        replaces the window.  Non-finite points are dropped.  ≈ 5 ms for 300 k points (module docstring)."""
         return drain(cls.build_stages(points, center, z_floor, cfg, bounds))
 
     @classmethod
@@ -354,10 +354,9 @@ class ElevationGraph:
         yield                                                                 # stage 1: the checks
 
         # --- per-point binning: top surface below max_height
-        finite = np.isfinite(x) & np.isfinite(y) & np.isfinite(z) if not (
-            np.isfinite(x.sum()) and np.isfinite(y.sum()) and np.isfinite(z.sum())) else None
-        if finite is not None:                                                # the sums can also overflow
-            x, y, z = x[finite], y[finite], z[finite]
+        if not all(np.isfinite(a.sum()) for a in (x, y, z)):                 # a NaN or inf spoils its sum (an
+            keep = np.isfinite(x) & np.isfinite(y) & np.isfinite(z)          # overflow only costs this mask)
+            x, y, z = x[keep], y[keep], z[keep]
         # cells, tops and top-surface counts in one compiled pass (point_kernels.bin_tops): the points
         # with z <= z_floor + max_height (compared in the points' dtype), flat cell -1 for the others
         flat, top, count, top_count = point_kernels.bin_tops(

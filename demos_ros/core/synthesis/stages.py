@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from itertools import accumulate
 from typing import Any, Generator
 
 __all__ = ["StageRunner", "drain"]
@@ -47,22 +48,18 @@ class StageRunner:
     done: int = 0                # stages run so far (that yielded)
     age: int = 0                 # advances so far
 
-    def _weights(self) -> list[float]:
-        w = [float(x) for x in self.shares][:self.ticks] if self.shares else []
-        w += [1.0] * (self.ticks - len(w))
-        return w if sum(w) > 0 else [1.0] * self.ticks
-
-    def _last(self) -> int:
-        """The advance (1-based) that runs the job to its end: the last one with a share."""
-        w = self._weights()
-        return max(k + 1 for k, x in enumerate(w) if x > 0)
+    def __post_init__(self) -> None:
+        w = [float(x) for x in self.shares][:self.ticks] + [1.0] * max(0, self.ticks - len(self.shares))
+        w = w if sum(w) > 0 else [1.0] * self.ticks
+        self._upto = [c / sum(w) for c in accumulate(w)]         # per advance: the share of the job done by its end
+        self._end = max(k + 1 for k, x in enumerate(w) if x > 0)    # the advance that runs it to its end
 
     def advance(self) -> tuple[bool, Any]:
         """Run this tick's slice: ``(True, result)`` once the generator has returned, else ``(False, None)``."""
         self.age += 1
-        w = self._weights()
-        last = self.age >= min(self.ticks, self._last())
-        want = min(self.total, math.ceil(self.total * sum(w[:self.age]) / sum(w) - 1e-9))
+        last = self.age >= self._end
+        upto = self._upto[min(self.age, self.ticks) - 1]                     # S_k / S
+        want = min(self.total, math.ceil(self.total * upto - 1e-9))
         while self.done < want or last:
             try:
                 next(self.stages)
@@ -74,7 +71,7 @@ class StageRunner:
     @property
     def finishes_next(self) -> bool:
         """Whether the next :meth:`advance` runs the job to its end."""
-        return self.age + 1 >= min(self.ticks, self._last())
+        return self.age + 1 >= self._end
 
     def close(self) -> None:
         """Drop the job (a newer one supersedes it)."""

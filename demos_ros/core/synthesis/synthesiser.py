@@ -389,7 +389,7 @@ class Synthesiser:
     def _hypothesis_ticks(self, n: int) -> frozenset:
         """Which of the next ``n`` ticks (1-based) will hypothesise, from the buffer's cadence as
         it is now (:meth:`_hold_next`; a goal or a divergence before then can add one)."""
-        every = {"concat": self.nets.route.horizon, "demos": self.cfg.loop.hypothesis_every}.get(self.method, 1)
+        every = self._hypothesis_every()
         started, e, out = self._latent is not None, self._exec_index, set()
         for k in range(1, n + 1):
             if not started or e >= every - 1 or (k == 1 and self.method == "demos" and self._new_goal):
@@ -547,11 +547,16 @@ class Synthesiser:
                                                           num_points=self.nets.num_points))
         timings["perception"] += time.perf_counter() - t
 
+    def _hypothesis_every(self) -> int:
+        """Ticks per hypothesis: concatenation executes a whole route, DEMOS ``loop.hypothesis_every``
+        frames, pure iterative one."""
+        return {"concat": self.nets.route.horizon, "demos": self.cfg.loop.hypothesis_every}.get(self.method, 1)
+
     def _hold_next(self) -> bool:
-        """Whether the next tick executes the buffer's next frame instead of hypothesising."""
-        return {"concat": self._latent is not None and self._exec_index < self.nets.route.horizon - 1,
-                "demos": self._latent is not None and self._exec_index < self.cfg.loop.hypothesis_every - 1
-                and not self._new_goal}.get(self.method, False)
+        """Whether the next tick executes the buffer's next frame instead of hypothesising (a new
+        goal makes DEMOS hypothesise at once)."""
+        return (self._latent is not None and self._exec_index < self._hypothesis_every() - 1
+                and not (self.method == "demos" and self._new_goal))
 
     def _replan(self, cur: BodyState) -> None:
         for b in range(self.batch):

@@ -87,9 +87,10 @@ class TickScene:
     @classmethod
     def from_points_stages(cls, points: np.ndarray, cfg: PerceptionConfig = PerceptionConfig(),
                            crop_voxel: float = 0.05):
-        """:meth:`from_points` (``points`` (N, 3), or its (x, y, z) columns) as a generator of :data:`SCENE_STAGES` stages (it yields None after
-        the crop voxel pass and after the perception cloud, and returns the TickScene): the same
-        code, so advancing it a stage per tick gives the same scene."""
+        """:meth:`from_points` (``points`` (N, 3), or its (x, y, z) columns) as a generator of
+        :data:`SCENE_STAGES` stages (it yields None after the crop voxel pass and after the
+        perception cloud, and returns the TickScene): the same code, so advancing it a stage per
+        tick gives the same scene."""
         if isinstance(points, tuple):                                    # (x, y, z) columns: no copy
             x, y, z = as_soa(x=points[0], y=points[1], z=points[2])      # (N,) float32 each
         else:
